@@ -1,0 +1,232 @@
+# Copyright 2026 The bspline_pnp Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+
+"""The ``bspline-pnp`` command-line tool over the ROS-free core.
+
+Every subcommand prints a human-readable summary, or JSON on stdout with ``--json``
+(SI units; indices normalized with b = 1, T = 1 as in the paper). Bad input gives a
+one-line error on stderr and exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import sys
+import time
+from typing import Sequence
+
+import numpy as np
+
+from bspline_pnp.errors import BsplinePnpError
+from bspline_pnp.timing import CartesianLimits
+
+EXIT_BAD_INPUT = 2
+
+
+def _finite(text: str) -> float:
+    value = float(text)
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f'{text!r} is not a finite number')
+    return value
+
+
+def _clean(value):
+    """NaN and inf become None, so that the JSON output is standard JSON."""
+    if isinstance(value, dict):
+        return {key: _clean(item) for key, item in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_clean(item) for item in value]
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    return value
+
+
+def _print(result: dict, as_json: bool) -> None:
+    if as_json:
+        print(json.dumps(_clean(result), indent=2))
+        return
+    for key, value in result.items():
+        if isinstance(value, float):
+            value = f'{value:.6g}'
+        print(f'{key:>20}: {value}')
+
+
+def cmd_profile(args) -> dict:
+    from bspline_pnp.indices import compute_indices
+    from bspline_pnp.optimizer import shape_profile, shape_scale
+    from bspline_pnp.errors import require_finite, require_open_unit, InvalidRequestError
+    lam = require_finite('lambda', args.lam)
+    if lam < 0:
+        raise InvalidRequestError('lambda', lam, '[0, inf)')
+    k1, k2 = require_open_unit('k1', args.k1), require_open_unit('k2', args.k2)
+    eta = require_open_unit('eta', args.eta)
+    indices = compute_indices(shape_profile(k1, k2, lam, eta), *shape_scale(lam))
+    return {'lambda': lam, 'eta': eta, 'k1': k1, 'k2': k2, **indices.as_dict()}
+
+
+def cmd_optimize(args) -> dict:
+    from bspline_pnp.optimizer import optimize
+    result = optimize(args.lam, args.eta, args.w_a)
+    return {'lambda': result.lam, 'eta': result.eta, 'w_a': result.w_a, 'w_j': 1 - result.w_a,
+            'k1': result.k1, 'k2': result.k2, 'F': result.F,
+            'a_max_min': result.a_min[0], 'a_max_min_at': list(result.a_min[1:]),
+            'j_max_min': result.j_min[0], 'j_max_min_at': list(result.j_min[1:]),
+            **result.indices.as_dict()}
+
+
+def cmd_lookup(args) -> dict:
+    from bspline_pnp.lookup import load_table
+    table = load_table(args.table)
+    k1, k2 = table(args.lam, args.eta)
+    return {'lambda': args.lam, 'eta': table.eta, 'k1': k1, 'k2': k2, 'table': table.source,
+            'lambda_min': table.lambda_min, 'lambda_max': table.lambda_max}
+
+
+def cmd_lut(args) -> dict:
+    from bspline_pnp.lookup import write_table
+    from bspline_pnp.optimizer import generate_table
+    command = 'bspline-pnp ' + ' '.join(sys.argv[1:]) if sys.argv[1:] else 'bspline-pnp lut'
+    data = generate_table(args.eta, args.w_a, args.lambda_min, args.lambda_max, args.count,
+                          args.workers, progress=not args.json, command=command)
+    write_table(data, args.out)
+    return {'out': args.out, 'eta': data['eta'], 'w_a': data['w_a'],
+            'lambda_min': data['lambda_min'], 'lambda_max': data['lambda_max'],
+            'g1': data['g1'], 'g2': data['g2'], **data['fit_residuals'],
+            'seconds': data['made_by']['seconds']}
+
+
+def _limits(args) -> CartesianLimits:
+    return CartesianLimits(v_max=args.vmax, a_max=args.amax, j_max=args.jmax,
+                           yaw_rate_max=args.yaw_rate_max, yaw_acc_max=args.yaw_acc_max)
+
+
+def cmd_plan(args) -> dict:
+    from bspline_pnp.lookup import load_table
+    from bspline_pnp.planner import plan
+    began = time.perf_counter()
+    result = plan(args.start, args.goal, args.height, _limits(args), eta=args.eta,
+                  period=args.period, method=args.method, table=load_table(args.table),
+                  k=tuple(args.k) if args.k else None, T=args.T,
+                  out_of_domain=args.out_of_domain)
+    elapsed = time.perf_counter() - began
+    if args.csv:
+        _write_csv(result, args.csv)
+    out = result.summary()
+    out['plan_time'] = elapsed
+    return out
+
+
+def _write_csv(result, path: str) -> None:
+    s = result.samples
+    columns = [('t', s.t[:, None])]
+    for name, array in (('p', s.position), ('v', s.velocity), ('a', s.acceleration),
+                        ('j', s.jerk)):
+        columns.append((name, array))
+    columns += [('yaw', s.yaw[:, None]), ('yaw_rate', s.yaw_rate[:, None]),
+                ('yaw_acc', s.yaw_acceleration[:, None]), ('yaw_jerk', s.yaw_jerk[:, None])]
+    header = []
+    for name, array in columns:
+        header += [name] if array.shape[1] == 1 else [f'{name}{axis}' for axis in 'xyz']
+    table = np.hstack([array for _, array in columns])
+    with open(path, 'w', newline='', encoding='utf-8') as stream:
+        writer = csv.writer(stream)
+        writer.writerow(header)
+        writer.writerows(table.tolist())
+
+
+def cmd_reproduce(args) -> dict:
+    from bspline_pnp.reproduce import reproduce
+    result = reproduce(print_table=not args.json, workers=args.workers)
+    return result if args.json else {}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog='bspline-pnp', description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest='command', required=True)
+
+    def add(name, function, help_text):
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        p.add_argument('--json', action='store_true', help='machine-readable output')
+        p.set_defaults(function=function)
+        return p
+
+    p = add('profile', cmd_profile, 'indices of Eqs. 18-19 of the B-spline profile')
+    p.add_argument('--k1', type=_finite, required=True)
+    p.add_argument('--k2', type=_finite, required=True)
+    p.add_argument('--lambda', dest='lam', type=_finite, required=True)
+    p.add_argument('--eta', type=_finite, default=0.5)
+
+    p = add('optimize', cmd_optimize, 'optimal k1*, k2* of Eqs. 20-22 for one lambda')
+    p.add_argument('--lambda', dest='lam', type=_finite, required=True)
+    p.add_argument('--eta', type=_finite, default=0.5)
+    p.add_argument('--w-a', dest='w_a', type=_finite, default=0.5)
+
+    p = add('lookup', cmd_lookup, 'k1*, k2* from a look-up table (default: the paper)')
+    p.add_argument('--lambda', dest='lam', type=_finite, required=True)
+    p.add_argument('--eta', type=_finite, default=None, help='check against the table eta')
+    p.add_argument('--table', default=None, help="'paper', a name in config/, or a file")
+
+    p = add('lut', cmd_lut, 'generate a look-up table file (Eq. 23 fit)')
+    p.add_argument('--eta', type=_finite, default=0.5)
+    p.add_argument('--w-a', dest='w_a', type=_finite, default=0.5)
+    p.add_argument('--lambda-min', type=_finite, required=True)
+    p.add_argument('--lambda-max', type=_finite, required=True)
+    p.add_argument('--count', type=int, default=50)
+    p.add_argument('--workers', type=int, default=None)
+    p.add_argument('--out', required=True)
+
+    p = add('plan', cmd_plan, 'plan one pick-and-place move')
+    p.add_argument('--start', type=_finite, nargs='+', required=True, metavar='X Y Z [YAW]')
+    p.add_argument('--goal', type=_finite, nargs='+', required=True, metavar='X Y Z [YAW]')
+    p.add_argument('--height', type=_finite, required=True, help='clearance [m]')
+    p.add_argument('--eta', type=_finite, default=0.5)
+    p.add_argument('--vmax', type=_finite, default=10.0, help='[v] [m/s]')
+    p.add_argument('--amax', type=_finite, default=160.0, help='[a] [m/s^2]')
+    p.add_argument('--jmax', type=_finite, default=None, help='[j] [m/s^3]')
+    p.add_argument('--yaw-rate-max', type=_finite, default=None, help='[rad/s]')
+    p.add_argument('--yaw-acc-max', type=_finite, default=None, help='[rad/s^2]')
+    p.add_argument('--period', type=_finite, default=1e-3, help='sample period [s]')
+    p.add_argument('--method', default='bspline', choices=('bspline', 'piecewise', 'lame'))
+    p.add_argument('--table', default=None)
+    p.add_argument('--k', type=_finite, nargs=2, default=None, metavar=('K1', 'K2'))
+    p.add_argument('--T', type=_finite, default=None, help='cycle time to use [s]')
+    p.add_argument('--out-of-domain', default='error', choices=('error', 'optimize'))
+    p.add_argument('--csv', default=None, help='write the samples to this CSV file')
+
+    p = add('reproduce', cmd_reproduce, "the paper's Tables 1 and 2 and cycle times, side by side")
+    p.add_argument('--workers', type=int, default=None)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``bspline-pnp``."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        result = args.function(args)
+    except BsplinePnpError as error:
+        print(f'bspline-pnp {args.command}: error: {error}', file=sys.stderr)
+        return EXIT_BAD_INPUT
+    _print(result, args.json)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

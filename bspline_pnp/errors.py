@@ -1,0 +1,110 @@
+# Copyright 2026 The bspline_pnp Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Typed errors of bspline_pnp.
+
+Every error raised on purpose by the package derives from :class:`BsplinePnpError`
+and carries the numbers that explain it, so that a service can report them and a
+caller can react to them without parsing the message.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+
+class BsplinePnpError(Exception):
+    """Base class of every error raised on purpose by bspline_pnp."""
+
+
+class InvalidRequestError(BsplinePnpError, ValueError):
+    """A request value is not finite or lies outside its allowed range.
+
+    Attributes:
+        name: Name of the offending value.
+        value: The value received.
+        allowed: Human-readable allowed range, for example ``'(0, 1)'``.
+    """
+
+    def __init__(self, name: str, value: Any, allowed: str, detail: str = ''):
+        self.name = name
+        self.value = value
+        self.allowed = allowed
+        message = f'{name} = {value!r} is outside the allowed range {allowed}'
+        if detail:
+            message += f': {detail}'
+        super().__init__(message)
+
+
+class DomainError(InvalidRequestError):
+    """lambda lies outside the domain of a look-up table.
+
+    Attributes:
+        lambda_min: Lower end of the table's domain.
+        lambda_max: Upper end of the table's domain.
+    """
+
+    def __init__(self, value: float, lambda_min: float, lambda_max: float, source: str):
+        self.lambda_min = lambda_min
+        self.lambda_max = lambda_max
+        super().__init__(
+            'lambda', value, f'[{lambda_min:g}, {lambda_max:g}]',
+            f'the look-up table {source} covers only that range; use a table generated '
+            'over a wider range (bspline-pnp lut) or enable online optimization')
+
+
+class ConfigurationError(BsplinePnpError, ValueError):
+    """A configuration file or entry is malformed or out of range.
+
+    Attributes:
+        file: Path of the configuration file (or ``'<memory>'``).
+        key: Dotted key of the offending entry.
+        value: The value found.
+        allowed: Allowed range or form.
+    """
+
+    def __init__(self, file: str, key: str, value: Any, allowed: str):
+        self.file = file
+        self.key = key
+        self.value = value
+        self.allowed = allowed
+        super().__init__(f'{file}: {key} = {value!r} is invalid; allowed: {allowed}')
+
+
+def require_finite(name: str, value: Any) -> float:
+    """Return ``value`` as a float, or raise if it is not a finite real number."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise InvalidRequestError(name, value, 'finite real numbers') from None
+    if not math.isfinite(number):
+        raise InvalidRequestError(name, value, 'finite real numbers')
+    return number
+
+
+def require_open_unit(name: str, value: Any) -> float:
+    """Return ``value`` if it is finite and in the open interval (0, 1)."""
+    number = require_finite(name, value)
+    if not 0.0 < number < 1.0:
+        raise InvalidRequestError(name, value, '(0, 1)')
+    return number
+
+
+def require_positive(name: str, value: Any) -> float:
+    """Return ``value`` if it is finite and strictly positive."""
+    number = require_finite(name, value)
+    if not number > 0.0:
+        raise InvalidRequestError(name, value, '(0, inf)')
+    return number

@@ -1,0 +1,158 @@
+# Copyright 2026 The bspline_pnp Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+
+r"""The pick-and-place path in its local frame (the paper, Eqs. 1, 2 and 11).
+
+The local frame :math:`P_1\text{-}uv` has its origin at the pick point, its u axis
+horizontal towards the place point (heading :math:`\gamma` about z, Eq. 1) and its
+v axis along z. The five via points of Eq. 11 are
+
+.. math:: P_1(0, 0),\ P_2(0, v_2),\ P_3(b/2, v_3),\ P_4(b, v_4),\ P_5(b, \Delta z).
+
+The paper assumes pick and place at one height (:math:`\Delta z = 0`); here the two
+may differ. ``height`` is the clearance h of the middle point above the higher end,
+:math:`v_3 = \max(0, \Delta z) + h`; the lift-off and set-down points sit at the
+fraction :math:`\eta` of the rise on their side, :math:`v_2 = \eta v_3`,
+:math:`v_4 = \Delta z + \eta (v_3 - \Delta z)`. The width/height ratio of Eq. 2 uses
+the mean rise, :math:`\lambda = b / (v_3 - \Delta z / 2)`, which is :math:`b / h` when
+:math:`\Delta z = 0`. The u via points are :math:`(0, 0, 1/2, 1, 1)` times b, so the
+normalized u profile does not depend on b.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+from bspline_pnp.errors import InvalidRequestError, require_finite, require_open_unit, \
+    require_positive
+from bspline_pnp.ppoly import _readonly
+
+U_VIA = np.array([0.0, 0.0, 0.5, 1.0, 1.0])
+U_VIA.setflags(write=False)
+
+#: Horizontal distances below this [m] count as a vertical-only move (b = 0).
+VERTICAL_TOLERANCE = 1e-9
+
+
+@dataclass(frozen=True)
+class LocalFrame:
+    """Local frame and via points of one pick-and-place path.
+
+    Attributes:
+        origin: Pick point P1 in the base frame [m], shape (3,).
+        gamma: Heading of the u axis about z [rad] (Eq. 1); 0 for a vertical move.
+        b: Horizontal width [m] (Eq. 2).
+        dz: Place height minus pick height [m].
+        height: Clearance h of P3 above the higher end point [m].
+        eta: Lift-off / set-down ratio of Eq. 11, in (0, 1).
+        lam: Width/height ratio b / (v3 - dz / 2) (Eq. 2 generalized).
+        v_via: v coordinates of P1..P5 [m], shape (5,).
+    """
+
+    origin: np.ndarray
+    gamma: float
+    b: float
+    dz: float
+    height: float
+    eta: float
+    lam: float
+    v_via: np.ndarray
+
+    @property
+    def mean_rise(self) -> float:
+        """v3 - dz / 2 [m]: the height used in lambda."""
+        return float(self.v_via[2] - 0.5 * self.dz)
+
+    @property
+    def u_axis(self) -> np.ndarray:
+        """Unit vector of the u axis in the base frame, shape (3,)."""
+        return np.array([math.cos(self.gamma), math.sin(self.gamma), 0.0])
+
+    @property
+    def is_vertical(self) -> bool:
+        """True when the move has no horizontal width (b = 0)."""
+        return self.b == 0.0
+
+    def via_points(self) -> np.ndarray:
+        """P1..P5 in the base frame [m], shape (5, 3)."""
+        return self.to_base(np.stack([U_VIA, self.v_via], axis=1))
+
+    def to_base(self, local: np.ndarray, derivative: bool = False) -> np.ndarray:
+        """Map local (s_u, v) to base-frame (x, y, z) by Eq. 1.
+
+        Args:
+            local: Normalized u (u / b) and v [m] in the last axis, shape (..., 2).
+            derivative: True for derivatives (no translation by the origin).
+
+        Returns:
+            Base-frame coordinates [m] or their derivatives, shape (..., 3).
+        """
+        c, s = math.cos(self.gamma), math.sin(self.gamma)
+        matrix = np.array([[self.b * c, self.b * s, 0.0], [0.0, 0.0, 1.0]])
+        out = local @ matrix
+        if not derivative:
+            out = out + self.origin
+        return out
+
+
+def local_frame(start: np.ndarray, goal: np.ndarray, height: float, eta: float) -> LocalFrame:
+    """Build the local frame of a move from the pick point to the place point.
+
+    Args:
+        start: Pick point (x, y, z) in the base frame [m].
+        goal: Place point (x, y, z) in the base frame [m].
+        height: Clearance of the middle point above the higher end [m], > 0.
+        eta: Lift-off / set-down ratio, in (0, 1).
+
+    Raises:
+        InvalidRequestError: A value is not finite, height <= 0, or eta outside (0, 1).
+    """
+    start = _point('start', start)
+    goal = _point('goal', goal)
+    height = require_positive('height', height)
+    eta = require_open_unit('eta', eta)
+    dx, dy = goal[0] - start[0], goal[1] - start[1]
+    b = math.hypot(dx, dy)
+    if b < VERTICAL_TOLERANCE:
+        b, gamma = 0.0, 0.0
+    else:
+        gamma = math.atan2(dy, dx)
+    dz = float(goal[2] - start[2])
+    v3 = max(0.0, dz) + height
+    v_via = np.array([0.0, eta * v3, v3, dz + eta * (v3 - dz), dz])
+    lam = b / (v3 - 0.5 * dz)
+    return LocalFrame(_readonly(start), gamma, b, dz, height, eta, lam, _readonly(v_via))
+
+
+def shortest_yaw_change(yaw_start: float, yaw_goal: float) -> float:
+    """Yaw change [rad] from start to goal the shorter way round, in [-pi, pi)."""
+    yaw_start = require_finite('start yaw', yaw_start)
+    yaw_goal = require_finite('goal yaw', yaw_goal)
+    return (yaw_goal - yaw_start + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def _point(name: str, value) -> np.ndarray:
+    try:
+        point = np.array(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise InvalidRequestError(f'{name} position', value, '3 finite numbers (x, y, z)') from None
+    if point.size != 3:
+        raise InvalidRequestError(f'{name} position size', point.size, '3 (x, y, z)')
+    for axis, coordinate in zip('xyz', point):
+        require_finite(f'{name}.{axis}', coordinate)
+    return point
