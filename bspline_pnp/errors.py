@@ -83,20 +83,20 @@ class ConfigurationError(BsplinePnpError, ValueError):
         super().__init__(f'{file}: {key} = {value!r} is invalid; allowed: {allowed}')
 
 
-def require_finite(name: str, value: Any) -> float:
+def require_finite(name: str, value: Any, allowed: str = 'finite real numbers') -> float:
     """Return ``value`` as a float, or raise if it is not a finite real number."""
     try:
         number = float(value)
     except (TypeError, ValueError):
-        raise InvalidRequestError(name, value, 'finite real numbers') from None
+        raise InvalidRequestError(name, value, allowed) from None
     if not math.isfinite(number):
-        raise InvalidRequestError(name, value, 'finite real numbers')
+        raise InvalidRequestError(name, value, allowed)
     return number
 
 
 def require_open_unit(name: str, value: Any) -> float:
     """Return ``value`` if it is finite and in the open interval (0, 1)."""
-    number = require_finite(name, value)
+    number = require_finite(name, value, '(0, 1)')
     if not 0.0 < number < 1.0:
         raise InvalidRequestError(name, value, '(0, 1)')
     return number
@@ -104,7 +104,7 @@ def require_open_unit(name: str, value: Any) -> float:
 
 def require_positive(name: str, value: Any) -> float:
     """Return ``value`` if it is finite and strictly positive."""
-    number = require_finite(name, value)
+    number = require_finite(name, value, '(0, inf), finite')
     if not number > 0.0:
-        raise InvalidRequestError(name, value, '(0, inf)')
+        raise InvalidRequestError(name, value, '(0, inf), finite')
     return number

@@ -170,7 +170,7 @@ class BSplineProfile(PolynomialMotion):
         basis = basis_power_coeffs(self.knots)
         rhs = np.zeros((N_CONTROL, self.via.shape[1]))
         rhs[:N_VIA] = self.via
-        return _readonly(np.linalg.solve(collocation_matrix(self.knots, basis), rhs))
+        return _readonly(_refined_solve(collocation_matrix(self.knots, basis), rhs))
 
     @property
     def via_times(self) -> np.ndarray:
@@ -236,8 +236,20 @@ def _spline_coeffs(knots: np.ndarray, via: np.ndarray) -> np.ndarray:
     matrix[_ROWS, _COLS] = -(ratio ** _POWERS) * _FACTORIAL
     rhs = np.zeros((matrix.shape[0], via.shape[1]))
     rhs[_VIA_ROWS] = via
-    scaled = np.linalg.solve(matrix, rhs).reshape(widths.size, DEGREE + 1, via.shape[1])
+    scaled = _refined_solve(matrix, rhs).reshape(widths.size, DEGREE + 1, via.shape[1])
     return scaled / (widths[:, None] ** np.arange(DEGREE + 1))[:, :, None]
+
+
+def _refined_solve(matrix: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """Solve matrix @ x = rhs with one step of iterative refinement.
+
+    The residual is formed in extended precision: both systems are ill-conditioned
+    when adjacent knot spans differ greatly in width (k1 or k2 near 0 or 1), and the
+    refinement brings the solution back to about the accuracy of the data.
+    """
+    solution = np.linalg.solve(matrix, rhs)
+    residual = rhs.astype(np.longdouble) - matrix.astype(np.longdouble) @ solution
+    return solution + np.linalg.solve(matrix, residual.astype(float))
 
 
 def check_tau(tau: np.ndarray) -> np.ndarray:

@@ -1,0 +1,33 @@
+# Copyright 2026 The bspline_pnp Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+
+"""Shared fixtures: every test process runs with DDS kept on this machine."""
+
+import os
+
+import pytest
+
+
+def pytest_configure(config):
+    """Refuse to run tests that could start ROS participants outside the isolation."""
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    if os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] != 'LOCALHOST':
+        raise pytest.UsageError('ROS_AUTOMATIC_DISCOVERY_RANGE must be LOCALHOST')
+
+
+@pytest.fixture
+def eac():
+    """The paper's EAC path: b = 0.7 m, h = 0.025 m, eta = 0.5."""
+    return {'start': (0.0, 0.0, 0.0), 'goal': (0.7, 0.0, 0.0), 'height': 0.025, 'eta': 0.5}

@@ -1,0 +1,70 @@
+# Copyright 2026 The bspline_pnp Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+
+"""The paper's comparison profiles: continuity, via points and exact derivatives."""
+
+import numpy as np
+import pytest
+
+from bspline_pnp.baselines import LameProfile, PiecewisePolyProfile
+from bspline_pnp.errors import InvalidRequestError
+from bspline_pnp.path import local_frame
+from bspline_pnp.planner import plan
+from bspline_pnp.timing import PAPER_LIMITS
+
+
+def test_piecewise_is_c3_and_rests_at_both_ends():
+    frame = local_frame([0, 0, 0], [0.7, 0, 0], 0.025, 0.5)
+    profile = PiecewisePolyProfile.create(frame.v_via)
+    curve = profile.curve
+    for span in range(curve.coeffs.shape[0] - 1):
+        width = curve.breaks[span + 1] - curve.breaks[span]
+        for order in range(4):
+            left = curve.derivative_coeffs(order)[span]
+            end = np.sum(left * (width ** np.arange(left.shape[0]))[:, None], axis=0)
+            np.testing.assert_allclose(end, curve.derivative_coeffs(order)[span + 1][0],
+                                       atol=1e-9 * 10 ** order)
+    samples = profile.sample(np.array([0.0, 1.0]), 3)
+    np.testing.assert_allclose(samples[:, 1:], 0.0, atol=1e-9)
+    np.testing.assert_allclose(samples[:, 0], [[0.0, 0.0], [1.0, 0.0]], atol=1e-12)
+    assert profile.sample(np.array([0.5]), 0)[0, 0] == pytest.approx([0.5, 0.025])
+
+
+def test_lame_derivatives_match_finite_differences_away_from_the_top():
+    profile = LameProfile.create(0.7, 0.025, 0.5)
+    tau = np.linspace(0.0, 1.0, 100001)
+    values = profile.sample(tau, 3)
+    step = tau[1] - tau[0]
+    away = np.abs(tau - 0.5) > 0.002
+    for order in (1, 2, 3):
+        numeric = np.gradient(values[:, order - 1], step, axis=0)
+        scale = np.max(np.abs(values[:, order]), axis=0)
+        error = np.abs(numeric - values[:, order])[5:-5][away[5:-5]]
+        assert np.all(error <= 1e-4 * scale), order
+
+
+def test_lame_stays_on_its_curve_and_ends_at_rest():
+    profile = LameProfile.create(0.7, 0.025, 0.5)
+    tau = np.linspace(0.0, 1.0, 1001)
+    position = profile.sample(tau, 0)[:, 0]
+    x, y = 2.0 * position[:, 0] - 1.0, position[:, 1] / 0.025
+    np.testing.assert_allclose(np.abs(x) ** 3 + np.abs(y) ** 3, 1.0, atol=1e-9)
+    ends = profile.sample(np.array([0.0, 1.0]), 3)[:, 1:]
+    np.testing.assert_allclose(ends, 0.0, atol=1e-9)
+
+
+def test_lame_refuses_different_heights():
+    with pytest.raises(InvalidRequestError, match='Lame'):
+        plan([0, 0, 0], [0.5, 0, 0.05], 0.03, PAPER_LIMITS, method='lame')
