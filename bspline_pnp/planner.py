@@ -172,7 +172,7 @@ def _factors(frame: LocalFrame, table: LookupTable, k: Optional[tuple[float, flo
              out_of_domain: str, w_a: Optional[float]) -> tuple[float, float, str]:
     """(k1, k2, source) for the path, by the rules documented in ``plan``."""
     if k is not None:
-        return require_open_unit('k1', k[0]), require_open_unit('k2', k[1]), 'given'
+        return k[0], k[1], 'given'
     weight = table.w_a if w_a is None else require_open_unit('w_a', w_a)
     if out_of_domain == 'optimize':
         in_table = (frame.lam >= table.lambda_min and frame.lam <= table.lambda_max
@@ -241,6 +241,10 @@ def plan(start: Sequence[float], goal: Sequence[float], height: float,
     start_xyz, yaw_start = _pose('start', start)
     goal_xyz, yaw_goal = _pose('goal', goal)
     period = require_positive('period', period)
+    if k is not None:
+        k = (require_open_unit('k1', k[0]), require_open_unit('k2', k[1]))
+    if T is not None:
+        T = require_positive('T', T)
     frame = local_frame(start_xyz, goal_xyz, height, eta)
     yaw_change = shortest_yaw_change(yaw_start, yaw_goal)
     table = paper_table() if table is None else table
@@ -259,7 +263,6 @@ def plan(start: Sequence[float], goal: Sequence[float], height: float,
         yaw_peaks = tuple(abs(yaw_change) * profile.peaks((1.0, 0.0), (1, 2)))
     timing = cycle_time(tuple(peaks_tau), yaw_peaks, limits)
     if T is not None:
-        T = require_positive('T', T)
         if T < timing.T / (1.0 + 1e-9):
             raise InvalidRequestError('T', T, f'[{timing.T:.6g}, inf) s',
                                       f'the {timing.binding_limit} limit needs at least that')

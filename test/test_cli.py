@@ -1,0 +1,109 @@
+# Copyright 2026 The bspline_pnp Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+
+"""The bspline-pnp command-line tool: JSON keys, CSV output and exit codes."""
+
+import csv
+import json
+import os
+import pathlib
+import subprocess
+import sys
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+
+def run(*args):
+    return subprocess.run([sys.executable, '-m', 'bspline_pnp.cli', *args], capture_output=True,
+                          text=True, cwd=ROOT, timeout=300)
+
+
+def test_profile_json():
+    out = run('profile', '--k1', '0.31', '--k2', '0.12', '--lambda', '28', '--json')
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    assert data['a_max'] == pytest.approx(9.0, rel=0.01)
+    assert data['j_max'] == pytest.approx(84.0, rel=0.01)
+    assert set(data) >= {'lambda', 'eta', 'k1', 'k2', 'v_max', 'a_max', 'a_rms', 'j_max', 'j_rms'}
+
+
+def test_optimize_json():
+    data = json.loads(run('optimize', '--lambda', '28', '--eta', '0.5', '--w-a', '0.5',
+                          '--json').stdout)
+    assert abs(data['k1'] - 0.31) <= 0.01 and 'F' in data
+
+
+def test_lookup_and_domain_error():
+    assert json.loads(run('lookup', '--lambda', '28', '--json').stdout)['k1'] == \
+        pytest.approx(0.313, abs=1e-3)
+    out = run('lookup', '--lambda', '60')
+    assert out.returncode == 2
+    assert out.stderr.count('\n') == 1 and '[5, 42]' in out.stderr
+
+
+def test_plan_json_and_csv(tmp_path):
+    path = tmp_path / 'eac.csv'
+    out = run('plan', '--start', '0', '0', '0', '--goal', '0.7', '0', '0', '--height', '0.025',
+              '--csv', str(path), '--json')
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    assert data['binding_limit'] == 'acceleration'
+    assert data['T'] == pytest.approx(0.198, rel=0.01)
+    with open(path, newline='') as stream:
+        rows = list(csv.reader(stream))
+    assert rows[0][:4] == ['t', 'px', 'py', 'pz'] and len(rows) == data['samples'] + 1
+    assert float(rows[-1][0]) == pytest.approx(data['T'])
+
+
+@pytest.mark.parametrize('args', [
+    ('plan', '--start', '0', '0', '0', '--goal', '0.7', '0', '0', '--height', '-1'),
+    ('plan', '--start', '0', '0', '0', '--goal', '0.7', '0', '0', '--height', '0.02',
+     '--eta', '1.2'),
+    ('plan', '--start', '0', '0', '0', '--goal', '0.7', '0', '0', '--height', '0.02',
+     '--vmax', '0'),
+    ('profile', '--k1', '1.5', '--k2', '0.1', '--lambda', '28'),
+])
+def test_bad_input_exits_non_zero_with_one_line(args):
+    out = run(*args)
+    assert out.returncode == 2
+    assert out.stderr.strip().count('\n') == 0 and 'allowed range' in out.stderr
+
+
+def test_nan_on_the_command_line_is_refused():
+    out = run('plan', '--start', 'nan', '0', '0', '--goal', '0.7', '0', '0', '--height', '0.02')
+    assert out.returncode == 2 and 'finite' in out.stderr
+
+
+def test_lut_writes_a_table(tmp_path):
+    path = tmp_path / 'lut.yaml'
+    out = run('lut', '--eta', '0.5', '--w-a', '0.5', '--lambda-min', '10', '--lambda-max', '20',
+              '--count', '4', '--out', str(path), '--json')
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout)['lambda_max'] == 20.0 and path.exists()
+
+
+def test_reproduce_json():
+    data = json.loads(run('reproduce', '--json').stdout)
+    assert data['table1']['bspline']['a_max'] == pytest.approx(9.0, rel=0.01)
+    assert data['eac_optimum']['F'] >= data['eac_optimum']['F_at_paper_k']
+
+
+def test_console_script_is_installed_for_ros2_run():
+    script = ROOT / '.venv' / 'lib' / 'bspline_pnp' / 'bspline-pnp'
+    if not (ROOT / '.venv').exists():
+        pytest.skip('not run from the make-built venv')
+    assert script.exists() and os.access(script, os.X_OK)

@@ -1,0 +1,59 @@
+# Copyright 2026 The bspline_pnp Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+
+"""The core imports no ROS package, and the package builds with colcon."""
+
+import os
+import pathlib
+import shutil
+import subprocess
+import sys
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+CORE = ['bspline_pnp.' + p.stem for p in (ROOT / 'bspline_pnp').glob('*.py')
+        if p.stem not in ('__init__',) and not p.stem.endswith('_node')]
+
+
+def test_core_modules_import_no_ros():
+    code = ('import sys\n'
+            f'for name in {CORE!r}: __import__(name)\n'
+            'bad = sorted(m for m in sys.modules if m.split(".")[0] in {"rclpy", "std_msgs", '
+            '"geometry_msgs", "nav_msgs", "sensor_msgs", "trajectory_msgs", "diagnostic_msgs", '
+            '"rosidl_runtime_py", "builtin_interfaces"})\n'
+            'print(",".join(bad))\n')
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, cwd=ROOT,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert len(CORE) >= 10
+    assert out.stdout.strip() == ''
+
+
+def test_colcon_build_installs_scripts_and_config(tmp_path):
+    colcon = pathlib.Path(sys.executable).parent / 'colcon'
+    workspace = tmp_path / 'ws'
+    source = workspace / 'src' / 'bspline_pnp'
+    shutil.copytree(ROOT, source, ignore=shutil.ignore_patterns(
+        '.venv', '.git', 'build', 'install', 'log', '__pycache__', '*.egg-info', '.hypothesis'))
+    env = dict(os.environ, AMENT_PREFIX_PATH=str(pathlib.Path(sys.prefix)))
+    env['PATH'] = f'{pathlib.Path(sys.executable).parent}:{env["PATH"]}'
+    out = subprocess.run([str(colcon), 'build', '--packages-select', 'bspline_pnp'],
+                         cwd=workspace, env=env, capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stdout + out.stderr
+    install = workspace / 'install' / 'bspline_pnp'
+    assert (install / 'lib' / 'bspline_pnp' / 'bspline-pnp').exists()
+    assert (install / 'share' / 'bspline_pnp' / 'config' / 'lut_paper.yaml').exists()
+    assert (install / 'share' / 'bspline_pnp' / 'package.xml').exists()
+    assert (install / 'share' / 'ament_index' / 'resource_index' / 'packages'
+            / 'bspline_pnp').exists()
