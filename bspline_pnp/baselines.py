@@ -36,13 +36,13 @@ from dataclasses import dataclass
 import functools
 import math
 
+from bspline_pnp.errors import InvalidRequestError, require_open_unit, require_positive
+from bspline_pnp.indices import PolynomialMotion
+from bspline_pnp.ppoly import _readonly, PiecewisePolynomial
 import numpy as np
 from numpy.polynomial import polynomial as npoly
 from scipy.optimize import brentq, minimize_scalar
 
-from bspline_pnp.errors import InvalidRequestError, require_open_unit, require_positive
-from bspline_pnp.indices import PolynomialMotion
-from bspline_pnp.ppoly import _readonly, PiecewisePolynomial
 
 #: The 4-5-6-7 law 35 x^4 - 84 x^5 + 70 x^6 - 20 x^7, lowest power first.
 LAW_4567 = np.array([0.0, 0.0, 0.0, 0.0, 35.0, -84.0, 70.0, -20.0])
@@ -157,7 +157,7 @@ class LameProfile:
         return np.array([0.0, x, 0.5, 1.0 - x, 1.0])
 
     def _xy(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Normalized X = 2u/b - 1 and Y = v/h on the curve at the angle theta."""
+        """Return X = 2u/b - 1 and Y = v/h on the curve at the angle theta."""
         n = self.exponent
         c, s = np.cos(theta), np.sin(theta)
         rho = (np.abs(c) ** n + np.abs(s) ** n) ** (-1.0 / n)
@@ -185,7 +185,7 @@ class LameProfile:
         return np.clip(theta, 0.0, math.pi)
 
     def _geometry(self, u: np.ndarray, v: np.ndarray):
-        """Unit tangent, left normal, signed curvature and its arc derivative at (u, v)."""
+        """Return unit tangent, left normal, signed curvature and its arc derivative."""
         n, b, h = self.exponent, self.b, self.h
         x, y = 2.0 * u / b - 1.0, np.maximum(v / h, 0.0)
         ax, ay = np.abs(x), y
@@ -209,7 +209,7 @@ class LameProfile:
         return tangent, normal, kappa, dkappa
 
     def sample(self, tau: np.ndarray, max_order: int) -> np.ndarray:
-        """Derivatives 0..max_order (at most 3) of (s_u, v) w.r.t. tau, shape (N, R + 1, 2)."""
+        """Evaluate derivatives 0..max_order (<= 3) of (s_u, v), shape (N, R + 1, 2)."""
         if max_order > self.max_order:
             raise InvalidRequestError('derivative order', max_order, '[0, 3] for the Lame curve')
         tau = np.asarray(tau, dtype=float)

@@ -30,10 +30,10 @@ import sys
 import time
 from typing import Sequence
 
-import numpy as np
-
 from bspline_pnp.errors import BsplinePnpError
 from bspline_pnp.timing import CartesianLimits
+import numpy as np
+
 
 EXIT_BAD_INPUT = 2
 
@@ -46,7 +46,7 @@ def _finite(text: str) -> float:
 
 
 def _clean(value):
-    """NaN and inf become None, so that the JSON output is standard JSON."""
+    """Turn NaN and inf into None, so that the JSON output is standard JSON."""
     if isinstance(value, dict):
         return {key: _clean(item) for key, item in value.items()}
     if isinstance(value, (list, tuple)):
@@ -69,6 +69,7 @@ def _print(result: dict, as_json: bool) -> None:
 
 
 def cmd_profile(args) -> dict:
+    """Run `profile`: the indices at given k1, k2."""
     from bspline_pnp.indices import compute_indices
     from bspline_pnp.optimizer import shape_profile, shape_scale
     from bspline_pnp.errors import require_finite, require_open_unit, InvalidRequestError
@@ -82,6 +83,7 @@ def cmd_profile(args) -> dict:
 
 
 def cmd_optimize(args) -> dict:
+    """Run `optimize`: k1*, k2* for one lambda."""
     from bspline_pnp.optimizer import optimize
     result = optimize(args.lam, args.eta, args.w_a)
     return {'lambda': result.lam, 'eta': result.eta, 'w_a': result.w_a, 'w_j': 1 - result.w_a,
@@ -92,6 +94,7 @@ def cmd_optimize(args) -> dict:
 
 
 def cmd_lookup(args) -> dict:
+    """Run `lookup`: k1*, k2* from a table."""
     from bspline_pnp.lookup import load_table
     table = load_table(args.table)
     k1, k2 = table(args.lam, args.eta)
@@ -100,6 +103,7 @@ def cmd_lookup(args) -> dict:
 
 
 def cmd_lut(args) -> dict:
+    """Run `lut`: generate and write a table."""
     from bspline_pnp.lookup import write_table
     from bspline_pnp.optimizer import generate_table
     command = 'bspline-pnp ' + ' '.join(sys.argv[1:]) if sys.argv[1:] else 'bspline-pnp lut'
@@ -118,6 +122,7 @@ def _limits(args) -> CartesianLimits:
 
 
 def cmd_plan(args) -> dict:
+    """Run `plan`: one move, optionally with its samples as CSV."""
     from bspline_pnp.lookup import load_table
     from bspline_pnp.planner import plan
     began = time.perf_counter()
@@ -152,12 +157,14 @@ def _write_csv(result, path: str) -> None:
 
 
 def cmd_reproduce(args) -> dict:
+    """Run `reproduce`: the paper's figures side by side with ours."""
     from bspline_pnp.reproduce import reproduce
     result = reproduce(print_table=not args.json, workers=args.workers)
     return result if args.json else {}
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """Build the argument parser of every subcommand."""
     parser = argparse.ArgumentParser(prog='bspline-pnp', description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest='command', required=True)
 

@@ -39,6 +39,7 @@ class InvalidRequestError(BsplinePnpError, ValueError):
     """
 
     def __init__(self, name: str, value: Any, allowed: str, detail: str = ''):
+        """Record the value, its name and the allowed range."""
         self.name = name
         self.value = value
         self.allowed = allowed
@@ -57,6 +58,7 @@ class DomainError(InvalidRequestError):
     """
 
     def __init__(self, value: float, lambda_min: float, lambda_max: float, source: str):
+        """Record lambda and the domain of the table it fell outside of."""
         self.lambda_min = lambda_min
         self.lambda_max = lambda_max
         super().__init__(
@@ -76,6 +78,7 @@ class ConfigurationError(BsplinePnpError, ValueError):
     """
 
     def __init__(self, file: str, key: str, value: Any, allowed: str):
+        """Record where the bad entry is and what would be allowed."""
         self.file = file
         self.key = key
         self.value = value

@@ -30,9 +30,8 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 from typing import Protocol
 
-import numpy as np
-
 from bspline_pnp.ppoly import PiecewisePolynomial
+import numpy as np
 
 
 class MotionProfile(Protocol):
@@ -47,20 +46,20 @@ class MotionProfile(Protocol):
 
     @property
     def via_times(self) -> np.ndarray:
-        """Normalized times of P1..P5, shape (5,)."""
+        """Return the normalized times of P1..P5, shape (5,)."""
 
     def sample(self, tau: np.ndarray, max_order: int) -> np.ndarray:
-        """Derivatives 0..max_order w.r.t. tau at sorted tau, shape (N, max_order + 1, 2)."""
+        """Evaluate derivatives 0..max_order at sorted tau, shape (N, max_order + 1, 2)."""
 
     def peaks(self, scale: tuple[float, float], orders: tuple[int, ...]) -> np.ndarray:
-        """max over tau of ||(scale[0] s_u^(r), scale[1] v^(r))|| for r in orders."""
+        """Return max over tau of ||(scale[0] s_u^(r), scale[1] v^(r))|| for r in orders."""
 
     def rms(self, scale: tuple[float, float], order: int) -> float:
-        """RMS over tau of ||(scale[0] s_u^(r), scale[1] v^(r))||."""
+        """Return the RMS over tau of ||(scale[0] s_u^(r), scale[1] v^(r))||."""
 
     def stats(self, scale: tuple[float, float], orders: tuple[int, ...]
               ) -> tuple[np.ndarray, np.ndarray]:
-        """(peaks, rms) of the scaled derivative norms for r in orders."""
+        """Return (peaks, rms) of the scaled derivative norms for r in orders."""
 
 
 class PolynomialMotion:
@@ -69,11 +68,11 @@ class PolynomialMotion:
     curve: PiecewisePolynomial
 
     def sample(self, tau: np.ndarray, max_order: int) -> np.ndarray:
-        """Derivatives 0..max_order w.r.t. tau at sorted tau, shape (N, max_order + 1, 2)."""
+        """Evaluate derivatives 0..max_order at sorted tau, shape (N, max_order + 1, 2)."""
         return self.curve.sample(tau, max_order)
 
     def scaled(self, scale: tuple[float, float]) -> PiecewisePolynomial:
-        """The curve with its two axes multiplied by scale."""
+        """Return the curve with its two axes multiplied by scale."""
         return PiecewisePolynomial(self.curve.breaks, self.curve.coeffs * np.asarray(scale))
 
     def peaks(self, scale: tuple[float, float], orders: tuple[int, ...]) -> np.ndarray:
@@ -110,7 +109,7 @@ class Indices:
     j_rms: float
 
     def as_dict(self) -> dict[str, float]:
-        """The indices by name."""
+        """Return the indices by name."""
         return asdict(self)
 
 
@@ -120,7 +119,7 @@ def normalized_scale(b: float, length: float) -> tuple[float, float]:
 
 
 def compute_indices(profile: MotionProfile, b: float, length: float) -> Indices:
-    """Indices of Eqs. 18-19 of a profile for a path of width b [m].
+    """Compute the indices of Eqs. 18-19 of a profile for a path of width b [m].
 
     Args:
         profile: The motion profile.

@@ -32,11 +32,11 @@ import os
 import sys
 from typing import Any
 
+from bspline_pnp.errors import ConfigurationError, DomainError, InvalidRequestError, \
+    require_finite
 import numpy as np
 import yaml
 
-from bspline_pnp.errors import ConfigurationError, DomainError, InvalidRequestError, \
-    require_finite
 
 FORMAT = 'bspline_pnp.lut/1'
 #: Tables are matched to a request's eta within this tolerance.
@@ -132,7 +132,8 @@ class LookupTable:
         low = number('lambda_min', 0.0)
         high = number('lambda_max', low, open_ends=False)
         if not high > low:
-            raise ConfigurationError(source, 'lambda_max', high, f'greater than lambda_min {low:g}')
+            raise ConfigurationError(source, 'lambda_max', high,
+                                     f'greater than lambda_min {low:g}')
         table = cls(coefficients('g1'), coefficients('g2'), low, high, eta, w_a, source, data)
         for lam in np.linspace(low, high, 201):
             k1, k2 = (float(np.dot(g, lam ** np.arange(4))) for g in (table.g1, table.g2))
@@ -168,12 +169,12 @@ def write_table(data: dict, path: str) -> None:
 
 @functools.lru_cache(maxsize=1)
 def paper_table() -> LookupTable:
-    """The paper's Table 2 with its validated domain (config/lut_paper.yaml)."""
+    """Return the paper's Table 2 with its validated domain (config/lut_paper.yaml)."""
     return LookupTable.load(os.path.join(config_dir(), 'lut_paper.yaml'))
 
 
 def load_table(name_or_path: str | None) -> LookupTable:
-    """The table named 'paper' (or None), a file in config/ by name, or a file by path."""
+    """Load the table 'paper' (or None), a file in config/ by name, or a file by path."""
     if name_or_path in (None, '', 'paper'):
         return paper_table()
     if os.path.sep not in name_or_path and not os.path.exists(name_or_path):

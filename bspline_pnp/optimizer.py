@@ -17,7 +17,9 @@ r"""Offline optimization of the time-ratio factors (the paper, Eqs. 20-23).
 
 For a path shape (lambda, eta) the factors (k1, k2) maximize
 
-.. math:: F = w_a \frac{\min a_{max}}{a_{max}(k_1, k_2)} + w_j \frac{\min j_{max}}{j_{max}(k_1, k_2)}
+.. math::
+    F = w_a \frac{\min a_{max}}{a_{max}(k_1, k_2)}
+        + w_j \frac{\min j_{max}}{j_{max}(k_1, k_2)}
 
 over 0 < k1, k2 < 1 (Eqs. 20-22), with the two minima taken over the same domain.
 The infimum of a_max lies on the edge k2 -> 0, so the domain is closed at
@@ -34,13 +36,13 @@ import datetime
 import os
 import time
 
-import numpy as np
-from scipy.optimize import minimize
-
+from bspline_pnp.bspline_profile import BSplineProfile
 from bspline_pnp.errors import InvalidRequestError, require_finite, require_open_unit
 from bspline_pnp.indices import compute_indices, Indices
 from bspline_pnp.path import U_VIA
-from bspline_pnp.profile import BSplineProfile
+import numpy as np
+from scipy.optimize import minimize
+
 
 K_MIN = 1e-4
 GRID = 21
@@ -54,7 +56,7 @@ def shape_profile(k1: float, k2: float, lam: float, eta: float) -> BSplineProfil
 
 
 def shape_scale(lam: float) -> tuple[float, float]:
-    """Normalizing scale of (s_u, v): b = 1, or h = 1 for a vertical move."""
+    """Return the normalizing scale of (s_u, v): b = 1, or h = 1 for a vertical move."""
     return (1.0, 1.0) if lam > 0.0 else (0.0, 1.0)
 
 
@@ -233,4 +235,3 @@ def generate_table(eta: float, w_a: float, lambda_min: float, lambda_max: float,
 def objective_gap(optimum: Optimum, k1: float, k2: float) -> float:
     """F at the optimum minus F at (k1, k2): >= 0 when the optimum is truly better."""
     return optimum.F - optimum.objective(k1, k2)
-

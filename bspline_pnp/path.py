@@ -36,11 +36,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 import math
 
-import numpy as np
-
 from bspline_pnp.errors import InvalidRequestError, require_finite, require_open_unit, \
     require_positive
 from bspline_pnp.ppoly import _readonly
+import numpy as np
+
 
 U_VIA = np.array([0.0, 0.0, 0.5, 1.0, 1.0])
 U_VIA.setflags(write=False)
@@ -150,7 +150,8 @@ def _point(name: str, value) -> np.ndarray:
     try:
         point = np.array(value, dtype=float).reshape(-1)
     except (TypeError, ValueError):
-        raise InvalidRequestError(f'{name} position', value, '3 finite numbers (x, y, z)') from None
+        raise InvalidRequestError(f'{name} position', value,
+                                  '3 finite numbers (x, y, z)') from None
     if point.size != 3:
         raise InvalidRequestError(f'{name} position size', point.size, '3 (x, y, z)')
     for axis, coordinate in zip('xyz', point):

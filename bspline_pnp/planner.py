@@ -28,17 +28,17 @@ import functools
 import math
 from typing import Optional, Sequence
 
-import numpy as np
-
 from bspline_pnp.baselines import LameProfile, PiecewisePolyProfile
+from bspline_pnp.bspline_profile import BSplineProfile
 from bspline_pnp.errors import InvalidRequestError, require_finite, require_open_unit, \
     require_positive
 from bspline_pnp.indices import Indices, MotionProfile
 from bspline_pnp.lookup import LookupTable, paper_table
 from bspline_pnp.path import local_frame, LocalFrame, shortest_yaw_change, U_VIA
 from bspline_pnp.ppoly import _readonly
-from bspline_pnp.profile import BSplineProfile
 from bspline_pnp.timing import CartesianLimits, cycle_time, CycleTime
+import numpy as np
+
 
 METHODS = ('bspline', 'piecewise', 'lame')
 OUT_OF_DOMAIN = ('error', 'optimize')
@@ -126,7 +126,7 @@ class Plan:
         return self.timing.binding_limit
 
     def evaluate(self, t: np.ndarray) -> Samples:
-        """The move at any sorted times t in [0, T] [s] (for checks and dense re-sampling)."""
+        """Evaluate the move at any sorted times t in [0, T] [s] (checks, dense re-sampling)."""
         t = np.asarray(t, dtype=float)
         if self.profile is None:
             return _rest_samples(t, self.frame.origin, self.yaw_start)

@@ -23,12 +23,12 @@ optimizer and against a cubic regenerated over the paper table's validated domai
 
 from __future__ import annotations
 
-import numpy as np
-
 from bspline_pnp.lookup import paper_table
 from bspline_pnp.optimizer import optimize, optimize_many
 from bspline_pnp.planner import plan
 from bspline_pnp.timing import PAPER_LIMITS
+import numpy as np
+
 
 EAC = {'start': (0.0, 0.0, 0.0), 'goal': (0.7, 0.0, 0.0), 'height': 0.025, 'eta': 0.5}
 PAPER_TABLE1 = {'lame': (7.8, 242.1), 'piecewise': (13.7, 132.5), 'bspline': (9.0, 84.0)}
@@ -111,7 +111,7 @@ def print_reproduction(result: dict) -> None:
     print(f'  a_max smallest at k1 = {o["a_max_min_at"][0]:.3f}, k2 = {o["a_max_min_at"][1]:.4f} '
           f'(paper 0.21, k2 -> 0); j_max smallest at k1 = {o["j_max_min_at"][0]:.3f}, '
           f'k2 = {o["j_max_min_at"][1]:.3f} (paper 0.34, 0.07)')
-    print('\nTable 2: the paper\'s cubic against our optimizer')
+    print("\nTable 2: the paper's cubic against our optimizer")
     print(f'{"lambda":>7} {"k1*":>7} {"paper":>7} {"k2*":>7} {"paper":>7} {"F loss":>7} domain')
     for row in result['table2']:
         loss = ('   -   ' if row['paper_F'] is None

@@ -34,6 +34,7 @@ from typing import Optional
 
 from bspline_pnp.errors import require_positive
 
+
 #: T is stretched by this relative margin so that rounding never puts a peak
 #: above its limit.
 MARGIN = 1e-9

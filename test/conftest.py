@@ -29,5 +29,5 @@ def pytest_configure(config):
 
 @pytest.fixture
 def eac():
-    """The paper's EAC path: b = 0.7 m, h = 0.025 m, eta = 0.5."""
+    """Return the paper's EAC path: b = 0.7 m, h = 0.025 m, eta = 0.5."""
     return {'start': (0.0, 0.0, 0.0), 'goal': (0.7, 0.0, 0.0), 'height': 0.025, 'eta': 0.5}

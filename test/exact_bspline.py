@@ -41,7 +41,7 @@ def basis(knots, i, p, x, right_end):
 
 
 def basis_derivative(knots, i, p, x, order, right_end):
-    """The order-th derivative of N_{i,p} at x."""
+    """Return the order-th derivative of N_{i,p} at x."""
     if order == 0:
         return basis(knots, i, p, x, right_end)
     out = Fraction(0)
@@ -74,8 +74,8 @@ class ExactSpline:
     def __init__(self, k1, k2, via):
         k1, k2 = Fraction(k1), Fraction(k2)
         half = Fraction(1, 2)
-        self.knots = [Fraction(0)] * 6 + [half * k1 * k2, half * k1, half, 1 - half * k1,
-                                           1 - half * k1 * k2] + [Fraction(1)] * 6
+        inner = [half * k1 * k2, half * k1, half, 1 - half * k1, 1 - half * k1 * k2]
+        self.knots = [Fraction(0)] * 6 + inner + [Fraction(1)] * 6
         n = 11
         rows = []
         for x in (Fraction(0), self.knots[7], self.knots[8], self.knots[9], Fraction(1)):

@@ -15,14 +15,13 @@
 
 """The paper's comparison profiles: continuity, via points and exact derivatives."""
 
-import numpy as np
-import pytest
-
 from bspline_pnp.baselines import LameProfile, PiecewisePolyProfile
 from bspline_pnp.errors import InvalidRequestError
 from bspline_pnp.path import local_frame
 from bspline_pnp.planner import plan
 from bspline_pnp.timing import PAPER_LIMITS
+import numpy as np
+import pytest
 
 
 def test_piecewise_is_c3_and_rests_at_both_ends():

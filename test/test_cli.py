@@ -24,6 +24,7 @@ import sys
 
 import pytest
 
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 

@@ -19,6 +19,7 @@ import pathlib
 
 import pytest
 
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 FILES = sorted(p for folder in ('bspline_pnp', 'test', 'bench') for p in
                (ROOT / folder).rglob('*.py')) + [ROOT / 'setup.py']

@@ -20,6 +20,7 @@ import pathlib
 from ament_flake8.main import main_with_errors
 import pytest
 
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 

@@ -15,11 +15,10 @@
 
 """Exact indices of piecewise polynomials against slow references (Eqs. 18-19)."""
 
-import numpy as np
-import pytest
-
 from bspline_pnp.optimizer import shape_profile
 from bspline_pnp.ppoly import norm_peaks_by_roots, PiecewisePolynomial
+import numpy as np
+import pytest
 
 
 def test_peaks_match_companion_matrix_roots_on_random_profiles():

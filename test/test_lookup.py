@@ -17,12 +17,11 @@
 
 import os
 
-import pytest
-import yaml
-
 from bspline_pnp.errors import ConfigurationError, DomainError, InvalidRequestError
 from bspline_pnp.lookup import load_table, LookupTable, paper_table, write_table
 from bspline_pnp.optimizer import generate_table, optimize
+import pytest
+import yaml
 
 
 def test_paper_table_is_table2():

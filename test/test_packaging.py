@@ -21,6 +21,7 @@ import shutil
 import subprocess
 import sys
 
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 CORE = ['bspline_pnp.' + p.stem for p in (ROOT / 'bspline_pnp').glob('*.py')
         if p.stem not in ('__init__',) and not p.stem.endswith('_node')]

@@ -15,13 +15,12 @@
 
 """The paper's published figures as regression values (EAC: lambda = 28, eta = 0.5)."""
 
-import numpy as np
-import pytest
-
 from bspline_pnp.lookup import paper_table
 from bspline_pnp.optimizer import optimize, optimize_many
 from bspline_pnp.planner import plan
 from bspline_pnp.timing import PAPER_LIMITS
+import numpy as np
+import pytest
 
 
 @pytest.mark.parametrize('method, k, a_max, j_max, tolerance', [

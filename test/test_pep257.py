@@ -20,11 +20,13 @@ import pathlib
 from ament_pep257.main import main
 import pytest
 
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
 @pytest.mark.linter
 @pytest.mark.pep257
 def test_pep257():
-    rc = main(argv=[str(ROOT / 'bspline_pnp'), str(ROOT / 'bench')])
+    # Google-style docstrings (Args:, Returns:), as the package's style guide asks.
+    rc = main(argv=['--convention', 'google', str(ROOT / 'bspline_pnp'), str(ROOT / 'bench')])
     assert rc == 0, 'Found code style errors / warnings'

@@ -17,12 +17,11 @@
 
 import math
 
-import numpy as np
-import pytest
-
 from bspline_pnp.errors import BsplinePnpError, DomainError, InvalidRequestError
 from bspline_pnp.planner import plan
 from bspline_pnp.timing import CartesianLimits, PAPER_LIMITS
+import numpy as np
+import pytest
 
 
 def test_plan_is_frozen_and_read_only(eac):
@@ -140,8 +139,8 @@ def test_eta_other_than_the_tables_is_refused_unless_optimizing(eac):
     ({'period': 1e-7}, 'samples (T / period)'),
 ])
 def test_bad_input_is_a_typed_error_naming_value_and_range(eac, kwargs, name):
-    request = dict(start=eac['start'], goal=eac['goal'], height=eac['height'],
-                   limits=PAPER_LIMITS, eta=0.5)
+    request = {'start': eac['start'], 'goal': eac['goal'], 'height': eac['height'],
+               'limits': PAPER_LIMITS, 'eta': 0.5}
     request.update(kwargs)
     with pytest.raises(InvalidRequestError) as error:
         plan(**request)
@@ -149,9 +148,9 @@ def test_bad_input_is_a_typed_error_naming_value_and_range(eac, kwargs, name):
     assert 'allowed range' in str(error.value)
 
 
-@pytest.mark.parametrize('limits', [dict(v_max=0.0, a_max=1.0), dict(v_max=1.0, a_max=-2.0),
-                                    dict(v_max=math.nan, a_max=1.0),
-                                    dict(v_max=1.0, a_max=1.0, j_max=0.0)])
+@pytest.mark.parametrize('limits', [{'v_max': 0.0, 'a_max': 1.0}, {'v_max': 1.0, 'a_max': -2.0},
+                                    {'v_max': math.nan, 'a_max': 1.0},
+                                    {'v_max': 1.0, 'a_max': 1.0, 'j_max': 0.0}])
 def test_non_positive_limits_are_rejected(limits):
     with pytest.raises(InvalidRequestError, match='limits'):
         CartesianLimits(**limits)

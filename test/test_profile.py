@@ -15,14 +15,14 @@
 
 """The quintic B-spline profile against independent references (Eqs. 3-16)."""
 
+from bspline_pnp.bspline_profile import BSplineProfile, knot_vector
+from bspline_pnp.errors import InvalidRequestError
+from bspline_pnp.path import U_VIA
+from exact_bspline import ExactSpline
 import numpy as np
 import pytest
 from scipy.interpolate import BSpline
 
-from bspline_pnp.errors import InvalidRequestError
-from bspline_pnp.path import U_VIA
-from bspline_pnp.profile import BSplineProfile, knot_vector
-from exact_bspline import ExactSpline
 
 CASES = [(0.31, 0.12, 28.0, 0.5), (0.05, 0.9, 3.0, 0.2), (0.8, 0.03, 60.0, 0.9)]
 

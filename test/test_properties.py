@@ -17,12 +17,12 @@
 
 import math
 
-from hypothesis import given, HealthCheck, settings, strategies as st
-import numpy as np
-
 from bspline_pnp.errors import BsplinePnpError
 from bspline_pnp.planner import plan
 from bspline_pnp.timing import CartesianLimits
+from hypothesis import given, HealthCheck, settings, strategies as st
+import numpy as np
+
 
 SETTINGS = settings(max_examples=2000, derandomize=True, deadline=None,
                     suppress_health_check=[HealthCheck.too_slow])
@@ -37,11 +37,11 @@ def requests(draw):
                              j_max=draw(st.one_of(st.none(), st.floats(100.0, 1e5))),
                              yaw_rate_max=draw(st.one_of(st.none(), st.floats(0.5, 30.0))))
     use_table = draw(st.booleans())
-    return dict(start=draw(pose), goal=draw(pose), height=draw(st.floats(0.005, 0.3)),
-                limits=limits, eta=0.5 if use_table else draw(st.floats(0.05, 0.95)),
-                period=draw(st.sampled_from([1e-3, 2e-3, 4e-3])),
-                k=None if use_table else (draw(factor), draw(factor)),
-                method=draw(st.sampled_from(['bspline', 'bspline', 'piecewise'])))
+    return {'start': draw(pose), 'goal': draw(pose), 'height': draw(st.floats(0.005, 0.3)),
+            'limits': limits, 'eta': 0.5 if use_table else draw(st.floats(0.05, 0.95)),
+            'period': draw(st.sampled_from([1e-3, 2e-3, 4e-3])),
+            'k': None if use_table else (draw(factor), draw(factor)),
+            'method': draw(st.sampled_from(['bspline', 'bspline', 'piecewise']))}
 
 
 def _peak(array):

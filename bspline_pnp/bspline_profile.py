@@ -22,6 +22,8 @@ lives on the knot sequence of Eq. 14,
 
 whose two outer interior knots are the virtual knots. The 11 control points follow
 from Eq. 10: the five via-point conditions of Eq. 8 (at 0, k1/2, 1/2, 1 - k1/2, 1)
+
+
 and the six zero end conditions of Eq. 9 on velocity, acceleration and jerk. Being
 quintic, the profile is C4 across every knot.
 
@@ -37,11 +39,10 @@ from dataclasses import dataclass
 import functools
 import math
 
-import numpy as np
-
 from bspline_pnp.errors import InvalidRequestError, require_open_unit
 from bspline_pnp.indices import PolynomialMotion
 from bspline_pnp.ppoly import _readonly, PiecewisePolynomial
+import numpy as np
 
 DEGREE = 5
 N_VIA = 5
@@ -85,7 +86,8 @@ def basis_power_coeffs(knots: np.ndarray) -> np.ndarray:
         a = (left[None, :] - knots[i][:, None]) * w1[:, None]
         c = (knots[i + p + 1][:, None] - left[None, :]) * w2[:, None]
         new = a[:, :, None] * lower + c[:, :, None] * upper
-        new[:, :, 1:] += w1[:, None, None] * lower[:, :, :-1] - w2[:, None, None] * upper[:, :, :-1]
+        new[:, :, 1:] += (w1[:, None, None] * lower[:, :, :-1]
+                          - w2[:, None, None] * upper[:, :, :-1])
         basis = new
     return basis
 
@@ -178,7 +180,7 @@ class BSplineProfile(PolynomialMotion):
         return np.array([0.0, 0.5 * self.k1, 0.5, 1.0 - 0.5 * self.k1, 1.0])
 
     def evaluate(self, tau: np.ndarray, order: int = 0) -> np.ndarray:
-        """Derivative of the given order (0 to 5) w.r.t. tau, shape tau.shape + (d,)."""
+        """Evaluate the derivative of the given order (0 to 5), shape tau.shape + (d,)."""
         return self.curve.evaluate(tau, order)
 
 
