@@ -95,14 +95,14 @@ def cycle_time(peaks: tuple[float, float, float], yaw_peaks: tuple[float, float]
         yaw_peaks: Peaks of |d^r yaw / d tau^r| for r = 1, 2 [rad].
         limits: The limits.
     """
-    bounds = {'velocity': peaks[0] / limits.v_max,
-              'acceleration': math.sqrt(peaks[1] / limits.a_max)}
+    bounds = {'velocity': float(peaks[0]) / limits.v_max,
+              'acceleration': math.sqrt(float(peaks[1]) / limits.a_max)}
     if limits.j_max is not None:
-        bounds['jerk'] = (peaks[2] / limits.j_max) ** (1.0 / 3.0)
+        bounds['jerk'] = (float(peaks[2]) / limits.j_max) ** (1.0 / 3.0)
     if limits.yaw_rate_max is not None:
-        bounds['yaw_rate'] = yaw_peaks[0] / limits.yaw_rate_max
+        bounds['yaw_rate'] = float(yaw_peaks[0]) / limits.yaw_rate_max
     if limits.yaw_acc_max is not None:
-        bounds['yaw_acceleration'] = math.sqrt(yaw_peaks[1] / limits.yaw_acc_max)
+        bounds['yaw_acceleration'] = math.sqrt(float(yaw_peaks[1]) / limits.yaw_acc_max)
     binding = max(bounds, key=bounds.get)
     if bounds[binding] <= 0.0:
         return CycleTime(0.0, 'none', bounds)
