@@ -252,14 +252,3 @@ def _refined_solve(matrix: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     solution = np.linalg.solve(matrix, rhs)
     residual = rhs.astype(np.longdouble) - matrix.astype(np.longdouble) @ solution
     return solution + np.linalg.solve(matrix, residual.astype(float))
-
-
-def check_tau(tau: np.ndarray) -> np.ndarray:
-    """Return tau as a float array after checking it is finite and inside [0, 1]."""
-    tau = np.asarray(tau, dtype=float)
-    if not np.all(np.isfinite(tau)):
-        raise InvalidRequestError('tau', tau[~np.isfinite(tau)].ravel()[0], '[0, 1]')
-    if tau.size and (tau.min() < 0.0 or tau.max() > 1.0):
-        bad = tau.min() if tau.min() < 0.0 else tau.max()
-        raise InvalidRequestError('tau', float(bad), '[0, 1]')
-    return tau

@@ -230,8 +230,3 @@ def generate_table(eta: float, w_a: float, lambda_min: float, lambda_max: float,
     optima = optimize_many(np.linspace(lambda_min, lambda_max, count), eta, w_a, workers,
                            progress)
     return fit_table(optima, command, time.perf_counter() - began)
-
-
-def objective_gap(optimum: Optimum, k1: float, k2: float) -> float:
-    """F at the optimum minus F at (k1, k2): >= 0 when the optimum is truly better."""
-    return optimum.F - optimum.objective(k1, k2)

@@ -79,11 +79,6 @@ class LocalFrame:
         return float(self.v_via[2] - 0.5 * self.dz)
 
     @property
-    def u_axis(self) -> np.ndarray:
-        """Unit vector of the u axis in the base frame, shape (3,)."""
-        return np.array([math.cos(self.gamma), math.sin(self.gamma), 0.0])
-
-    @property
     def is_vertical(self) -> bool:
         """True when the move has no horizontal width (b = 0)."""
         return self.b == 0.0

@@ -20,6 +20,7 @@ from bspline_pnp.errors import InvalidRequestError
 from bspline_pnp.path import local_frame
 from bspline_pnp.planner import plan
 from bspline_pnp.timing import PAPER_LIMITS
+from helpers import continuity_gaps
 import numpy as np
 import pytest
 
@@ -27,14 +28,7 @@ import pytest
 def test_piecewise_is_c3_and_rests_at_both_ends():
     frame = local_frame([0, 0, 0], [0.7, 0, 0], 0.025, 0.5)
     profile = PiecewisePolyProfile.create(frame.v_via)
-    curve = profile.curve
-    for span in range(curve.coeffs.shape[0] - 1):
-        width = curve.breaks[span + 1] - curve.breaks[span]
-        for order in range(4):
-            left = curve.derivative_coeffs(order)[span]
-            end = np.sum(left * (width ** np.arange(left.shape[0]))[:, None], axis=0)
-            np.testing.assert_allclose(end, curve.derivative_coeffs(order)[span + 1][0],
-                                       atol=1e-9 * 10 ** order)
+    assert np.all(continuity_gaps(profile.curve, 3) <= 1e-11)
     samples = profile.sample(np.array([0.0, 1.0]), 3)
     np.testing.assert_allclose(samples[:, 1:], 0.0, atol=1e-9)
     np.testing.assert_allclose(samples[:, 0], [[0.0, 0.0], [1.0, 0.0]], atol=1e-12)

@@ -19,6 +19,7 @@ from bspline_pnp.bspline_profile import BSplineProfile, knot_vector
 from bspline_pnp.errors import InvalidRequestError
 from bspline_pnp.path import U_VIA
 from exact_bspline import ExactSpline
+from helpers import continuity_gaps
 import numpy as np
 import pytest
 from scipy.interpolate import BSpline
@@ -80,16 +81,7 @@ def test_passes_via_points_with_zero_end_derivatives(k1, k2, lam, eta):
 
 @pytest.mark.parametrize('k1, k2, lam, eta', CASES)
 def test_c4_continuity_at_every_interior_knot(k1, k2, lam, eta):
-    profile = _profile(k1, k2, lam, eta)
-    curve = profile.curve
-    for span in range(curve.coeffs.shape[0] - 1):
-        width = curve.breaks[span + 1] - curve.breaks[span]
-        for order in range(5):
-            left = curve.derivative_coeffs(order)[span]
-            left_value = np.sum(left * (width ** np.arange(left.shape[0]))[:, None], axis=0)
-            right_value = curve.derivative_coeffs(order)[span + 1][0]
-            scale = np.max(np.abs(profile.evaluate(np.linspace(0, 1, 501), order)))
-            assert np.all(np.abs(left_value - right_value) <= 1e-11 * scale), (span, order)
+    assert np.all(continuity_gaps(_profile(k1, k2, lam, eta).curve, 4) <= 1e-11)
 
 
 def test_fifth_derivative_jumps_at_knots():
