@@ -54,9 +54,6 @@ class MotionProfile(Protocol):
     def peaks(self, scale: tuple[float, float], orders: tuple[int, ...]) -> np.ndarray:
         """Return max over tau of ||(scale[0] s_u^(r), scale[1] v^(r))|| for r in orders."""
 
-    def rms(self, scale: tuple[float, float], order: int) -> float:
-        """Return the RMS over tau of ||(scale[0] s_u^(r), scale[1] v^(r))||."""
-
     def stats(self, scale: tuple[float, float], orders: tuple[int, ...]
               ) -> tuple[np.ndarray, np.ndarray]:
         """Return (peaks, rms) of the scaled derivative norms for r in orders."""
@@ -78,10 +75,6 @@ class PolynomialMotion:
     def peaks(self, scale: tuple[float, float], orders: tuple[int, ...]) -> np.ndarray:
         """Exact peaks of the scaled derivative norms (see PiecewisePolynomial.norm_peaks)."""
         return self.scaled(scale).norm_peaks(orders)[0]
-
-    def rms(self, scale: tuple[float, float], order: int) -> float:
-        """Closed-form RMS of the scaled derivative norm."""
-        return self.scaled(scale).norm_rms(order)
 
     def stats(self, scale: tuple[float, float], orders: tuple[int, ...]
               ) -> tuple[np.ndarray, np.ndarray]:
@@ -108,14 +101,15 @@ class Indices:
     j_max: float
     j_rms: float
 
+    @classmethod
+    def from_stats(cls, peaks, rms, length: float) -> 'Indices':
+        """Normalize peaks and RMS of orders 1, 2, 3 (in metres per tau^r) by a length [m]."""
+        return cls(float(peaks[0] / length), float(peaks[1] / length), float(rms[1] / length),
+                   float(peaks[2] / length), float(rms[2] / length))
+
     def as_dict(self) -> dict[str, float]:
         """Return the indices by name."""
         return asdict(self)
-
-
-def normalized_scale(b: float, length: float) -> tuple[float, float]:
-    """Scale of (s_u, v) that gives coordinates divided by the normalizing length."""
-    return (b / length, 1.0 / length)
 
 
 def compute_indices(profile: MotionProfile, b: float, length: float) -> Indices:
@@ -126,6 +120,4 @@ def compute_indices(profile: MotionProfile, b: float, length: float) -> Indices:
         b: Path width [m].
         length: Normalizing length [m]: b, or the mean rise when b = 0.
     """
-    peaks, rms = profile.stats(normalized_scale(b, length), (1, 2, 3))
-    return Indices(float(peaks[0]), float(peaks[1]), float(rms[1]), float(peaks[2]),
-                   float(rms[2]))
+    return Indices.from_stats(*profile.stats((b, 1.0), (1, 2, 3)), length)

@@ -279,9 +279,7 @@ def plan(start: Sequence[float], goal: Sequence[float], height: float,
         t[-1] = duration
     samples = _sample(profile, frame, duration, t, yaw_start, yaw_change)
     length = frame.b if frame.b > 0.0 else frame.mean_rise
-    indices = Indices(float(peaks_tau[0] / length), float(peaks_tau[1] / length),
-                      float(rms_tau[1] / length), float(peaks_tau[2] / length),
-                      float(rms_tau[2] / length))
+    indices = Indices.from_stats(peaks_tau, rms_tau, length)
     peaks = tuple(float(p / duration ** r) for r, p in zip((1, 2, 3), peaks_tau))
     return Plan(method, frame, frame.lam, frame.eta, k1, k2, k_source, timing, indices, peaks,
                 yaw_start, yaw_change, _readonly(profile.via_times * duration),

@@ -199,11 +199,6 @@ class PiecewisePolynomial:
         rms = np.sqrt(np.maximum(integrals / (self.breaks[-1] - self.breaks[0]), 0.0))
         return peaks, where, rms
 
-    def norm_max(self, order: int) -> tuple[float, float]:
-        """Peak of ||p^(order)|| and the tau where it occurs (see :meth:`norm_peaks`)."""
-        peaks, where = self.norm_peaks((order,))
-        return float(peaks[0]), float(where[0])
-
     def norm_rms(self, order: int) -> float:
         """Root mean square of ||p^(order)|| over [breaks[0], breaks[-1]] (closed form)."""
         return float(self.norm_stats((order,))[2][0])
