@@ -22,7 +22,7 @@ caller can react to them without parsing the message.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, Optional, Sequence
 
 
 class BsplinePnpError(Exception):
@@ -111,3 +111,108 @@ def require_positive(name: str, value: Any) -> float:
     if not number > 0.0:
         raise InvalidRequestError(name, value, '(0, inf), finite')
     return number
+
+
+class RobotError(BsplinePnpError):
+    """A Cartesian motion the robot cannot perform, found at one sample.
+
+    Attributes:
+        t: Time of the offending sample from the start of the move [s], or None
+            for a single pose.
+    """
+
+    def __init__(self, message: str, t: Optional[float]):
+        """Prefix the message with the sample time where there is one."""
+        self.t = t
+        super().__init__(message if t is None else f't = {t:.6g} s: {message}')
+
+
+class UnreachableError(RobotError):
+    """A pose lies outside the workspace.
+
+    Attributes:
+        position: The pose's position [m], shape (3,).
+        reason: What makes it unreachable, with the numbers.
+    """
+
+    def __init__(self, position: Sequence[float], reason: str, t: Optional[float] = None):
+        """Record the position and why it cannot be reached."""
+        self.position = tuple(float(x) for x in position)
+        self.reason = reason
+        text = ', '.join(f'{x:.6g}' for x in self.position)
+        super().__init__(f'pose at ({text}) m is unreachable: {reason}', t)
+
+
+class SingularityError(RobotError):
+    """A pose is closer to a singularity than the configured threshold.
+
+    Attributes:
+        measure: Singularity measure at the pose (0 is singular, 1 is best).
+        threshold: Smallest allowed measure.
+    """
+
+    def __init__(self, measure: float, threshold: float, kind: str, t: Optional[float] = None):
+        """Record how close to which singularity the pose is."""
+        self.measure = measure
+        self.threshold = threshold
+        self.kind = kind
+        super().__init__(f'{kind} singularity: measure {measure:.4g} is below the threshold '
+                         f'{threshold:.4g} (allowed range [{threshold:.4g}, 1])', t)
+
+
+class IKConvergenceError(RobotError):
+    """The numerical inverse kinematics did not converge.
+
+    Attributes:
+        residual: Pose error left after the last iteration [m or rad].
+        tolerance: Pose error accepted.
+        iterations: Iterations made.
+    """
+
+    def __init__(self, residual: float, tolerance: float, iterations: int,
+                 t: Optional[float] = None):
+        """Record how far from the target the solver stopped."""
+        self.residual = residual
+        self.tolerance = tolerance
+        self.iterations = iterations
+        super().__init__(f'inverse kinematics did not converge: residual {residual:.3g} > '
+                         f'tolerance {tolerance:.3g} after {iterations} iterations (pose '
+                         'unreachable or too close to a singularity)', t)
+
+
+class BranchFlipError(RobotError):
+    """The joint solution jumped to another branch between two samples.
+
+    Attributes:
+        joint: Name of the joint that jumped.
+        jump: Change of the joint position not explained by its velocity [rad or m].
+        tolerance: Largest accepted unexplained change.
+    """
+
+    def __init__(self, joint: str, jump: float, tolerance: float, t: Optional[float] = None):
+        """Record which joint jumped, and by how much."""
+        self.joint = joint
+        self.jump = jump
+        self.tolerance = tolerance
+        super().__init__(f'joint {joint} jumped by {jump:.4g} between samples, more than the '
+                         f'{tolerance:.3g} its velocity explains (a branch flip)', t)
+
+
+class JointLimitError(RobotError):
+    """A joint sample exceeds a limit.
+
+    Attributes:
+        joint: Name of the joint.
+        quantity: 'position', 'velocity', 'acceleration', 'jerk' or 'torque'.
+        value: The value found (SI units).
+        limit: The limit, as text (a range for position, a bound otherwise).
+    """
+
+    def __init__(self, joint: str, quantity: str, value: float, limit: str,
+                 t: Optional[float] = None):
+        """Record which limit of which joint was exceeded, and by what value."""
+        self.joint = joint
+        self.quantity = quantity
+        self.value = value
+        self.limit = limit
+        super().__init__(f'joint {joint} {quantity} {value:.6g} exceeds its limit {limit}', t)

@@ -62,6 +62,9 @@ class Samples:
         yaw_rate: [rad/s], shape (N,).
         yaw_acceleration: [rad/s^2], shape (N,).
         yaw_jerk: [rad/s^3], shape (N,).
+        phase: Progress along the u-profile (0 at the pick, 1 at the place) and its
+            first three time derivatives [1, 1/s, 1/s^2, 1/s^3], shape (N, 4); the
+            orientation of a 6-axis arm moves by this fraction.
     """
 
     t: np.ndarray
@@ -73,6 +76,7 @@ class Samples:
     yaw_rate: np.ndarray
     yaw_acceleration: np.ndarray
     yaw_jerk: np.ndarray
+    phase: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -202,7 +206,7 @@ def _build_profile(method: str, frame: LocalFrame, k1: float, k2: float) -> Moti
 
 
 def plan(start: Sequence[float], goal: Sequence[float], height: float,
-         limits: CartesianLimits, eta: float = 0.5, period: float = 1e-3,
+         limits: Optional[CartesianLimits], eta: float = 0.5, period: float = 1e-3,
          method: str = 'bspline', table: Optional[LookupTable] = None,
          k: Optional[tuple[float, float]] = None, T: Optional[float] = None,  # noqa: N803
          out_of_domain: str = 'error', w_a: Optional[float] = None) -> Plan:
@@ -212,7 +216,8 @@ def plan(start: Sequence[float], goal: Sequence[float], height: float,
         start: Pick pose (x, y, z[, yaw]) in the base frame [m, rad].
         goal: Place pose (x, y, z[, yaw]) in the base frame [m, rad].
         height: Clearance of the middle via point above the higher end [m], > 0.
-        limits: Cartesian limits ([v], [a], optional [j] and yaw limits).
+        limits: Cartesian limits ([v], [a], optional [j] and yaw limits), or None
+            when T is given and no Cartesian limit applies (joint-limit timing).
         eta: Lift-off / set-down ratio of Eq. 11, in (0, 1).
         period: Sample period [s], > 0.
         method: 'bspline' (the planner), or the paper's baselines 'piecewise', 'lame'.
@@ -236,7 +241,9 @@ def plan(start: Sequence[float], goal: Sequence[float], height: float,
         raise InvalidRequestError('method', method, ', '.join(METHODS))
     if out_of_domain not in OUT_OF_DOMAIN:
         raise InvalidRequestError('out_of_domain', out_of_domain, ', '.join(OUT_OF_DOMAIN))
-    if not isinstance(limits, CartesianLimits):
+    if limits is None and T is None:
+        raise InvalidRequestError('limits', None, 'a CartesianLimits, or None with T given')
+    if limits is not None and not isinstance(limits, CartesianLimits):
         raise InvalidRequestError('limits', type(limits).__name__, 'a CartesianLimits')
     start_xyz, yaw_start = _pose('start', start)
     goal_xyz, yaw_goal = _pose('goal', goal)
@@ -259,10 +266,13 @@ def plan(start: Sequence[float], goal: Sequence[float], height: float,
     scale = (frame.b, 1.0)
     peaks_tau, rms_tau = profile.stats(scale, (1, 2, 3))
     yaw_peaks = (0.0, 0.0)
-    if yaw_change != 0.0 and (limits.yaw_rate_max or limits.yaw_acc_max):
+    if yaw_change != 0.0 and limits is not None and (limits.yaw_rate_max or limits.yaw_acc_max):
         yaw_peaks = tuple(abs(yaw_change) * profile.peaks((1.0, 0.0), (1, 2)))
-    timing = cycle_time(tuple(peaks_tau), yaw_peaks, limits)
-    if T is not None:
+    if limits is None:
+        timing = CycleTime(T, 'given', {})
+    else:
+        timing = cycle_time(tuple(peaks_tau), yaw_peaks, limits)
+    if T is not None and limits is not None:
         if T < timing.T / (1.0 + 1e-9):
             raise InvalidRequestError('T', T, f'[{timing.T:.6g}, inf) s',
                                       f'the {timing.binding_limit} limit needs at least that')
@@ -304,6 +314,7 @@ def _sample(profile: MotionProfile, frame: LocalFrame, duration: float, t: np.nd
     yaw = yaw_change * local[:, :, 0]
     yaw[:, 0] += yaw_start
     parts = [cartesian[:, r] for r in range(4)] + [yaw[:, r] for r in range(4)]
+    parts.append(local[:, :, 0])
     return Samples(_readonly(np.array(t)), *(_readonly(np.ascontiguousarray(p)) for p in parts))
 
 
@@ -313,7 +324,7 @@ def _rest_samples(t: np.ndarray, origin: np.ndarray, yaw: float) -> Samples:
     return Samples(_readonly(np.array(t, dtype=float)), _readonly(np.tile(origin, (n, 1))),
                    _readonly(zeros3), _readonly(zeros3.copy()), _readonly(zeros3.copy()),
                    _readonly(np.full(n, yaw)), _readonly(zeros), _readonly(zeros.copy()),
-                   _readonly(zeros.copy()))
+                   _readonly(zeros.copy()), _readonly(np.zeros((n, 4))))
 
 
 def _no_motion(frame: LocalFrame, yaw: float) -> Plan:

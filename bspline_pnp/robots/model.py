@@ -1,0 +1,366 @@
+# Copyright 2026 The bspline_pnp Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+r"""The robot protocol: joint limits, Cartesian targets, joint samples and their checks.
+
+A robot turns a Cartesian trajectory (the samples of a plan) into joint samples:
+positions by inverse kinematics, velocities from the Jacobian, accelerations with
+the :math:`\dot J \dot q` term, jerk, and feed-forward torque by inverse dynamics.
+Every robot implements :class:`Robot`; the Delta and the serial chains differ only
+in how they do it.
+"""
+
+from __future__ import annotations
+
+import abc
+from dataclasses import dataclass
+import math
+from typing import Optional, Sequence
+
+from bspline_pnp.errors import BranchFlipError, InvalidRequestError, JointLimitError
+from bspline_pnp.ppoly import _readonly
+import numpy as np
+
+
+QUANTITIES = ('position', 'velocity', 'acceleration', 'jerk', 'torque')
+#: Largest joint change between two samples [rad or m] not explained by the velocity
+#: (trapezoid rule) before it counts as a branch flip, plus a share of the step.
+BRANCH_TOLERANCE = 1e-3
+BRANCH_RELATIVE = 0.1
+
+
+@dataclass(frozen=True)
+class JointLimit:
+    """Limits of one joint, SI units ([rad] or [m] and their time derivatives, [N m] or [N]).
+
+    Attributes:
+        name: Joint name.
+        position: (lower, upper) position limits.
+        velocity: Largest |velocity|.
+        acceleration: Largest |acceleration|.
+        jerk: Largest |jerk|, or None for no jerk limit.
+        torque: Largest |torque| (force for a prismatic joint).
+    """
+
+    name: str
+    position: tuple[float, float]
+    velocity: float
+    acceleration: float
+    jerk: Optional[float]
+    torque: float
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    """The limits of every joint of a robot, in joint order."""
+
+    joints: tuple[JointLimit, ...]
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Joint names."""
+        return tuple(j.name for j in self.joints)
+
+    def array(self, quantity: str) -> np.ndarray:
+        """Limits of one quantity for every joint, shape (n,) (position: (n, 2); no jerk: inf)."""
+        if quantity == 'position':
+            return np.array([j.position for j in self.joints], dtype=float)
+        values = [getattr(j, quantity) for j in self.joints]
+        return np.array([math.inf if v is None else v for v in values], dtype=float)
+
+
+@dataclass(frozen=True)
+class CartesianTrajectory:
+    """End-effector targets and their time derivatives in the base frame.
+
+    Attributes:
+        t: Sample times [s], shape (N,).
+        position: [m], shape (N, 3); velocity, acceleration, jerk likewise.
+        rotation: Orientation, shape (N, 3, 3).
+        angular: Angular velocity, acceleration and jerk in the base frame
+            [rad/s, rad/s^2, rad/s^3], shape (N, 3, 3) as (sample, order, axis).
+        yaw: Yaw about z and its first three derivatives, shape (N, 4).
+        full_orientation: True when the orientation was given in full (start and goal
+            rotations), False when it is the yaw alone (a tool rotation may then apply).
+    """
+
+    t: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    jerk: np.ndarray
+    rotation: np.ndarray
+    angular: np.ndarray
+    yaw: np.ndarray
+    full_orientation: bool = False
+
+
+def rotation_z(yaw: np.ndarray) -> np.ndarray:
+    """Rotations about z by ``yaw`` [rad], shape (N,) -> (N, 3, 3)."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    out = np.zeros(np.shape(yaw) + (3, 3))
+    out[..., 0, 0], out[..., 0, 1], out[..., 1, 0], out[..., 1, 1] = c, -s, s, c
+    out[..., 2, 2] = 1.0
+    return out
+
+
+def _log_rotation(rotation: np.ndarray) -> np.ndarray:
+    """Rotation vector of a rotation matrix, shape (3,) (angle up to pi)."""
+    cos_angle = np.clip((np.trace(rotation) - 1.0) / 2.0, -1.0, 1.0)
+    angle = math.acos(cos_angle)
+    skew = np.array([rotation[2, 1] - rotation[1, 2], rotation[0, 2] - rotation[2, 0],
+                     rotation[1, 0] - rotation[0, 1]])
+    if angle < 1e-9:
+        return skew / 2.0
+    if math.pi - angle < 1e-6:
+        # Near a half turn the skew part vanishes; take the axis from the symmetric part.
+        axis = np.sqrt(np.maximum((np.diag(rotation) + 1.0) / 2.0, 0.0))
+        index = int(np.argmax(axis))
+        axis = (rotation[index] + rotation[:, index]) / (4.0 * axis[index])
+        axis[index] = math.sqrt(max((rotation[index, index] + 1.0) / 2.0, 0.0))
+        return angle * axis / np.linalg.norm(axis)
+    return angle / (2.0 * math.sin(angle)) * skew
+
+
+def _exp_rotation(vectors: np.ndarray) -> np.ndarray:
+    """Rotation matrices of rotation vectors, shape (N, 3) -> (N, 3, 3) (Rodrigues)."""
+    angle = np.linalg.norm(vectors, axis=1)
+    safe = np.where(angle > 0.0, angle, 1.0)
+    axis = vectors / safe[:, None]
+    k = np.zeros((len(vectors), 3, 3))
+    k[:, 0, 1], k[:, 0, 2], k[:, 1, 2] = -axis[:, 2], axis[:, 1], -axis[:, 0]
+    k = k - np.transpose(k, (0, 2, 1))
+    sin, cos = np.sin(angle)[:, None, None], np.cos(angle)[:, None, None]
+    return np.eye(3) + sin * k + (1.0 - cos) * (k @ k)
+
+
+def cartesian_trajectory(samples, rotation_start: Optional[np.ndarray] = None,
+                         rotation_goal: Optional[np.ndarray] = None) -> CartesianTrajectory:
+    """Cartesian targets from the samples of a plan.
+
+    Without rotations the orientation is the yaw of the samples about z. With both
+    rotations, the orientation turns from ``rotation_start`` to ``rotation_goal`` about
+    one fixed axis by the u-profile fraction (``samples.phase``), so that it starts and
+    ends at rest with the position: R(t) = exp(s(t) [w]) R_start, w = log(R_goal R_start^T).
+
+    Args:
+        samples: A plan's ``Samples``.
+        rotation_start: Pick orientation in the base frame, shape (3, 3), or None.
+        rotation_goal: Place orientation in the base frame, shape (3, 3), or None.
+    """
+    phase = np.asarray(samples.phase)
+    yaw = np.stack([samples.yaw, samples.yaw_rate, samples.yaw_acceleration,
+                    samples.yaw_jerk], axis=1)
+    if (rotation_start is None) != (rotation_goal is None):
+        raise InvalidRequestError('rotation_goal' if rotation_goal is None else 'rotation_start',
+                                  None, 'a rotation matrix when the other one is given')
+    if rotation_start is None:
+        rotation = rotation_z(yaw[:, 0])
+        angular = np.zeros((len(yaw), 3, 3))
+        angular[:, :, 2] = yaw[:, 1:]
+    else:
+        start = _rotation('rotation_start', rotation_start)
+        axis = _log_rotation(_rotation('rotation_goal', rotation_goal) @ start.T)
+        rotation = _exp_rotation(phase[:, :1] * axis[None, :]) @ start
+        angular = phase[:, 1:, None] * axis[None, None, :]
+    return CartesianTrajectory(np.asarray(samples.t), np.asarray(samples.position),
+                               np.asarray(samples.velocity), np.asarray(samples.acceleration),
+                               np.asarray(samples.jerk), rotation, angular, yaw,
+                               rotation_start is not None)
+
+
+def _rotation(name: str, value) -> np.ndarray:
+    matrix = np.asarray(value, dtype=float)
+    if matrix.shape != (3, 3) or not np.all(np.isfinite(matrix)):
+        raise InvalidRequestError(name, value, 'a finite 3x3 rotation matrix')
+    error = float(np.max(np.abs(matrix @ matrix.T - np.eye(3))))
+    if error > 1e-6 or np.linalg.det(matrix) < 0.0:
+        raise InvalidRequestError(f'{name} orthogonality error', error, '[0, 1e-6], det = +1')
+    return matrix
+
+
+@dataclass(frozen=True)
+class JointMotion:
+    """Joint positions and time derivatives, shapes (N, n) [rad or m, /s, /s^2, /s^3]."""
+
+    t: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    jerk: np.ndarray
+
+
+@dataclass(frozen=True)
+class JointSamples:
+    """The joint trajectory of a plan, ready for a JointTrajectory message.
+
+    Attributes:
+        names: Joint names, length n.
+        t: Times from the start of the move [s], shape (N,).
+        position: [rad or m], shape (N, n).
+        velocity: [rad/s or m/s], shape (N, n).
+        acceleration: [rad/s^2 or m/s^2], shape (N, n).
+        jerk: [rad/s^3 or m/s^3], shape (N, n).
+        effort: Feed-forward torque by inverse dynamics [N m or N], shape (N, n).
+    """
+
+    names: tuple[str, ...]
+    t: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    jerk: np.ndarray
+    effort: np.ndarray
+
+    def peaks(self) -> dict:
+        """Per joint peak |velocity|, |acceleration|, |jerk| and |torque|, SI units."""
+        out = {}
+        for index, name in enumerate(self.names):
+            out[name] = {quantity: float(np.max(np.abs(getattr(self, attr)[:, index])))
+                         for quantity, attr in (('velocity', 'velocity'),
+                                                ('acceleration', 'acceleration'),
+                                                ('jerk', 'jerk'), ('torque', 'effort'))}
+        return out
+
+
+class Robot(abc.ABC):
+    """What the planner needs of a robot. Joint arrays have shape (N, n) in joint order.
+
+    Attributes:
+        name: Robot name from its configuration.
+        limits: Joint limits.
+        base_frame: Name of the frame the poses are given in.
+        tip_frame: Name of the end-effector frame.
+        home: Home joint positions, shape (n,).
+        yaw_axis: Whether the robot turns its tool about z (4-DOF) or holds it (3-DOF).
+        reference_move: The configuration's demonstration move (start, goal, height).
+        config_file: The configuration file the robot was loaded from.
+    """
+
+    reference_move: Optional[dict] = None
+    config_file: Optional[str] = None
+    name: str
+    limits: JointLimits
+    base_frame: str
+    tip_frame: str
+    home: np.ndarray
+    yaw_axis: bool
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """Joint names in joint order."""
+        return self.limits.names
+
+    @abc.abstractmethod
+    def forward_kinematics(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Tip position [m], shape (N, 3), and orientation, shape (N, 3, 3), of q (N, n)."""
+
+    @abc.abstractmethod
+    def inverse_kinematics(self, position: np.ndarray, rotation: np.ndarray,
+                           t: Optional[np.ndarray] = None,
+                           seed: Optional[np.ndarray] = None) -> np.ndarray:
+        """Joint positions (N, n) for tip poses: position (N, 3) [m], rotation (N, 3, 3).
+
+        ``t`` only labels errors with sample times; ``seed`` (n,) starts a numerical
+        solver (default: the home pose). Raises a RobotError on failure.
+        """
+
+    @abc.abstractmethod
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        """Task Jacobian d(task)/dq, shape (N, m, n); the task rows are documented per robot."""
+
+    @abc.abstractmethod
+    def joint_motion(self, trajectory: CartesianTrajectory) -> JointMotion:
+        """Joint positions and derivatives along a Cartesian trajectory (all checks applied)."""
+
+    @abc.abstractmethod
+    def inverse_dynamics(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+        """Actuator torques [N m or N], shape (N, n), for the joint motion (N, n)."""
+
+    @abc.abstractmethod
+    def gravity(self, q: np.ndarray) -> np.ndarray:
+        """Actuator torques that hold q at rest [N m or N], shape (N, n)."""
+
+    @abc.abstractmethod
+    def forward_dynamics(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """Joint accelerations, shape (n,), of one state q, qd (n,) under torques tau (n,)."""
+
+    @abc.abstractmethod
+    def energy(self, q: np.ndarray, qd: np.ndarray) -> float:
+        """Kinetic plus potential energy [J] of one state q, qd (n,)."""
+
+    def joint_samples(self, trajectory: CartesianTrajectory, check: bool = True) -> JointSamples:
+        """Joint samples with feed-forward torque; every sample checked against the limits.
+
+        Raises:
+            JointLimitError: The first violated limit (joint, time, value, limit), when
+                ``check`` is set; position limits are always checked.
+            RobotError: From the kinematics (unreachable, singular, branch flip).
+        """
+        motion = self.joint_motion(trajectory)
+        effort = self.inverse_dynamics(motion.position, motion.velocity, motion.acceleration)
+        samples = JointSamples(self.joint_names, *(_readonly(np.ascontiguousarray(a)) for a in (
+            motion.t, motion.position, motion.velocity, motion.acceleration, motion.jerk,
+            effort)))
+        check_limits(samples, self.limits, ('position',) + (QUANTITIES[1:] if check else ()))
+        return samples
+
+
+def check_branch(names: Sequence[str], t: np.ndarray, q: np.ndarray, qd: np.ndarray,
+                 qdd: np.ndarray) -> None:
+    """Raise BranchFlipError where q changes between samples more than its motion explains.
+
+    The change predicted from the derivatives at both ends (the corrected trapezoid rule,
+    exact for quintics up to O(dt^5)) is compared with the actual change.
+    """
+    if len(t) < 2:
+        return
+    dt = np.diff(t)[:, None]
+    step = dt * 0.5 * (qd[1:] + qd[:-1]) + dt * dt / 12.0 * (qdd[:-1] - qdd[1:])
+    unexplained = np.abs(np.diff(q, axis=0) - step)
+    tolerance = BRANCH_TOLERANCE + BRANCH_RELATIVE * np.abs(step)
+    bad = np.argwhere(unexplained > tolerance)
+    if bad.size:
+        k, j = bad[0]
+        raise BranchFlipError(names[j], float(unexplained[k, j]), float(tolerance[k, j]),
+                              float(t[k + 1]))
+
+
+def check_limits(samples: JointSamples, limits: JointLimits,
+                 quantities: Sequence[str] = QUANTITIES, slack: float = 1e-9) -> None:
+    """Raise JointLimitError for the first sample that exceeds a limit.
+
+    Args:
+        samples: Joint samples.
+        limits: The limits.
+        quantities: Which quantities to check.
+        slack: Relative rounding allowance on the bounds.
+    """
+    for quantity in quantities:
+        if quantity == 'position':
+            bounds = limits.array('position')
+            lo = bounds[:, 0] - slack * np.abs(bounds[:, 0])
+            hi = bounds[:, 1] + slack * np.abs(bounds[:, 1])
+            bad = (samples.position < lo) | (samples.position > hi)
+            values, text = samples.position, [f'[{a:.6g}, {b:.6g}]' for a, b in bounds]
+        else:
+            values = getattr(samples, 'effort' if quantity == 'torque' else quantity)
+            bound = limits.array(quantity)
+            bad = np.abs(values) > bound * (1.0 + slack)
+            text = [f'{b:.6g}' for b in bound]
+        hits = np.argwhere(bad)
+        if hits.size:
+            k, j = hits[0]
+            raise JointLimitError(samples.names[j], quantity, float(values[k, j]), text[j],
+                                  float(samples.t[k]))

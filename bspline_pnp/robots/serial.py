@@ -1,0 +1,338 @@
+# Copyright 2026 The bspline_pnp Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+r"""Serial robots from URDF through Pinocchio: numerical IK seeded along the path.
+
+The chain runs from ``base_frame`` to ``tip_frame``; joints not named in the
+configuration are locked at zero. The task the IK solves depends on the number n of
+moving joints (the documented rule, overridable with ``task``):
+
+* n = 3: ``position`` (x, y, z of the tip);
+* n = 4 or 5: ``position_yaw`` (x, y, z and the yaw of the tip about the base z
+  axis; meant for SCARA-like chains whose tool axis stays vertical);
+* n >= 6: ``pose`` (position and full orientation). With n > 6 the redundancy is
+  resolved by minimum-norm steps from the previous sample, so the arm stays close
+  to its seed, and the joint velocity is the minimum-norm one (pseudo-inverse).
+
+Inverse kinematics is damped least squares, :math:`\Delta q = J^T (J J^T +
+\mu I)^{-1} e` with :math:`\mu = \mu_0 + |e|^2` (quadratic convergence at the
+solution), seeded along the path by a second-order predictor from the previous
+sample, so that the solution stays on one branch. Velocities are
+:math:`\dot q = J^+ \dot x`, accelerations :math:`\ddot q = J^+(\ddot x - \dot J
+\dot q)` (Pinocchio's classical frame acceleration at zero joint acceleration gives
+:math:`\dot J \dot q`), jerk the second-order finite difference of those exact
+accelerations over the samples. The singularity measure is the inverse condition
+number of the task Jacobian.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+from typing import Optional, Sequence
+
+from bspline_pnp.errors import ConfigurationError, IKConvergenceError, InvalidRequestError, \
+    SingularityError
+from bspline_pnp.robots.model import CartesianTrajectory, check_branch, JointLimits, \
+    JointMotion, Robot
+import numpy as np
+import pinocchio as pin
+
+
+TASKS = {'position': 3, 'position_yaw': 4, 'pose': 6}
+#: Samples of a path solved one after the other before the rest are solved together.
+PATH_NODES = 8
+LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+@dataclass(frozen=True)
+class IKSettings:
+    """Settings of the numerical inverse kinematics.
+
+    Attributes:
+        tolerance: Largest accepted task error [m, rad].
+        max_iterations: Iterations per sample before giving up.
+        damping: mu_0 of the damped least squares [m^2].
+    """
+
+    tolerance: float = 1e-11
+    max_iterations: int = 100
+    damping: float = 1e-10
+
+
+def default_task(n: int) -> str:
+    """Return the task a chain of n moving joints follows (the rule of the module docs)."""
+    if n < 3:
+        raise InvalidRequestError('number of joints', n, '[3, inf)')
+    if n == 3:
+        return 'position'
+    return 'position_yaw' if n < 6 else 'pose'
+
+
+def _hermite(nodes: np.ndarray, values: np.ndarray, slopes: np.ndarray,
+             t: np.ndarray) -> np.ndarray:
+    """Cubic Hermite interpolation of values/slopes (K, n) at nodes (K,) to times t (N,)."""
+    index = np.clip(np.searchsorted(nodes, t, side='right') - 1, 0, len(nodes) - 2)
+    width = nodes[index + 1] - nodes[index]
+    u = ((t - nodes[index]) / width)[:, None]
+    h00, h10 = 2 * u ** 3 - 3 * u ** 2 + 1, u ** 3 - 2 * u ** 2 + u
+    h01, h11 = -2 * u ** 3 + 3 * u ** 2, u ** 3 - u ** 2
+    return (h00 * values[index] + h10 * width[:, None] * slopes[index]
+            + h01 * values[index + 1] + h11 * width[:, None] * slopes[index + 1])
+
+
+def _wrap(angle: np.ndarray) -> np.ndarray:
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+class SerialRobot(Robot):
+    """A serial chain from a URDF file. Task rows of :meth:`jacobian`: see the module docs."""
+
+    def __init__(self, name: str, urdf: str, base_frame: str, tip_frame: str,
+                 joints: Sequence[str], limits: JointLimits, singularity_threshold: float,
+                 task: Optional[str] = None, home: Optional[Sequence[float]] = None,
+                 tool_rotation: Optional[np.ndarray] = None, ik: IKSettings = IKSettings()):
+        """Load the URDF, lock the joints not named and check the frames."""
+        self.name = name
+        self.urdf = urdf
+        self.base_frame = base_frame
+        self.tip_frame = tip_frame
+        self.limits = limits
+        self.singularity_threshold = singularity_threshold
+        self.ik = ik
+        try:
+            full = pin.buildModelFromUrdf(urdf)
+        except (ValueError, RuntimeError) as error:
+            raise ConfigurationError(urdf, 'urdf', urdf, f'a readable URDF file ({error})') \
+                from None
+        unknown = [j for j in joints if not full.existJointName(j)]
+        if unknown:
+            names = list(full.names[1:])
+            raise ConfigurationError(urdf, 'joints', unknown, f'joints of the URDF: {names}')
+        locked = [full.getJointId(n) for n in full.names[1:] if n not in joints]
+        self.model = pin.buildReducedModel(full, locked, pin.neutral(full)) if locked else full
+        self.data = self.model.createData()
+        order = [self.model.names[i] for i in range(1, self.model.njoints)]
+        if list(joints) != order or self.model.nq != len(joints):
+            raise ConfigurationError(urdf, 'joints', list(joints),
+                                     f'one-DOF joints in chain order: {order}')
+        if tuple(joints) != limits.names:
+            raise ConfigurationError(urdf, 'limits', list(limits.names), f'limits of {joints}')
+        for frame in (base_frame, tip_frame):
+            if not self.model.existFrame(frame):
+                names = [f.name for f in self.model.frames]
+                raise ConfigurationError(urdf, 'frame', frame, f'frames of the URDF: {names}')
+        self._tip_id = self.model.getFrameId(tip_frame)
+        base = self.model.getFrameId(base_frame)
+        n = self.model.nq
+        self.task = default_task(n) if task is None else task
+        if self.task not in TASKS or TASKS[self.task] > n:
+            raise ConfigurationError(urdf, 'task', self.task,
+                                     f'one of {list(TASKS)} with at most {n} task rows')
+        self._rows = {'position': [0, 1, 2], 'position_yaw': [0, 1, 2, 5],
+                      'pose': [0, 1, 2, 3, 4, 5]}[self.task]
+        self.yaw_axis = self.task != 'position'
+        q0 = pin.neutral(self.model)
+        pin.framesForwardKinematics(self.model, self.data, q0)
+        self._base = self.data.oMf[base].copy()
+        self._base_is_world = bool(np.allclose(self._base.homogeneous, np.eye(4), atol=0.0))
+        pin.framesForwardKinematics(self.model, self.data, q0 + 0.1)
+        if not np.allclose(self.data.oMf[base].homogeneous, self._base.homogeneous):
+            raise ConfigurationError(urdf, 'base_frame', base_frame,
+                                     'a frame fixed to the world (upstream of every joint)')
+        self.tool_rotation = np.eye(3) if tool_rotation is None else np.asarray(tool_rotation)
+        self.home = np.zeros(n) if home is None else np.asarray(home, dtype=float)
+
+    # Kinematics -------------------------------------------------------------------------
+
+    def _evaluate(self, q: np.ndarray):
+        """Tip positions (N, 3), rotations (N, 3, 3) and task Jacobians (N, m, n), base frame."""
+        count = len(q)
+        poses = np.empty((count, 4, 4))
+        jac = np.empty((count, 6, self.model.nv))
+        model, data, tip = self.model, self.data, self._tip_id
+        for k in range(count):
+            jac[k] = pin.computeFrameJacobian(model, data, q[k], tip, LWA)
+            poses[k] = pin.updateFramePlacement(model, data, tip).homogeneous
+        if not self._base_is_world:
+            poses = self._base.inverse().homogeneous @ poses
+            rot = self._base.rotation.T
+            jac = np.concatenate([rot @ jac[:, :3], rot @ jac[:, 3:]], axis=1)
+        return poses[:, :3, 3], poses[:, :3, :3], jac[:, self._rows]
+
+    def forward_kinematics(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Tip position (N, 3) [m] and orientation (N, 3, 3) in the base frame."""
+        position, rotation, _ = self._evaluate(np.atleast_2d(np.asarray(q, dtype=float)))
+        return position, rotation
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        """Task Jacobian in the base frame, shape (N, m, n) (rows x, y, z[, yaw | wx, wy, wz])."""
+        return self._evaluate(np.atleast_2d(np.asarray(q, dtype=float)))[2]
+
+    def _errors(self, target_position, target_rotation, position, rotation) -> np.ndarray:
+        """Task errors (N, m): position, then yaw or the rotation vector in the base frame."""
+        parts = [target_position - position]
+        if self.task == 'position_yaw':
+            yaw = np.arctan2(target_rotation[:, 1, 0], target_rotation[:, 0, 0])
+            actual = np.arctan2(rotation[:, 1, 0], rotation[:, 0, 0])
+            parts.append(_wrap(yaw - actual)[:, None])
+        elif self.task == 'pose':
+            relative = target_rotation @ np.transpose(rotation, (0, 2, 1))
+            parts.append(np.array([pin.log3(r) for r in relative]))
+        return np.concatenate(parts, axis=1)
+
+    def _newton(self, position: np.ndarray, rotation: np.ndarray, q: np.ndarray,
+                t: Optional[np.ndarray]):
+        """Damped least squares from the seeds q (N, n) for all samples at once.
+
+        Returns the solutions (N, n) and their task Jacobians (N, m, n).
+        """
+        q = np.array(q, dtype=float)
+        jac = np.empty((len(q), len(self._rows), self.model.nv))
+        todo = np.arange(len(q))
+        eye = np.eye(len(self._rows))
+        iteration = 0
+        while True:
+            actual, actual_rotation, jac[todo] = self._evaluate(q[todo])
+            error = self._errors(position[todo], rotation[todo], actual, actual_rotation)
+            residual = np.max(np.abs(error), axis=1)
+            open_ = residual > self.ik.tolerance
+            if not np.any(open_):
+                return q, jac
+            if iteration == self.ik.max_iterations:
+                worst = int(np.argmax(residual))
+                raise IKConvergenceError(float(residual[worst]), self.ik.tolerance, iteration,
+                                         None if t is None else float(t[todo[worst]]))
+            todo, error, j = todo[open_], error[open_], jac[todo[open_]]
+            mu = self.ik.damping + np.sum(error * error, axis=1)
+            normal = j @ np.transpose(j, (0, 2, 1)) + mu[:, None, None] * eye
+            step = np.linalg.solve(normal, error[..., None])
+            q[todo] += (np.transpose(j, (0, 2, 1)) @ step)[..., 0]
+            iteration += 1
+
+    def inverse_kinematics(self, position: np.ndarray, rotation: np.ndarray,
+                           t: Optional[np.ndarray] = None,
+                           seed: Optional[np.ndarray] = None) -> np.ndarray:
+        """Joint positions (N, n) for independent tip poses, each solved from the seed."""
+        position = np.atleast_2d(np.asarray(position, dtype=float))
+        rotation = np.asarray(rotation, dtype=float).reshape(-1, 3, 3)
+        start = self.home if seed is None else np.asarray(seed, dtype=float)
+        q, jac = self._newton(position, rotation, np.tile(start, (len(position), 1)), t)
+        self._check_singularity(jac, t)
+        return q
+
+    def _path_ik(self, position: np.ndarray, rotation: np.ndarray, velocity: np.ndarray,
+                 t: np.ndarray):
+        """IK along a path: nodes solved in turn from the home pose, then all samples at once.
+
+        Every few samples a node is solved from the solutions before it (linear
+        extrapolation), which keeps the branch. The other samples start from the cubic
+        Hermite interpolation of the nodes' positions and Jacobian velocities, so that one
+        or two Newton steps finish them.
+        """
+        count = len(t)
+        nodes = np.unique(np.append(np.arange(0, count, max(1, count // PATH_NODES)), count - 1))
+        if len(nodes) == 1:
+            return self._newton(position, rotation, self.home[None], t)
+        solved = np.empty((len(nodes), self.model.nq))
+        jac = np.empty((len(nodes), len(self._rows), self.model.nv))
+        for i, k in enumerate(nodes):
+            if i < 2:
+                seed = self.home if i == 0 else solved[0]
+            else:
+                ratio = (t[k] - t[nodes[i - 1]]) / (t[nodes[i - 1]] - t[nodes[i - 2]])
+                seed = solved[i - 1] + ratio * (solved[i - 1] - solved[i - 2])
+            q, j = self._newton(position[k:k + 1], rotation[k:k + 1], seed[None], t[k:k + 1])
+            solved[i], jac[i] = q[0], j[0]
+        slope = self._pseudo_solve(jac, velocity[nodes])
+        seeds = _hermite(t[nodes], solved, slope, t)
+        return self._newton(position, rotation, seeds, t)
+
+    def singularity(self, q: np.ndarray) -> np.ndarray:
+        """Inverse condition number of the task Jacobian, shape (N,), in [0, 1]."""
+        return self._measure(self.jacobian(q))
+
+    @staticmethod
+    def _measure(jac: np.ndarray) -> np.ndarray:
+        singular = np.linalg.svd(jac, compute_uv=False)
+        return singular[:, -1] / singular[:, 0]
+
+    def _check_singularity(self, jac: np.ndarray, t: Optional[np.ndarray]) -> None:
+        measure = self._measure(jac)
+        bad = measure < self.singularity_threshold
+        if np.any(bad):
+            k = int(np.argmax(bad))
+            raise SingularityError(float(measure[k]), self.singularity_threshold,
+                                   'task Jacobian', None if t is None else float(t[k]))
+
+    def task_rotations(self, trajectory: CartesianTrajectory) -> np.ndarray:
+        """Target orientations: the trajectory's, times the tool rotation for yaw targets."""
+        if self.task == 'pose' and not trajectory.full_orientation:
+            return trajectory.rotation @ self.tool_rotation
+        return trajectory.rotation
+
+    def joint_motion(self, trajectory: CartesianTrajectory) -> JointMotion:
+        """Joint motion: IK along the path, then Jacobian-based derivatives for all samples."""
+        t = trajectory.t
+        rows = self._rows
+        xd = np.concatenate([trajectory.velocity, trajectory.angular[:, 0]], axis=1)[:, rows]
+        q, jac = self._path_ik(trajectory.position, self.task_rotations(trajectory), xd, t)
+        self._check_singularity(jac, t)
+        xdd = np.concatenate([trajectory.acceleration, trajectory.angular[:, 1]], axis=1)[:, rows]
+        qd = self._pseudo_solve(jac, xd)
+        zero = np.zeros(self.model.nv)
+        drift = np.empty((len(t), 6))
+        for k in range(len(t)):
+            pin.forwardKinematics(self.model, self.data, q[k], qd[k], zero)
+            motion = pin.getFrameClassicalAcceleration(self.model, self.data, self._tip_id, LWA)
+            drift[k] = motion.vector
+        if not self._base_is_world:
+            rot = self._base.rotation.T
+            drift = np.concatenate([drift[:, :3] @ rot.T, drift[:, 3:] @ rot.T], axis=1)
+        qdd = self._pseudo_solve(jac, xdd - drift[:, rows])
+        check_branch(self.joint_names, t, q, qd, qdd)
+        jerk = (np.gradient(qdd, t, axis=0, edge_order=2) if len(t) >= 3
+                else np.zeros_like(qdd))
+        return JointMotion(t, q, qd, qdd, jerk)
+
+    @staticmethod
+    def _pseudo_solve(jac: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+        """J^+ rhs for (N, m, n) Jacobians and (N, m) right-hand sides (minimum norm)."""
+        if jac.shape[1] == jac.shape[2]:
+            return np.linalg.solve(jac, rhs[..., None])[..., 0]
+        jt = np.transpose(jac, (0, 2, 1))
+        return (jt @ np.linalg.solve(jac @ jt, rhs[..., None]))[..., 0]
+
+    # Dynamics ---------------------------------------------------------------------------
+
+    def inverse_dynamics(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+        """Joint torques (N, n) by Pinocchio's RNEA."""
+        q, qd, qdd = (np.atleast_2d(np.asarray(x, dtype=float)) for x in (q, qd, qdd))
+        return np.array([pin.rnea(self.model, self.data, a, b, c) for a, b, c in zip(q, qd, qdd)])
+
+    def gravity(self, q: np.ndarray) -> np.ndarray:
+        """Return the holding torques (N, n)."""
+        q = np.atleast_2d(np.asarray(q, dtype=float))
+        return np.array([pin.computeGeneralizedGravity(self.model, self.data, row) for row in q])
+
+    def forward_dynamics(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """Joint accelerations (n,) by Pinocchio's ABA."""
+        return np.array(pin.aba(self.model, self.data, np.asarray(q, float),
+                                np.asarray(qd, float), np.asarray(tau, float)))
+
+    def energy(self, q: np.ndarray, qd: np.ndarray) -> float:
+        """Kinetic plus potential energy [J]."""
+        q, qd = np.asarray(q, dtype=float), np.asarray(qd, dtype=float)
+        kinetic = pin.computeKineticEnergy(self.model, self.data, q, qd)
+        return float(kinetic + pin.computePotentialEnergy(self.model, self.data, q))
