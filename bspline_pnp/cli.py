@@ -63,9 +63,17 @@ def _print(result: dict, as_json: bool) -> None:
         print(json.dumps(_clean(result), indent=2))
         return
     for key, value in result.items():
+        if key == 'joints':
+            continue
         if isinstance(value, float):
             value = f'{value:.6g}'
         print(f'{key:>20}: {value}')
+    if 'joints' in result:
+        print(f'{"joint":>20}  {"|qd| max":>10}  {"|qdd| max":>10}  {"|jerk| max":>11}  '
+              f'{"|tau| max":>10}')
+        for name, peaks in result['joints'].items():
+            print(f'{name:>20}  {peaks["velocity"]:10.4g}  {peaks["acceleration"]:10.4g}  '
+                  f'{peaks["jerk"]:11.4g}  {peaks["torque"]:10.4g}')
 
 
 def cmd_profile(args) -> dict:
@@ -122,23 +130,34 @@ def _limits(args) -> CartesianLimits:
 
 
 def cmd_plan(args) -> dict:
-    """Run `plan`: one move, optionally with its samples as CSV."""
+    """Run `plan`: one move, optionally for a robot, optionally with its samples as CSV."""
     from bspline_pnp.lookup import load_table
     from bspline_pnp.planner import plan
+    options = {'eta': args.eta, 'period': args.period, 'method': args.method,
+               'table': load_table(args.table), 'k': tuple(args.k) if args.k else None,
+               'T': args.T, 'out_of_domain': args.out_of_domain}
+    robot = None
+    if args.robot:
+        from bspline_pnp.robots.config import load_robot
+        robot = load_robot(args.robot)
     began = time.perf_counter()
-    result = plan(args.start, args.goal, args.height, _limits(args), eta=args.eta,
-                  period=args.period, method=args.method, table=load_table(args.table),
-                  k=tuple(args.k) if args.k else None, T=args.T,
-                  out_of_domain=args.out_of_domain)
+    if robot is None:
+        result = plan(args.start, args.goal, args.height, _limits(args), **options)
+        cartesian, joints = result, None
+    else:
+        from bspline_pnp.robot_plan import plan_for_robot
+        result = plan_for_robot(robot, args.start, args.goal, args.height, _limits(args),
+                                policy=args.policy, **options)
+        cartesian, joints = result.cartesian, result.joints
     elapsed = time.perf_counter() - began
     if args.csv:
-        _write_csv(result, args.csv)
+        _write_csv(cartesian, joints, args.csv)
     out = result.summary()
     out['plan_time'] = elapsed
     return out
 
 
-def _write_csv(result, path: str) -> None:
+def _write_csv(result, joints, path: str) -> None:
     s = result.samples
     columns = [('t', s.t[:, None])]
     for name, array in (('p', s.position), ('v', s.velocity), ('a', s.acceleration),
@@ -149,6 +168,12 @@ def _write_csv(result, path: str) -> None:
     header = []
     for name, array in columns:
         header += [name] if array.shape[1] == 1 else [f'{name}{axis}' for axis in 'xyz']
+    if joints is not None:
+        for prefix, array in (('q', joints.position), ('qd', joints.velocity),
+                              ('qdd', joints.acceleration), ('qddd', joints.jerk),
+                              ('tau', joints.effort)):
+            columns.append((prefix, array))
+            header += [f'{prefix}_{name}' for name in joints.names]
     table = np.hstack([array for _, array in columns])
     with open(path, 'w', newline='', encoding='utf-8') as stream:
         writer = csv.writer(stream)
@@ -216,6 +241,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--T', type=_finite, default=None, help='cycle time to use [s]')
     p.add_argument('--out-of-domain', default='error', choices=('error', 'optimize'))
     p.add_argument('--csv', default=None, help='write the samples to this CSV file')
+    p.add_argument('--robot', default=None, metavar='CONFIG',
+                   help="joint trajectory for a robot: 'delta', 'scara' or a robot YAML file")
+    p.add_argument('--policy', default='both', choices=('paper', 'joint', 'both'),
+                   help='with --robot: T from Eq. 26, from the joint limits, or the larger')
 
     p = add('reproduce', cmd_reproduce, "the paper's Tables 1 and 2 and cycle times, side by side")
     p.add_argument('--workers', type=int, default=None)

@@ -167,17 +167,21 @@ class IKConvergenceError(RobotError):
         residual: Pose error left after the last iteration [m or rad].
         tolerance: Pose error accepted.
         iterations: Iterations made.
+        position: The target position [m], shape (3,), or None.
     """
 
     def __init__(self, residual: float, tolerance: float, iterations: int,
-                 t: Optional[float] = None):
+                 t: Optional[float] = None, position: Optional[Sequence[float]] = None):
         """Record how far from the target the solver stopped."""
         self.residual = residual
         self.tolerance = tolerance
         self.iterations = iterations
-        super().__init__(f'inverse kinematics did not converge: residual {residual:.3g} > '
-                         f'tolerance {tolerance:.3g} after {iterations} iterations (pose '
-                         'unreachable or too close to a singularity)', t)
+        self.position = None if position is None else tuple(float(x) for x in position)
+        target = '' if position is None else ' for the target (' + ', '.join(
+            f'{x:.6g}' for x in self.position) + ') m'
+        super().__init__(f'inverse kinematics did not converge{target}: residual '
+                         f'{residual:.3g} > tolerance {tolerance:.3g} after {iterations} '
+                         'iterations (pose unreachable or too close to a singularity)', t)
 
 
 class BranchFlipError(RobotError):

@@ -121,9 +121,9 @@ def plan_for_robot(robot: Robot, start: Sequence[float], goal: Sequence[float], 
     if reference.profile is None or policy == 'paper':
         return RobotPlan(robot.name, policy, reference, joints_of(reference))
     grid = reference.evaluate(np.linspace(0.0, reference.T, TIMING_GRID))
-    motion = robot.joint_motion(cartesian_trajectory(grid, *orientation))
-    torque = robot.inverse_dynamics(motion.position, motion.velocity, motion.acceleration)
-    gravity = robot.gravity(motion.position)
+    trajectory = cartesian_trajectory(grid, *orientation)
+    motion = robot.joint_motion(trajectory)
+    torque, gravity = robot.motion_torques(trajectory, motion)
     joint = joint_cycle_time(motion, torque - gravity, gravity, reference.T, robot.limits)
     bounds = dict(reference.timing.bounds) if cartesian_limits is not None else {}
     bounds.update(joint.bounds)

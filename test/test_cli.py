@@ -108,3 +108,31 @@ def test_console_script_is_installed_for_ros2_run():
     if not (ROOT / '.venv').exists():
         pytest.skip('not run from the make-built venv')
     assert script.exists() and os.access(script, os.X_OK)
+
+
+def test_plan_for_the_default_delta_reports_joints_and_writes_joint_columns(tmp_path):
+    path = tmp_path / 'delta.csv'
+    out = run('plan', '--start', '-0.35', '0', '-0.8', '--goal', '0.35', '0', '-0.8',
+              '--height', '0.025', '--robot', 'delta', '--csv', str(path), '--json')
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    assert data['binding_limit'] == 'arm_1.torque' and data['robot'] == 'delta_default'
+    assert set(data['joints']) == {'arm_1', 'arm_2', 'arm_3', 'tool_rotation'}
+    assert set(data['joints']['arm_1']) == {'velocity', 'acceleration', 'jerk', 'torque'}
+    rows = list(csv.DictReader(path.open()))
+    assert len(rows) == data['samples']
+    assert {'q_arm_1', 'qd_arm_1', 'qdd_arm_1', 'tau_arm_1'} <= set(rows[0])
+    assert max(abs(float(r['tau_arm_1'])) for r in rows) <= 100.0
+
+
+def test_plan_robot_errors_exit_2_with_one_line():
+    out = run('plan', '--start', '-0.35', '0', '-0.8', '--goal', '0.35', '0', '-0.8',
+              '--height', '0.025', '--robot', 'delta', '--policy', 'paper')
+    assert out.returncode == 2
+    assert out.stderr.count('\n') == 1 and 'arm_1 torque' in out.stderr
+    out = run('plan', '--start', '0', '0', '0', '--goal', '0.7', '0', '0', '--height', '0.025',
+              '--robot', 'scara')
+    assert out.returncode == 2 and 'did not converge for the target' in out.stderr
+    out = run('plan', '--start', '0', '0', '0', '--goal', '0.7', '0', '0', '--height', '0.025',
+              '--robot', 'no_such_robot')
+    assert out.returncode == 2 and 'no_such_robot' in out.stderr

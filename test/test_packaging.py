@@ -25,6 +25,7 @@ import sys
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 CORE = ['bspline_pnp.' + p.stem for p in (ROOT / 'bspline_pnp').glob('*.py')
         if p.stem not in ('__init__',) and not p.stem.endswith('_node')]
+CORE += ['bspline_pnp.robots.' + p.stem for p in (ROOT / 'bspline_pnp' / 'robots').glob('*.py')]
 
 
 def test_core_modules_import_no_ros():
@@ -37,7 +38,7 @@ def test_core_modules_import_no_ros():
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, cwd=ROOT,
                          timeout=120)
     assert out.returncode == 0, out.stderr
-    assert len(CORE) >= 10
+    assert len(CORE) >= 18
     assert out.stdout.strip() == ''
 
 
@@ -56,5 +57,8 @@ def test_colcon_build_installs_scripts_and_config(tmp_path):
     assert (install / 'lib' / 'bspline_pnp' / 'bspline-pnp').exists()
     assert (install / 'share' / 'bspline_pnp' / 'config' / 'lut_paper.yaml').exists()
     assert (install / 'share' / 'bspline_pnp' / 'package.xml').exists()
+    for name in ('robot_delta.yaml', 'robot_scara.yaml'):
+        assert (install / 'share' / 'bspline_pnp' / 'config' / name).exists()
+    assert (install / 'share' / 'bspline_pnp' / 'urdf' / 'scara.urdf').exists()
     assert (install / 'share' / 'ament_index' / 'resource_index' / 'packages'
             / 'bspline_pnp').exists()

@@ -225,13 +225,13 @@ class DeltaRobot(Robot):
     def _arms(self, theta: np.ndarray):
         """Elbow points and their derivatives by theta, each (N, 3 arms, 3 xyz)."""
         length = self.geometry.upper_arm
-        c, s = np.cos(theta)[..., None], np.sin(theta)[..., None]
-        z = np.array([0.0, 0.0, 1.0])
-        radial = self._radial[None]
-        elbow = length * (c * radial - s * z)
-        d1 = length * (-s * radial - c * z)
-        d2 = -elbow
-        return elbow, d1, d2
+        c, s = length * np.cos(theta), length * np.sin(theta)
+        cos_phi, sin_phi = self._radial[:, 0], self._radial[:, 1]
+        elbow = np.empty(theta.shape + (3,))
+        d1 = np.empty(theta.shape + (3,))
+        elbow[..., 0], elbow[..., 1], elbow[..., 2] = c * cos_phi, c * sin_phi, -s
+        d1[..., 0], d1[..., 1], d1[..., 2] = -s * cos_phi, -s * sin_phi, -c
+        return elbow, d1, -elbow
 
     def _platform(self, position: np.ndarray) -> np.ndarray:
         return position - self._tool
@@ -400,6 +400,29 @@ class DeltaRobot(Robot):
         if not self.yaw_axis:
             return arms
         return np.column_stack([arms, self.inertia.tool_inertia * qdd[:, 3]])
+
+    def motion_torques(self, trajectory: CartesianTrajectory,
+                       motion: JointMotion) -> tuple[np.ndarray, np.ndarray]:
+        """Feed-forward torques and their gravity part (N, n), from the known platform motion.
+
+        The same closed form as :meth:`inverse_dynamics`, without the forward kinematics:
+        the trajectory already gives the platform acceleration.
+        """
+        theta = motion.position[:, :3]
+        forearm = self._forearms(self._platform(trajectory.position), theta)
+        _, d1, _ = self._arms(theta)
+        diagonal = np.sum(forearm * d1, axis=2)
+        forces = self._platform_mass * np.stack(
+            [trajectory.acceleration + np.array([0.0, 0.0, GRAVITY]),
+             np.broadcast_to([0.0, 0.0, GRAVITY], trajectory.acceleration.shape)], axis=2)
+        mapped = diagonal[..., None] * np.linalg.solve(np.transpose(forearm, (0, 2, 1)), forces)
+        holding = -self._arm_moment * np.cos(theta)
+        tau = self._arm_axis_inertia * motion.acceleration[:, :3] + holding + mapped[..., 0]
+        gravity = holding + mapped[..., 1]
+        if self.yaw_axis:
+            tau = np.column_stack([tau, self.inertia.tool_inertia * motion.acceleration[:, 3]])
+            gravity = np.column_stack([gravity, np.zeros(len(gravity))])
+        return tau, gravity
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
         """Return the holding torques (N, n) [N m]."""

@@ -300,6 +300,12 @@ class Robot(abc.ABC):
     def energy(self, q: np.ndarray, qd: np.ndarray) -> float:
         """Kinetic plus potential energy [J] of one state q, qd (n,)."""
 
+    def motion_torques(self, trajectory: CartesianTrajectory,
+                       motion: JointMotion) -> tuple[np.ndarray, np.ndarray]:
+        """Feed-forward torques along a motion and their gravity part, shapes (N, n)."""
+        tau = self.inverse_dynamics(motion.position, motion.velocity, motion.acceleration)
+        return tau, self.gravity(motion.position)
+
     def joint_samples(self, trajectory: CartesianTrajectory, check: bool = True) -> JointSamples:
         """Joint samples with feed-forward torque; every sample checked against the limits.
 
@@ -309,7 +315,7 @@ class Robot(abc.ABC):
             RobotError: From the kinematics (unreachable, singular, branch flip).
         """
         motion = self.joint_motion(trajectory)
-        effort = self.inverse_dynamics(motion.position, motion.velocity, motion.acceleration)
+        effort, _ = self.motion_torques(trajectory, motion)
         samples = JointSamples(self.joint_names, *(_readonly(np.ascontiguousarray(a)) for a in (
             motion.t, motion.position, motion.velocity, motion.acceleration, motion.jerk,
             effort)))

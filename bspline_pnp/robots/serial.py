@@ -213,7 +213,8 @@ class SerialRobot(Robot):
             if iteration == self.ik.max_iterations:
                 worst = int(np.argmax(residual))
                 raise IKConvergenceError(float(residual[worst]), self.ik.tolerance, iteration,
-                                         None if t is None else float(t[todo[worst]]))
+                                         None if t is None else float(t[todo[worst]]),
+                                         position[todo[worst]])
             todo, error, j = todo[open_], error[open_], jac[todo[open_]]
             mu = self.ik.damping + np.sum(error * error, axis=1)
             normal = j @ np.transpose(j, (0, 2, 1)) + mu[:, None, None] * eye

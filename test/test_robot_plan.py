@@ -1,0 +1,148 @@
+# Copyright 2026 The bspline_pnp Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The robot plan facade: timing policies, joint-limit T, limit checks, configuration errors."""
+
+from bspline_pnp.errors import ConfigurationError, InvalidRequestError, JointLimitError, \
+    SingularityError, UnreachableError
+from bspline_pnp.robot_plan import plan_for_robot
+from bspline_pnp.robots.config import load_robot
+from bspline_pnp.robots.model import cartesian_trajectory, check_limits
+from bspline_pnp.timing import CartesianLimits, PAPER_LIMITS
+from hypothesis import assume, given, HealthCheck, settings, strategies as st
+import numpy as np
+import pytest
+
+
+@pytest.fixture(scope='module')
+def delta():
+    return load_robot('delta')
+
+
+def _eac(robot, **options):
+    move = robot.reference_move
+    return plan_for_robot(robot, move['start'], move['goal'], move['height'], **options)
+
+
+def test_eac_on_the_delta_is_set_by_the_arm_torque(delta):
+    both = _eac(delta, limits=PAPER_LIMITS)
+    paper_T = both.cartesian.timing.bounds['acceleration']
+    assert paper_T == pytest.approx(0.198, rel=0.01)  # Eq. 26 with the paper's limits
+    assert both.binding_limit == 'arm_1.torque'
+    assert both.T > paper_T
+    peak = both.joints.peaks()['arm_1']['torque']
+    assert peak <= 100.0 and peak > 99.0  # the binding limit is reached, not exceeded
+    joint_only = _eac(delta, policy='joint')
+    assert joint_only.T == pytest.approx(both.T, rel=1e-9)
+    assert 'velocity' not in joint_only.cartesian.timing.bounds
+
+
+def test_paper_policy_checks_every_joint_sample(delta):
+    with pytest.raises(JointLimitError) as error:
+        _eac(delta, limits=PAPER_LIMITS, policy='paper')
+    assert error.value.joint == 'arm_1' and error.value.quantity == 'torque'
+    assert abs(error.value.value) > 100.0 and error.value.limit == '100'
+    assert 0.0 < error.value.t < 0.2
+    slow = _eac(delta, limits=CartesianLimits(10.0, 60.0), policy='paper')
+    assert slow.binding_limit == 'acceleration'
+
+
+def test_given_T_must_keep_the_joint_limits(delta):
+    both = _eac(delta, limits=PAPER_LIMITS)
+    with pytest.raises(JointLimitError):
+        _eac(delta, limits=PAPER_LIMITS, T=0.95 * both.T)
+    slower = _eac(delta, limits=PAPER_LIMITS, T=1.5 * both.T)
+    assert slower.binding_limit == 'given' and slower.T == 1.5 * both.T
+
+
+def test_joint_samples_start_and_end_at_rest_and_match_the_cartesian_samples(delta):
+    result = _eac(delta, limits=PAPER_LIMITS, period=0.002)
+    joints, samples = result.joints, result.cartesian.samples
+    assert np.array_equal(joints.t, samples.t)
+    assert np.all(np.diff(joints.t) > 0)
+    for array in (joints.velocity, joints.acceleration):
+        assert np.max(np.abs(array[[0, -1]])) < 1e-9
+    position, _ = delta.forward_kinematics(joints.position)
+    assert np.max(np.abs(position - samples.position)) < 1e-12
+    summary = result.summary()
+    assert set(summary['joints']) == set(delta.joint_names)
+    assert summary['binding_limit'] == 'arm_1.torque' and summary['policy'] == 'both'
+
+
+def test_scara_plans_with_its_joint_limits():
+    robot = load_robot('scara')
+    result = _eac(robot, limits=CartesianLimits(3.0, 30.0))
+    assert result.binding_limit.startswith('joint_')
+    check_limits(result.joints, robot.limits)
+
+
+def test_bad_policy_and_missing_limits_are_typed_errors(delta):
+    with pytest.raises(InvalidRequestError, match='policy'):
+        _eac(delta, limits=PAPER_LIMITS, policy='fast')
+    with pytest.raises(InvalidRequestError, match='limits'):
+        _eac(delta, policy='both')
+
+
+@settings(max_examples=80, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@given(x0=st.floats(-0.25, 0.25), y0=st.floats(-0.25, 0.25), z0=st.floats(-0.9, -0.75),
+       width=st.floats(0.1, 0.5), direction=st.floats(-np.pi, np.pi),
+       lam=st.floats(6.0, 40.0), dz=st.floats(-0.05, 0.05), yaw=st.floats(-3.0, 3.0),
+       policy=st.sampled_from(['joint', 'both']))
+def test_joint_limit_T_keeps_every_limit_on_a_dense_resampling(
+        delta, x0, y0, z0, width, direction, lam, dz, yaw, policy):
+    height = width / lam - abs(dz) / 2  # so that lambda is inside the paper's table
+    goal = (x0 + width * np.cos(direction), y0 + width * np.sin(direction), z0 + dz, yaw)
+    assume(height >= 0.005 and np.all(delta.reachable(np.array([goal[:3]]))))
+    try:
+        result = plan_for_robot(delta, (x0, y0, z0, 0.0), goal, height, PAPER_LIMITS,
+                                policy=policy)
+    except (UnreachableError, SingularityError):
+        assume(False)  # a lift beyond the workspace; such failures are tested on their own
+    dense = result.cartesian.evaluate(np.linspace(0.0, result.T, 8 * len(result.joints.t)))
+    joints = delta.joint_samples(cartesian_trajectory(dense), check=False)
+    check_limits(joints, delta.limits)
+
+
+def _write(tmp_path, text):
+    path = tmp_path / 'robot.yaml'
+    path.write_text(text)
+    return str(path)
+
+
+@pytest.mark.parametrize('old, new, key', [
+    ('forearm: 0.80', 'forearm: -0.8', 'geometry.forearm'),
+    ('velocity: 20.0', 'velocity: .nan', 'joints[0].velocity'),
+    ('position: [-0.7, 1.4]', 'position: [1.4, -0.7]', 'joints[0].position'),
+    ('type: delta', 'type: hexapod', 'type'),
+    ('upper_arm_mass: 1.0', 'upper_arm_mass: heavy', 'inertia.upper_arm_mass'),
+    ('singularity_threshold: 0.1', 'singularity_threshold: 2', 'singularity_threshold'),
+])
+def test_robot_file_errors_name_the_file_key_and_range(tmp_path, delta, old, new, key):
+    text = open(delta.config_file, encoding='utf-8').read()
+    assert old in text
+    path = _write(tmp_path, text.replace(old, new, 1))
+    with pytest.raises(ConfigurationError) as error:
+        load_robot(path)
+    assert error.value.key == key and error.value.file == path
+
+
+def test_unknown_robot_and_missing_urdf_are_configuration_errors(tmp_path):
+    with pytest.raises(ConfigurationError, match='built-in robot'):
+        load_robot('hexapod')
+    text = open(load_robot('scara').config_file, encoding='utf-8').read()
+    path = _write(tmp_path, text.replace('urdf: scara.urdf', 'urdf: missing.urdf'))
+    with pytest.raises(ConfigurationError) as error:
+        load_robot(path)
+    assert error.value.key == 'urdf'
