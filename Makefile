@@ -33,6 +33,7 @@ demo: $(STAMP)
 bench: $(STAMP)
 	$(ISOLATED) $(BIN)/python bench/bench_plan.py
 	$(ISOLATED) $(BIN)/python bench/bench_lut.py
+	$(ISOLATED) $(BIN)/python bench/bench_robots.py
 
 clean:
 	rm -rf $(VENV) build install log *.egg-info demo_eac.csv

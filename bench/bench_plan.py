@@ -22,9 +22,7 @@ rest-to-rest trajectory over the same distance and sampling it at the same rate.
 growth of the plan time from 100 to 100,000 samples. Prints ratios; asserts nothing.
 """
 
-import statistics
-import time
-
+from benchtools import timed
 from bspline_pnp.planner import plan
 from bspline_pnp.timing import PAPER_LIMITS
 import numpy as np
@@ -33,18 +31,6 @@ from scipy.interpolate import make_interp_spline
 
 REPEATS = 400
 START, GOAL, HEIGHT = (0.0, 0.0, 0.0), (0.7, 0.0, 0.0), 0.025
-
-
-def timed(function, repeats=REPEATS):
-    """Return (median, p99) wall time of function() in seconds."""
-    function()
-    times = []
-    for _ in range(repeats):
-        began = time.perf_counter()
-        function()
-        times.append(time.perf_counter() - began)
-    times.sort()
-    return statistics.median(times), times[int(0.99 * (len(times) - 1))]
 
 
 def main():
@@ -73,8 +59,8 @@ def main():
         ruckig.Ruckig(3).calculate(parameters, trajectory)
         return [trajectory.at_time(float(x)) for x in np.arange(0.0, trajectory.duration, 1e-3)]
 
-    rows = [('bspline_pnp plan', timed(ours)), ('(a) scipy make_interp_spline k=5', timed(
-        scipy_spline)), ('(b) ruckig 3-DOF + sampling', timed(ruckig_3dof))]
+    rows = [('bspline_pnp plan', timed(ours, REPEATS)), ('(a) scipy make_interp_spline k=5', timed(
+        scipy_spline, REPEATS)), ('(b) ruckig 3-DOF + sampling', timed(ruckig_3dof, REPEATS))]
     base = rows[0][1][0]
     print(f'EAC plan at 1 kHz ({t.size} samples), {REPEATS} runs each')
     print(f'{"method":>34} {"median [us]":>12} {"p99 [us]":>10} {"median / ours":>14}')

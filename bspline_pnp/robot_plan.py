@@ -40,7 +40,7 @@ import numpy as np
 
 POLICIES = ('paper', 'joint', 'both')
 #: Samples of the uniform grid on which the joint-limit T is found.
-TIMING_GRID = 1001
+TIMING_GRID = 401
 
 
 @dataclass(frozen=True)

@@ -94,7 +94,7 @@ def test_bad_policy_and_missing_limits_are_typed_errors(delta):
         _eac(delta, policy='both')
 
 
-@settings(max_examples=80, deadline=None, derandomize=True,
+@settings(max_examples=150, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(x0=st.floats(-0.25, 0.25), y0=st.floats(-0.25, 0.25), z0=st.floats(-0.9, -0.75),
        width=st.floats(0.1, 0.5), direction=st.floats(-np.pi, np.pi),
