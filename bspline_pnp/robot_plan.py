@@ -33,7 +33,8 @@ from typing import Optional, Sequence
 from bspline_pnp.errors import InvalidRequestError
 from bspline_pnp.planner import Plan, plan
 from bspline_pnp.robots.joint_timing import joint_cycle_time
-from bspline_pnp.robots.model import cartesian_trajectory, JointSamples, Robot
+from bspline_pnp.robots.model import cartesian_trajectory, check_orientations, JointSamples, \
+    Robot
 from bspline_pnp.timing import CartesianLimits, CycleTime
 import numpy as np
 
@@ -108,6 +109,7 @@ def plan_for_robot(robot: Robot, start: Sequence[float], goal: Sequence[float], 
     cartesian_limits = None if policy == 'joint' else limits
     if cartesian_limits is None and policy != 'joint':
         raise InvalidRequestError('limits', None, f'CartesianLimits for the {policy} policy')
+    check_orientations(rotation_start, rotation_goal)
     orientation = (rotation_start, rotation_goal)
 
     def joints_of(move: Plan, check: bool = True) -> JointSamples:

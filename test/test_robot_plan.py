@@ -146,3 +146,17 @@ def test_unknown_robot_and_missing_urdf_are_configuration_errors(tmp_path):
     with pytest.raises(ConfigurationError) as error:
         load_robot(path)
     assert error.value.key == 'urdf'
+
+
+def test_an_optional_jerk_limit_from_yaml_can_set_T(tmp_path, delta):
+    text = open(delta.config_file, encoding='utf-8').read()
+    assert text.count('acceleration: 600.0, jerk: null,') == 3
+    path = _write(tmp_path, text.replace('acceleration: 600.0, jerk: null,',
+                                         'acceleration: 600.0, jerk: 5000.0,'))
+    robot = load_robot(path)
+    assert robot.limits.joints[0].jerk == 5000.0 and robot.limits.joints[3].jerk is None
+    result = _eac(robot, limits=PAPER_LIMITS)
+    assert result.binding_limit == 'arm_1.jerk'
+    dense = result.cartesian.evaluate(np.linspace(0.0, result.T, 4000))
+    check_limits(robot.joint_samples(cartesian_trajectory(dense), check=False), robot.limits)
+    assert result.joints.peaks()['arm_1']['jerk'] > 0.99 * 5000.0

@@ -162,9 +162,7 @@ def cartesian_trajectory(samples, rotation_start: Optional[np.ndarray] = None,
     phase = np.asarray(samples.phase)
     yaw = np.stack([samples.yaw, samples.yaw_rate, samples.yaw_acceleration,
                     samples.yaw_jerk], axis=1)
-    if (rotation_start is None) != (rotation_goal is None):
-        raise InvalidRequestError('rotation_goal' if rotation_goal is None else 'rotation_start',
-                                  None, 'a rotation matrix when the other one is given')
+    check_orientations(rotation_start, rotation_goal)
     if rotation_start is None:
         rotation = rotation_z(yaw[:, 0])
         angular = np.zeros((len(yaw), 3, 3))
@@ -178,6 +176,16 @@ def cartesian_trajectory(samples, rotation_start: Optional[np.ndarray] = None,
                                np.asarray(samples.velocity), np.asarray(samples.acceleration),
                                np.asarray(samples.jerk), rotation, angular, yaw,
                                rotation_start is not None)
+
+
+def check_orientations(rotation_start, rotation_goal) -> None:
+    """Raise InvalidRequestError unless both or neither are given, and both are rotations."""
+    if (rotation_start is None) != (rotation_goal is None):
+        raise InvalidRequestError('rotation_goal' if rotation_goal is None else 'rotation_start',
+                                  None, 'a rotation matrix when the other one is given')
+    if rotation_start is not None:
+        _rotation('rotation_start', rotation_start)
+        _rotation('rotation_goal', rotation_goal)
 
 
 def _rotation(name: str, value) -> np.ndarray:

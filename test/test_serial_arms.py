@@ -1,0 +1,114 @@
+# Copyright 2026 The bspline_pnp Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Serial arms with six and seven joints: the pose task, orientation along the u-profile."""
+
+from bspline_pnp.errors import InvalidRequestError
+from bspline_pnp.robot_plan import plan_for_robot
+from bspline_pnp.robots.model import JointLimit, JointLimits
+from bspline_pnp.robots.serial import default_task, SerialRobot
+from bspline_pnp.timing import CartesianLimits
+import numpy as np
+import pinocchio as pin
+import pytest
+
+# (axis, offset of the joint from the previous one [m]) of a 7-axis arm; the first six
+# make a 6-axis arm with a non-spherical wrist.
+CHAIN = [('0 0 1', '0 0 0.10'), ('0 1 0', '0 0 0.10'), ('0 1 0', '0 0 0.40'),
+         ('0 0 1', '0 0.05 0.20'), ('0 1 0', '0 0 0.20'), ('0 0 1', '0 0 0.10'),
+         ('1 0 0', '0 0 0.08')]
+
+
+def _urdf(path, joints):
+    links = ['<link name="base_link"/>']
+    parent = 'base_link'
+    for i, (axis, offset) in enumerate(CHAIN[:joints]):
+        link = f'link_{i + 1}'
+        links.append(
+            f'<joint name="joint_{i + 1}" type="revolute"><parent link="{parent}"/>'
+            f'<child link="{link}"/><origin xyz="{offset}"/><axis xyz="{axis}"/>'
+            '<limit lower="-3" upper="3" velocity="5" effort="200"/></joint>'
+            f'<link name="{link}"><inertial><origin xyz="0 0 0.05"/><mass value="1.5"/>'
+            '<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.004"/>'
+            '</inertial></link>')
+        parent = link
+    links.append(f'<joint name="tool0_joint" type="fixed"><parent link="{parent}"/>'
+                 '<child link="tool0"/><origin xyz="0 0 0.10"/></joint><link name="tool0"/>')
+    path.write_text('<?xml version="1.0"?><robot name="arm">' + ''.join(links) + '</robot>')
+    return str(path)
+
+
+def _arm(tmp_path, joints):
+    names = [f'joint_{i + 1}' for i in range(joints)]
+    limits = JointLimits(tuple(JointLimit(n, (-3.0, 3.0), 5.0, 50.0, None, 200.0)
+                               for n in names))
+    home = np.array([0.0, 0.5, 1.0, 0.0, 0.8, 0.0, 0.3][:joints])
+    return SerialRobot(f'arm{joints}', _urdf(tmp_path / f'arm{joints}.urdf', joints),
+                       'base_link', 'tool0', names, limits, 1e-4, home=home)
+
+
+def test_the_task_rule_by_number_of_joints():
+    assert [default_task(n) for n in (3, 4, 5, 6, 7)] == [
+        'position', 'position_yaw', 'position_yaw', 'pose', 'pose']
+    with pytest.raises(InvalidRequestError):
+        default_task(2)
+
+
+@pytest.mark.parametrize('joints', [6, 7])
+def test_pose_ik_round_trip_near_home(tmp_path, joints):
+    robot = _arm(tmp_path, joints)
+    assert robot.task == 'pose'
+    rng = np.random.default_rng(joints)
+    q = robot.home + rng.uniform(-0.4, 0.4, (300, joints))
+    position, rotation = robot.forward_kinematics(q)
+    solved = robot.inverse_kinematics(position, rotation)
+    back, back_rotation = robot.forward_kinematics(solved)
+    assert np.max(np.abs(back - position)) < 1e-9
+    angle = [np.linalg.norm(pin.log3(a.T @ b)) for a, b in zip(rotation, back_rotation)]
+    assert max(angle) < 1e-9
+
+
+@pytest.mark.parametrize('joints', [6, 7])
+def test_orientation_turns_from_start_to_goal_with_the_u_profile(tmp_path, joints):
+    robot = _arm(tmp_path, joints)
+    start_q = robot.home
+    goal_q = robot.home + np.array([0.6, -0.1, 0.1, 0.3, -0.2, 0.4, 0.1][:joints])
+    (p0, p1), (r0, r1) = robot.forward_kinematics(np.stack([start_q, goal_q]))
+    lift = 0.05
+    result = plan_for_robot(robot, p0, p1, lift, CartesianLimits(1.0, 5.0),
+                            rotation_start=r0, rotation_goal=r1, period=0.005)
+    samples = result.cartesian.samples
+    _, rotation = robot.forward_kinematics(result.joints.position)
+    axis = pin.log3(r1 @ r0.T)
+    for k in range(0, len(samples.t), 7):
+        expected = pin.exp3(samples.phase[k, 0] * axis) @ r0
+        assert np.linalg.norm(pin.log3(expected.T @ rotation[k])) < 1e-9
+    assert np.linalg.norm(pin.log3(r1.T @ rotation[-1])) < 1e-9
+    assert np.max(np.abs(result.joints.velocity[[0, -1]])) < 1e-9
+    if joints == 7:  # redundant: the minimum-norm velocity is orthogonal to the null space
+        jac = robot.jacobian(result.joints.position)
+        for k in range(1, len(samples.t) - 1, 11):
+            null = np.linalg.svd(jac[k])[2][-1]
+            assert abs(null @ result.joints.velocity[k]) < 1e-8 * (
+                1 + np.linalg.norm(result.joints.velocity[k]))
+
+
+def test_rotations_must_be_given_together_and_be_rotations(tmp_path):
+    robot = _arm(tmp_path, 6)
+    (p0, p1), (r0, r1) = robot.forward_kinematics(np.stack([robot.home, robot.home + 0.2]))
+    with pytest.raises(InvalidRequestError, match='rotation_goal'):
+        plan_for_robot(robot, p0, p1, 0.05, CartesianLimits(1.0, 5.0), rotation_start=r0)
+    with pytest.raises(InvalidRequestError, match='orthogonality'):
+        plan_for_robot(robot, p0, p1, 0.05, CartesianLimits(1.0, 5.0), rotation_start=r0,
+                       rotation_goal=2.0 * r1)
