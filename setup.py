@@ -41,6 +41,7 @@ setup(
     entry_points={
         'console_scripts': [
             'bspline-pnp = bspline_pnp.cli:main',
+            'planner_node = bspline_pnp.planner_node:main',
         ],
     },
 )

@@ -181,6 +181,28 @@ def _write_csv(result, joints, path: str) -> None:
         writer.writerows(table.tolist())
 
 
+def _pose_values(name: str, values) -> list:
+    from bspline_pnp.errors import InvalidRequestError
+    if len(values) not in (3, 4):
+        raise InvalidRequestError(f'{name} size', len(values), '3 (x y z) or 4 (x y z yaw)')
+    return list(values)
+
+
+def cmd_call(args) -> dict:
+    """Run `call`: one request to the running /plan_pick_place service."""
+    from bspline_pnp.client import call
+    from bspline_pnp.errors import require_positive
+    timeout = require_positive('timeout', args.timeout)
+    return call(_pose_values('start', args.start), _pose_values('goal', args.goal), timeout,
+                args.frame)
+
+
+def cmd_bringup(args) -> dict:
+    """Run `bringup`: the package's nodes as processes until SIGINT or SIGTERM."""
+    from bspline_pnp.bringup import bringup
+    return {'status': 'stopped', 'exit_status': bringup(args.planner_config)}
+
+
 def cmd_reproduce(args) -> dict:
     """Run `reproduce`: the paper's figures side by side with ours."""
     from bspline_pnp.reproduce import reproduce
@@ -246,6 +268,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--policy', default='both', choices=('paper', 'joint', 'both'),
                    help='with --robot: T from Eq. 26, from the joint limits, or the larger')
 
+    p = add('call', cmd_call, 'call the running /plan_pick_place service once')
+    p.add_argument('--start', type=_finite, nargs='+', required=True, metavar='X Y Z [YAW]')
+    p.add_argument('--goal', type=_finite, nargs='+', required=True, metavar='X Y Z [YAW]')
+    p.add_argument('--timeout', type=_finite, default=5.0, help='[s]')
+    p.add_argument('--frame', default='', help="frame_id of the poses (default '')")
+
+    p = add('bringup', cmd_bringup, 'start the planner node (and, later, the simulator and '
+            'recorder) as processes')
+    p.add_argument('--planner-config', default=None, help='planner file (default: the '
+                   "package's config/planner.yaml)")
+
     p = add('reproduce', cmd_reproduce, "the paper's Tables 1 and 2 and cycle times, side by side")
     p.add_argument('--workers', type=int, default=None)
     return parser
@@ -261,6 +294,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f'bspline-pnp {args.command}: error: {error}', file=sys.stderr)
         return EXIT_BAD_INPUT
     _print(result, args.json)
+    if args.command == 'call':
+        return {'planned': 0, 'failed': 1, 'timeout': 3}[result['status']]
+    if args.command == 'bringup':
+        return result['exit_status']
     return 0
 
 

@@ -27,6 +27,17 @@ def pytest_configure(config):
         raise pytest.UsageError('ROS_AUTOMATIC_DISCOVERY_RANGE must be LOCALHOST')
 
 
+def pytest_runtest_setup(item):
+    """Run tests that start ROS nodes only inside a private network namespace."""
+    if item.get_closest_marker('ros') is None:
+        return
+    with open('/proc/net/dev', encoding='ascii') as stream:  # the interfaces of this netns
+        interfaces = {line.split(':')[0].strip() for line in stream.readlines()[2:]}
+    if interfaces != {'lo'}:
+        pytest.fail(f'ROS tests must run in a network namespace with loopback only (found '
+                    f'{sorted(interfaces)}): run them through make test', pytrace=False)
+
+
 @pytest.fixture
 def eac():
     """Return the paper's EAC path: b = 0.7 m, h = 0.025 m, eta = 0.5."""

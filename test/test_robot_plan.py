@@ -160,3 +160,16 @@ def test_an_optional_jerk_limit_from_yaml_can_set_T(tmp_path, delta):
     dense = result.cartesian.evaluate(np.linspace(0.0, result.T, 4000))
     check_limits(robot.joint_samples(cartesian_trajectory(dense), check=False), robot.limits)
     assert result.joints.peaks()['arm_1']['jerk'] > 0.99 * 5000.0
+
+
+def test_a_chain_joint_missing_from_the_limits_is_named(tmp_path):
+    robot = load_robot('scara')
+    text = open(robot.config_file, encoding='utf-8').read()
+    start = text.index('  - {name: joint_2')
+    end = text.index('  - {name: joint_3')
+    text = text[:start] + text[end:]
+    text = text.replace('urdf: scara.urdf', f'urdf: {robot.urdf}')
+    text = text.replace('home: [1.0, 1.5, 0.1, 0.0]', 'home: [1.0, 0.1, 0.0]')
+    with pytest.raises(ConfigurationError) as error:
+        load_robot(_write(tmp_path, text))
+    assert error.value.key == 'joints' and "missing: ['joint_2']" in str(error.value)

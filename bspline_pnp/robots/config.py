@@ -167,10 +167,13 @@ def _serial(reader: _Reader, name: str, limits: JointLimits, common: dict) -> Se
                           int(ik.number('max_iterations', low=1, high=10000, low_open=False,
                                         default=IKSettings.max_iterations)),
                           ik.number('damping', low_open=False, default=IKSettings.damping))
+    locked = reader.raw('locked', [])
+    if not isinstance(locked, list) or not all(isinstance(n, str) for n in locked):
+        raise ConfigurationError(reader.file, 'locked', locked, 'a list of joint names')
     import pinocchio as pin
     return SerialRobot(name, found, joints=limits.names, limits=limits, task=task,
                        tool_rotation=None if rpy is None else pin.rpy.rpyToMatrix(*rpy),
-                       ik=settings, **common)
+                       ik=settings, locked=locked, source=reader.file, **common)
 
 
 def robot_file(spec: str) -> str:

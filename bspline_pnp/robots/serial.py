@@ -102,8 +102,13 @@ class SerialRobot(Robot):
     def __init__(self, name: str, urdf: str, base_frame: str, tip_frame: str,
                  joints: Sequence[str], limits: JointLimits, singularity_threshold: float,
                  task: Optional[str] = None, home: Optional[Sequence[float]] = None,
-                 tool_rotation: Optional[np.ndarray] = None, ik: IKSettings = IKSettings()):
-        """Load the URDF, lock the joints not named and check the frames."""
+                 tool_rotation: Optional[np.ndarray] = None, ik: IKSettings = IKSettings(),
+                 locked: Sequence[str] = (), source: Optional[str] = None):
+        """Load the URDF, lock the joints not named and check the frames.
+
+        Every moving joint between the base and the tip must be named in ``joints`` or
+        in ``locked``; ``source`` (the configuration file) is named in errors.
+        """
         self.name = name
         self.urdf = urdf
         self.base_frame = base_frame
@@ -120,6 +125,15 @@ class SerialRobot(Robot):
         if unknown:
             names = list(full.names[1:])
             raise ConfigurationError(urdf, 'joints', unknown, f'joints of the URDF: {names}')
+        source = source or urdf
+        if full.existFrame(tip_frame):
+            chain = [full.names[i] for i in full.supports[full.frames[
+                full.getFrameId(tip_frame)].parentJoint] if i > 0]
+            missing = [n for n in chain if n not in joints and n not in locked]
+            if missing:
+                raise ConfigurationError(source, 'joints', list(joints),
+                                         f'every joint of the chain {chain} (or list it under '
+                                         f'locked); missing: {missing}')
         locked = [full.getJointId(n) for n in full.names[1:] if n not in joints]
         self.model = pin.buildReducedModel(full, locked, pin.neutral(full)) if locked else full
         self.data = self.model.createData()

@@ -1,0 +1,139 @@
+# Copyright 2026 The bspline_pnp Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Message conversions of the ROS layer, in one place: requests in, plans and reports out."""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+from bspline_pnp.pick_place import PlanOutcome, PoseRequest
+from builtin_interfaces.msg import Duration, Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Path
+import numpy as np
+from std_msgs.msg import Header
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+DIAGNOSTIC_NAME = 'bspline_pnp: plan_pick_place'
+NANO = 1_000_000_000
+
+
+def pose_request(message: PoseStamped) -> PoseRequest:
+    """Frame, position and quaternion of a PoseStamped."""
+    p, q = message.pose.position, message.pose.orientation
+    return PoseRequest(message.header.frame_id, (p.x, p.y, p.z), (q.x, q.y, q.z, q.w))
+
+
+def pose_text(message: PoseStamped) -> str:
+    """A compact, exact text of a request pose (for diagnostics and their matching)."""
+    p, q = message.pose.position, message.pose.orientation
+    return (f"frame '{message.header.frame_id}' position ({p.x!r}, {p.y!r}, {p.z!r}) "
+            f'orientation ({q.x!r}, {q.y!r}, {q.z!r}, {q.w!r})')
+
+
+def time_msg(nanoseconds: int) -> Time:
+    """builtin_interfaces/Time of an integer number of nanoseconds."""
+    return Time(sec=int(nanoseconds // NANO), nanosec=int(nanoseconds % NANO))
+
+
+def duration_msg(seconds: float) -> Duration:
+    """builtin_interfaces/Duration of seconds, rounded to the nanosecond."""
+    total = int(round(seconds * NANO))
+    return Duration(sec=total // NANO, nanosec=total % NANO)
+
+
+def _poses(frame: str, start_ns: int, times: np.ndarray, positions: np.ndarray,
+           quaternions: np.ndarray) -> list:
+    poses = []
+    for t, p, q in zip(times, positions, quaternions):
+        pose = PoseStamped()
+        pose.header.frame_id = frame
+        pose.header.stamp = time_msg(start_ns + int(round(t * NANO)))
+        position, orientation = pose.pose.position, pose.pose.orientation
+        position.x, position.y, position.z = (float(v) for v in p)
+        orientation.x, orientation.y, orientation.z, orientation.w = (float(v) for v in q)
+        poses.append(pose)
+    return poses
+
+
+def via_path(outcome: PlanOutcome, frame: str, start_ns: int) -> Path:
+    """The response: P1..P5 stamped with the planned start plus their times."""
+    plan = outcome.result.cartesian
+    return Path(header=Header(frame_id=frame, stamp=time_msg(start_ns)),
+                poses=_poses(frame, start_ns, plan.via_times, plan.via_points,
+                             outcome.via_orientation))
+
+
+def dense_path(outcome: PlanOutcome, frame: str, start_ns: int) -> Path:
+    """The planned Cartesian path at every sample, for RViz."""
+    samples = outcome.result.cartesian.samples
+    return Path(header=Header(frame_id=frame, stamp=time_msg(start_ns)),
+                poses=_poses(frame, start_ns, samples.t, samples.position,
+                             outcome.orientation))
+
+
+def joint_trajectory(outcome: PlanOutcome, frame: str, stamp_ns: int) -> JointTrajectory:
+    """The JointTrajectory of a plan: every sample, the last one exactly at rest."""
+    joints = outcome.result.joints
+    count = len(joints.t)
+    rows = zip(joints.t, joints.position.tolist(), joints.velocity.tolist(),
+               joints.acceleration.tolist(), joints.effort.tolist())
+    points = []
+    for k, (t, q, qd, qdd, tau) in enumerate(rows):
+        if k == count - 1:
+            qd, qdd = [0.0] * len(qd), [0.0] * len(qdd)
+        points.append(JointTrajectoryPoint(positions=q, velocities=qd, accelerations=qdd,
+                                           effort=tau, time_from_start=duration_msg(t)))
+    return JointTrajectory(header=Header(frame_id=frame, stamp=time_msg(stamp_ns)),
+                           joint_names=list(joints.names), points=points)
+
+
+def _status(level: bytes, message: str, hardware_id: str,
+            values: Sequence[tuple[str, str]]) -> DiagnosticStatus:
+    return DiagnosticStatus(level=level, name=DIAGNOSTIC_NAME, message=message,
+                            hardware_id=hardware_id,
+                            values=[KeyValue(key=k, value=v) for k, v in values])
+
+
+def success_report(outcome: PlanOutcome, robot: str, stamp_ns: int, start: str,
+                   goal: str) -> DiagnosticArray:
+    """The per-plan report: lambda, k1, k2, T, binding limit, peaks, torques, plan time."""
+    result = outcome.result
+    plan = result.cartesian
+    values = [('start', start), ('goal', goal), ('lambda', f'{plan.lam:.6g}'),
+              ('k1', f'{plan.k1:.6g}'), ('k2', f'{plan.k2:.6g}'), ('T', f'{result.T:.6g}'),
+              ('binding_limit', result.binding_limit),
+              ('peak_acceleration', f'{plan.peaks[1]:.6g}'),
+              ('peak_jerk', f'{plan.peaks[2]:.6g}'),
+              ('plan_time', f'{outcome.plan_time:.6g}'),
+              ('samples', str(len(result.joints.t)))]
+    for name, peaks in result.joints.peaks().items():
+        values.append((f'peak_torque.{name}', f'{peaks["torque"]:.6g}'))
+    message = f'planned: T = {result.T:.4g} s set by {result.binding_limit}'
+    if outcome.warnings:
+        message += '; ' + '; '.join(outcome.warnings)
+    level = DiagnosticStatus.WARN if outcome.warnings else DiagnosticStatus.OK
+    return DiagnosticArray(header=Header(stamp=time_msg(stamp_ns)),
+                           status=[_status(level, message, robot, values)])
+
+
+def failure_report(error: Exception, robot: str, stamp_ns: int, start: str,
+                   goal: str) -> DiagnosticArray:
+    """An ERROR report naming the failure and the request."""
+    values = [('start', start), ('goal', goal), ('error', type(error).__name__),
+              ('reason', str(error))]
+    return DiagnosticArray(header=Header(stamp=time_msg(stamp_ns)), status=[_status(
+        DiagnosticStatus.ERROR, f'planning failed: {error}', robot, values)])

@@ -1,0 +1,193 @@
+# Copyright 2026 The bspline_pnp Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The planner node: serves /plan_pick_place and streams the JointTrajectory to drive bridges.
+
+Service ``plan_pick_place`` (``nav_msgs/srv/GetPlan``): ``start`` and ``goal`` are the
+pick and place poses in the base frame; ``tolerance`` is ignored. The response holds the
+via points P1..P5, stamped with the planned start plus their times; it is empty on
+failure. On success the node publishes the JointTrajectory on ``joint_trajectory``, the
+dense path on ``planned_path`` and a report on ``/diagnostics``; on failure only an ERROR
+report and a log line. Requests are served one at a time (one mutually exclusive callback
+group on a single-threaded executor); the callback never raises.
+
+Configuration: the parameter ``config_file`` names a planner file (default
+``share/bspline_pnp/config/planner.yaml``), read and checked before anything starts; the
+other parameters take their values from it, and ``--ros-args -p`` or ``--params-file``
+override them (checked the same way). A bad file or value stops the node with exit
+status 1 and a message naming the file, key, value and allowed range. Runtime
+``set_parameters`` is checked as a whole and applies from the next plan.
+"""
+
+from __future__ import annotations
+
+import sys
+import traceback
+
+from bspline_pnp import conversions
+from bspline_pnp.errors import BsplinePnpError, ConfigurationError
+from bspline_pnp.pick_place import plan_request
+from bspline_pnp.planner_settings import build_settings, load_values, NODE_NAME, \
+    PARAMETERS, PlannerSettings, SPECS
+from diagnostic_msgs.msg import DiagnosticArray
+from nav_msgs.msg import Path
+from nav_msgs.srv import GetPlan
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, \
+    SetParametersResult
+import rclpy
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from trajectory_msgs.msg import JointTrajectory
+
+EXIT_CONFIGURATION = 1
+
+
+def _descriptor(spec) -> ParameterDescriptor:
+    text = spec.description + (f' [{spec.unit}]' if spec.unit else '') + f'; {spec.allowed}'
+    descriptor = ParameterDescriptor(description=text, read_only=spec.read_only)
+    if spec.kind == 'double':
+        descriptor.floating_point_range = [FloatingPointRange(
+            from_value=float(spec.low), to_value=float(spec.high), step=0.0)]
+    elif spec.kind == 'integer':
+        descriptor.integer_range = [IntegerRange(from_value=int(spec.low),
+                                                 to_value=int(spec.high), step=1)]
+    return descriptor
+
+
+class PlannerNode(Node):
+    """Thin ROS wrapper around ``pick_place.plan_request``."""
+
+    def __init__(self):
+        """Read and check the configuration, declare the parameters, wire up the interfaces.
+
+        Raises:
+            ConfigurationError: A bad planner file, robot file or parameter value.
+        """
+        super().__init__(NODE_NAME)
+        config_file = self.declare_parameter('config_file', '', ParameterDescriptor(
+            description='planner file (ROS parameter-file layout); empty: the package '
+                        'default', read_only=True)).value
+        values = load_values(config_file or None)
+        source = config_file or 'planner.yaml (package default)'
+        self._settings = build_settings(values, source)
+        for spec in PARAMETERS:
+            try:
+                value = self.declare_parameter(spec.name, values[spec.name],
+                                               _descriptor(spec)).value
+            except (InvalidParameterTypeException, InvalidParameterValueException) as error:
+                raise ConfigurationError('<ros parameters>', spec.name, str(error),
+                                         spec.allowed) from None
+            if value != values[spec.name]:
+                values[spec.name] = value
+                source = '<ros parameters>'
+        if source == '<ros parameters>':
+            self._settings = build_settings(values, source)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        settings = self._settings
+        durability = (DurabilityPolicy.TRANSIENT_LOCAL
+                      if settings.durability == 'transient_local' else DurabilityPolicy.VOLATILE)
+        qos = QoSProfile(depth=settings.queue_depth, history=HistoryPolicy.KEEP_LAST,
+                         reliability=ReliabilityPolicy.RELIABLE, durability=durability)
+        self._trajectory = self.create_publisher(JointTrajectory, 'joint_trajectory', qos)
+        self._path = self.create_publisher(Path, 'planned_path', qos)
+        self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', QoSProfile(
+            depth=settings.queue_depth, reliability=ReliabilityPolicy.RELIABLE))
+        self._service = self.create_service(
+            GetPlan, 'plan_pick_place', self._on_request, qos_profile=QoSProfile(
+                depth=settings.queue_depth, history=HistoryPolicy.KEEP_LAST,
+                reliability=ReliabilityPolicy.RELIABLE))
+        self.get_logger().info(
+            f'serving plan_pick_place for {settings.robot.name} in {settings.base_frame} '
+            f'(policy {settings.policy}, {source})')
+
+    @property
+    def settings(self) -> PlannerSettings:
+        """The settings the next plan uses."""
+        return self._settings
+
+    def _on_set_parameters(self, parameters) -> SetParametersResult:
+        values = dict(self._settings.values)
+        for parameter in parameters:
+            if parameter.name not in SPECS:
+                continue
+            values[parameter.name] = parameter.value
+        try:
+            settings = build_settings(values, '<set_parameters>')
+        except BsplinePnpError as error:
+            return SetParametersResult(successful=False, reason=str(error))
+        self._settings = settings  # one reference swap: the next plan sees all or nothing
+        return SetParametersResult(successful=True)
+
+    def _on_request(self, request, response):
+        settings = self._settings
+        now_ns = self.get_clock().now().nanoseconds
+        start_text = conversions.pose_text(request.start)
+        goal_text = conversions.pose_text(request.goal)
+        robot = settings.robot.name
+        try:
+            outcome = plan_request(settings, conversions.pose_request(request.start),
+                                   conversions.pose_request(request.goal))
+            start_ns = now_ns + int(round(settings.start_delay * 1e9))
+            trajectory = conversions.joint_trajectory(
+                outcome, settings.base_frame, start_ns if settings.stamp_policy == 'now' else 0)
+            path = conversions.dense_path(outcome, settings.base_frame, start_ns)
+            response.plan = conversions.via_path(outcome, settings.base_frame, start_ns)
+            report = conversions.success_report(outcome, robot, now_ns, start_text, goal_text)
+        except BsplinePnpError as error:
+            self._fail(error, robot, now_ns, start_text, goal_text)
+            return response
+        except Exception as error:  # noqa: B902 - a callback must never raise
+            self.get_logger().error('internal error while planning:\n' + traceback.format_exc())
+            self._fail(error, robot, now_ns, start_text, goal_text)
+            return response
+        for warning in outcome.warnings:
+            self.get_logger().warning(warning)
+        self._trajectory.publish(trajectory)
+        self._path.publish(path)
+        self._diagnostics.publish(report)
+        return response
+
+    def _fail(self, error, robot, now_ns, start_text, goal_text) -> None:
+        self.get_logger().error(f'plan_pick_place failed: {error}')
+        try:
+            self._diagnostics.publish(conversions.failure_report(
+                error, robot, now_ns, start_text, goal_text))
+        except Exception:  # noqa: B902 - reporting must not take the node down
+            self.get_logger().error('could not publish the failure report:\n'
+                                    + traceback.format_exc())
+
+
+def main(args=None) -> int:
+    """Run the planner node until shutdown; exit status 1 on a configuration error."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = PlannerNode()
+        rclpy.spin(node)
+    except ConfigurationError as error:
+        print(f'{NODE_NAME}: configuration error: {error}', file=sys.stderr)
+        return EXIT_CONFIGURATION
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

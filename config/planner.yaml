@@ -1,0 +1,24 @@
+# Parameters of the planner node (ROS 2 parameter-file layout; `ros2 param describe
+# /planner_node <name>` gives each one's unit, range and meaning). Floats are written with
+# a decimal point so that the file also works with --params-file on a full ROS install.
+planner_node:
+  ros__parameters:
+    robot: delta                 # 'delta', 'scara' or a robot YAML file
+    policy: both                 # paper | joint | both
+    base_frame: ''               # empty: the robot's base frame (base_link)
+    v_max: 10.0                  # [m/s]    the paper's EAC limits
+    a_max: 160.0                 # [m/s^2]
+    j_max: 0.0                   # [m/s^3]  0: no Cartesian jerk limit
+    yaw_rate_max: 0.0            # [rad/s]  0: none
+    yaw_acc_max: 0.0             # [rad/s^2] 0: none
+    height: 0.025                # [m] clearance of P3 above the higher end
+    eta: 0.5
+    table: paper                 # the paper's Table 2, lambda in [5, 42]
+    out_of_domain: error         # error | optimize
+    w_a: 0.0                     # 0: the table's weight
+    period: 0.001                # [s] 1 kHz
+    stamp_policy: zero           # zero: start on receipt | now: plan time + start_delay
+    start_delay: 0.0             # [s]
+    durability: volatile         # volatile | transient_local (needs stamp_policy: now)
+    queue_depth: 10
+    quaternion_tolerance: 0.01

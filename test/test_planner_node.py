@@ -1,0 +1,257 @@
+# Copyright 2026 The bspline_pnp Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The planner node over DDS: the drive-bridge contract, bad requests, parameters, load."""
+
+import math
+
+from bspline_pnp.client import pose_message
+from bspline_pnp.pick_place import plan_request, PoseRequest
+from bspline_pnp.planner_settings import build_settings, load_values
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Path
+from nav_msgs.srv import GetPlan
+import numpy as np
+import pytest
+from rcl_interfaces.msg import ParameterType
+import rclpy
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from ros_helpers import check_trajectory_contract, resident_memory, spin_until, start_node, \
+    stop_node
+from trajectory_msgs.msg import JointTrajectory
+
+pytestmark = pytest.mark.ros
+
+EAC_START, EAC_GOAL = (-0.35, 0.0, -0.8), (0.35, 0.0, -0.8)
+
+
+class Harness:
+    """A test node: a drive-bridge subscriber, a diagnostics listener and a service client."""
+
+    def __init__(self):
+        self.node = rclpy.create_node('planner_node_test')
+        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+        self.trajectories, self.paths, self.reports = [], [], []
+        self.node.create_subscription(JointTrajectory, 'joint_trajectory',
+                                      self.trajectories.append, qos)
+        self.node.create_subscription(Path, 'planned_path', self.paths.append, qos)
+        self.node.create_subscription(DiagnosticArray, '/diagnostics',
+                                      lambda m: self.reports.extend(m.status), qos)
+        self.client = self.node.create_client(GetPlan, 'plan_pick_place')
+        self.parameters = AsyncParameterClient(self.node, 'planner_node')
+
+    def wait_ready(self):
+        assert self.client.wait_for_service(timeout_sec=30.0)
+        assert spin_until(self.node, lambda: all(
+            self.node.count_publishers(t) >= 1 for t in (
+                'joint_trajectory', 'planned_path')), 30.0)
+
+    def call(self, start, goal, timeout=20.0):
+        future = self.client.call_async(GetPlan.Request(start=start, goal=goal))
+        assert spin_until(self.node, future.done, timeout)
+        return future.result().plan
+
+    def settle(self, seconds=0.3):
+        spin_until(self.node, lambda: False, seconds)
+
+    def set(self, **values):
+        future = self.parameters.set_parameters([Parameter(k, value=v) for k, v in
+                                                 values.items()])
+        assert spin_until(self.node, future.done, 10.0)
+        return [r.successful for r in future.result().results]
+
+
+@pytest.fixture(scope='module')
+def planner():
+    rclpy.init()
+    process = start_node('bspline_pnp.planner_node')
+    harness = Harness()
+    try:
+        harness.wait_ready()
+        yield harness, process
+    finally:
+        harness.node.destroy_node()
+        rclpy.shutdown()
+        code, _, err = stop_node(process)
+        assert code == 0, err
+
+
+def _pose(xyz, quaternion=(0.0, 0.0, 0.0, 1.0), frame=''):
+    pose = pose_message(xyz, frame)
+    q = pose.pose.orientation
+    q.x, q.y, q.z, q.w = quaternion
+    return pose
+
+
+def _seconds(stamp):
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def _since(stamp, origin):
+    """Seconds from origin to stamp, exact to the nanosecond."""
+    return ((stamp.sec - origin.sec) * 10**9 + stamp.nanosec - origin.nanosec) * 1e-9
+
+
+def _expect_success(harness, start, goal):
+    before_t, before_r = len(harness.trajectories), len(harness.reports)
+    plan = harness.call(start, goal)
+    assert len(plan.poses) == 5
+    harness.settle()
+    assert len(harness.trajectories) == before_t + 1
+    new = harness.reports[before_r:]
+    assert [s.level for s in new] in ([DiagnosticStatus.OK], [DiagnosticStatus.WARN])
+    return plan, harness.trajectories[-1], new[0]
+
+
+def test_one_trajectory_per_request_that_keeps_the_drive_contract(planner):
+    harness, _ = planner
+    plan, trajectory, report = _expect_success(harness, _pose(EAC_START), _pose(EAC_GOAL))
+    settings = build_settings(load_values(), 'test')
+    times = check_trajectory_contract(trajectory, settings.robot.joint_names)
+    expected = plan_request(settings, PoseRequest('', EAC_START, (0, 0, 0, 1)),
+                            PoseRequest('', EAC_GOAL, (0, 0, 0, 1))).result
+    positions = np.array([p.positions for p in trajectory.points])
+    assert np.max(np.abs(positions - expected.joints.position)) < 1e-12
+    q_ik = settings.robot.inverse_kinematics(expected.cartesian.samples.position,
+                                             np.tile(np.eye(3), (len(times), 1, 1)))
+    assert np.max(np.abs(positions - q_ik)) < 1e-12
+    offsets = np.array([_since(p.header.stamp, plan.header.stamp) for p in plan.poses])
+    assert np.allclose(offsets, expected.cartesian.via_times, atol=1e-9)
+    assert times[-1] == pytest.approx(offsets[-1], abs=1e-9)
+    assert _seconds(trajectory.header.stamp) == 0.0  # stamp policy 'zero': start on receipt
+    values = {kv.key: kv.value for kv in report.values}
+    assert values['binding_limit'] == 'arm_1.torque' and float(values['lambda']) == 28.0
+    assert 'peak_torque.arm_1' in values and float(values['plan_time']) > 0.0
+    assert len(harness.paths[-1].poses) == len(times)
+
+
+BAD_REQUESTS = [
+    ('start.position.x', _pose((math.nan, 0.0, -0.8)), _pose(EAC_GOAL)),
+    ('goal.position.z', _pose(EAC_START), _pose((0.35, 0.0, math.inf))),
+    ('frame_id', _pose(EAC_START, frame='world'), _pose(EAC_GOAL)),
+    ('norm', _pose(EAC_START, (0.0, 0.0, 0.0, 0.0)), _pose(EAC_GOAL)),
+    ('norm', _pose(EAC_START), _pose(EAC_GOAL, (0.0, 0.0, 0.0, 2.0))),
+    ('orientation.w', _pose(EAC_START, (0.0, 0.0, 0.0, math.nan)), _pose(EAC_GOAL)),
+    ('tilt', _pose(EAC_START, (1.0, 0.0, 0.0, 0.0)), _pose(EAC_GOAL)),
+    ('unreachable', _pose(EAC_START), _pose((0.0, 0.0, -1.5))),
+    ('singularity', _pose(EAC_START), _pose((0.54, 0.0, -0.9))),
+    ('lambda', _pose(EAC_START), _pose((-0.3, 0.0, -0.8))),
+    ('vertical-only', _pose(EAC_START), _pose((-0.35, 0.0, -0.7))),
+]
+
+
+@pytest.mark.parametrize('needle, start, goal', BAD_REQUESTS,
+                         ids=[f'{i}-{b[0]}' for i, b in enumerate(BAD_REQUESTS)])
+def test_bad_request_gives_empty_plan_error_report_and_no_trajectory(planner, needle, start,
+                                                                     goal):
+    harness, process = planner
+    before_t, before_r = len(harness.trajectories), len(harness.reports)
+    plan = harness.call(start, goal)
+    harness.settle()
+    assert len(plan.poses) == 0
+    assert len(harness.trajectories) == before_t
+    errors = [s for s in harness.reports[before_r:] if s.level == DiagnosticStatus.ERROR]
+    assert len(errors) == 1 and needle in errors[0].message
+    assert process.poll() is None
+    _expect_success(harness, _pose(EAC_START), _pose(EAC_GOAL))  # the next one works
+
+
+def test_a_violated_joint_limit_is_an_error_and_the_policy_can_change_back(planner):
+    harness, _ = planner
+    assert harness.set(policy='paper') == [True]
+    before_t = len(harness.trajectories)
+    assert len(harness.call(_pose(EAC_START), _pose(EAC_GOAL)).poses) == 0
+    harness.settle()
+    assert len(harness.trajectories) == before_t
+    assert 'arm_1 torque' in harness.reports[-1].message
+    assert harness.set(policy='both') == [True]
+    _expect_success(harness, _pose(EAC_START), _pose(EAC_GOAL))
+
+
+def test_slightly_off_quaternion_is_normalized_with_a_warning(planner):
+    harness, _ = planner
+    _, _, report = _expect_success(harness, _pose(EAC_START, (0.0, 0.0, 0.0, 1.001)),
+                                   _pose(EAC_GOAL))
+    assert report.level == DiagnosticStatus.WARN and 'normalized' in report.message
+
+
+def test_start_equal_to_goal_is_a_single_point_at_rest(planner):
+    harness, _ = planner
+    plan, trajectory, _ = _expect_success(harness, _pose(EAC_START), _pose(EAC_START))
+    assert len(trajectory.points) == 1
+    stamps = {(p.header.stamp.sec, p.header.stamp.nanosec) for p in plan.poses}
+    assert len(stamps) == 1
+
+
+def test_set_parameters_is_validated_and_applies_from_the_next_plan(planner):
+    harness, _ = planner
+    assert harness.set(eta=1.5) == [False]
+    assert harness.set(height=-0.01) == [False]
+    assert harness.set(v_max=0.0) == [False]
+    assert harness.set(period=0.0) == [False]
+    assert harness.set(robot='hexapod') == [False]
+    assert harness.set(durability='transient_local') == [False]  # read-only
+    _, _, report = _expect_success(harness, _pose(EAC_START), _pose(EAC_GOAL))
+    assert {kv.key: kv.value for kv in report.values}['lambda'] == '28'
+    assert harness.set(height=0.02) == [True]
+    _, _, report = _expect_success(harness, _pose(EAC_START), _pose(EAC_GOAL))
+    assert {kv.key: kv.value for kv in report.values}['lambda'] == '35'
+    assert harness.set(height=0.025) == [True]
+    described = harness.parameters.describe_parameters(['eta'])
+    assert spin_until(harness.node, described.done, 10.0)
+    descriptor = described.result().descriptors[0]
+    assert descriptor.type == ParameterType.PARAMETER_DOUBLE
+    assert 'lift-off' in descriptor.description
+
+
+def test_eight_clients_with_200_requests_each(planner):
+    harness, process = planner
+    clients = [harness.node.create_client(GetPlan, 'plan_pick_place') for _ in range(8)]
+    for client in clients:
+        assert client.wait_for_service(timeout_sec=10.0)
+    rss_before = resident_memory(process.pid)
+    goals = [(0.1 + 0.02 * i, 0.05 * (i % 3), -0.8) for i in range(8)]
+    counts = [0] * 8
+    pending = {}
+    answers = []
+
+    def send(i):
+        request = GetPlan.Request(start=_pose(EAC_START), goal=_pose(goals[i]))
+        pending[i] = clients[i].call_async(request)
+
+    for i in range(8):
+        send(i)
+    while any(c < 200 for c in counts):
+        rclpy.spin_once(harness.node, timeout_sec=0.05)
+        for i, future in list(pending.items()):
+            if future.done():
+                poses = future.result().plan.poses
+                answers.append((i, len(poses), _since(poses[-1].header.stamp,
+                                                      poses[0].header.stamp)))
+                counts[i] += 1
+                del pending[i]
+                if counts[i] < 200:
+                    send(i)
+    rss_after = resident_memory(process.pid)
+    print(f'planner_node resident memory: {rss_before / 2**20:.1f} MiB before, '
+          f'{rss_after / 2**20:.1f} MiB after 1600 requests')
+    assert len(answers) == 1600 and all(n == 5 for _, n, _ in answers)
+    for i in range(8):  # every client got the same, correct answer for its goal
+        durations = {round(d, 9) for j, _, d in answers if j == i}
+        assert len(durations) == 1
+    assert process.poll() is None
+    assert rss_after - rss_before < 30 * 2**20
