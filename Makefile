@@ -34,6 +34,7 @@ bench: $(STAMP)
 	$(ISOLATED) $(BIN)/python bench/bench_plan.py
 	$(ISOLATED) $(BIN)/python bench/bench_lut.py
 	$(ISOLATED) $(BIN)/python bench/bench_robots.py
+	$(ISOLATED) $(BIN)/python bench/bench_service.py
 
 clean:
 	rm -rf $(VENV) build install log *.egg-info demo_eac.csv

@@ -41,7 +41,7 @@ REPORT_WAIT = 0.5
 
 
 def pose_message(values: Sequence[float], frame: str = '') -> PoseStamped:
-    """A PoseStamped from x y z [yaw] [m, rad]."""
+    """Build a PoseStamped from x y z [yaw] [m, rad]."""
     pose = PoseStamped()
     pose.header.frame_id = frame
     position, orientation = pose.pose.position, pose.pose.orientation
@@ -49,6 +49,14 @@ def pose_message(values: Sequence[float], frame: str = '') -> PoseStamped:
     yaw = float(values[3]) if len(values) > 3 else 0.0
     orientation.x, orientation.y, orientation.z, orientation.w = yaw_quaternion(yaw)
     return pose
+
+
+def _number(text: str):
+    """Return the report value as a float where it is a number, else the text."""
+    try:
+        return float(text)
+    except ValueError:
+        return text
 
 
 class PlanClient:
@@ -97,8 +105,9 @@ class PlanClient:
                                      for p in plan.poses]
         if report is not None:
             out['report'] = report.message
-            out.update({kv.key: kv.value for kv in report.values
-                        if kv.key not in ('start', 'goal')})
+            for kv in report.values:
+                if kv.key not in out and kv.key not in ('start', 'goal'):
+                    out[kv.key] = _number(kv.value)
         return out
 
     def _wait_report(self, keys, deadline: float):

@@ -38,7 +38,7 @@ def pose_request(message: PoseStamped) -> PoseRequest:
 
 
 def pose_text(message: PoseStamped) -> str:
-    """A compact, exact text of a request pose (for diagnostics and their matching)."""
+    """Write a compact, exact text of a request pose (for diagnostics and their matching)."""
     p, q = message.pose.position, message.pose.orientation
     return (f"frame '{message.header.frame_id}' position ({p.x!r}, {p.y!r}, {p.z!r}) "
             f'orientation ({q.x!r}, {q.y!r}, {q.z!r}, {q.w!r})')
@@ -70,7 +70,7 @@ def _poses(frame: str, start_ns: int, times: np.ndarray, positions: np.ndarray,
 
 
 def via_path(outcome: PlanOutcome, frame: str, start_ns: int) -> Path:
-    """The response: P1..P5 stamped with the planned start plus their times."""
+    """Build the response: P1..P5 stamped with the planned start plus their times."""
     plan = outcome.result.cartesian
     return Path(header=Header(frame_id=frame, stamp=time_msg(start_ns)),
                 poses=_poses(frame, start_ns, plan.via_times, plan.via_points,
@@ -78,7 +78,7 @@ def via_path(outcome: PlanOutcome, frame: str, start_ns: int) -> Path:
 
 
 def dense_path(outcome: PlanOutcome, frame: str, start_ns: int) -> Path:
-    """The planned Cartesian path at every sample, for RViz."""
+    """Build the planned Cartesian path at every sample, for RViz."""
     samples = outcome.result.cartesian.samples
     return Path(header=Header(frame_id=frame, stamp=time_msg(start_ns)),
                 poses=_poses(frame, start_ns, samples.t, samples.position,
@@ -86,7 +86,7 @@ def dense_path(outcome: PlanOutcome, frame: str, start_ns: int) -> Path:
 
 
 def joint_trajectory(outcome: PlanOutcome, frame: str, stamp_ns: int) -> JointTrajectory:
-    """The JointTrajectory of a plan: every sample, the last one exactly at rest."""
+    """Build the JointTrajectory of a plan: every sample, the last one exactly at rest."""
     joints = outcome.result.joints
     count = len(joints.t)
     rows = zip(joints.t, joints.position.tolist(), joints.velocity.tolist(),
@@ -110,7 +110,7 @@ def _status(level: bytes, message: str, hardware_id: str,
 
 def success_report(outcome: PlanOutcome, robot: str, stamp_ns: int, start: str,
                    goal: str) -> DiagnosticArray:
-    """The per-plan report: lambda, k1, k2, T, binding limit, peaks, torques, plan time."""
+    """Build the per-plan report: lambda, k1, k2, T, binding limit, peaks, plan time."""
     result = outcome.result
     plan = result.cartesian
     values = [('start', start), ('goal', goal), ('lambda', f'{plan.lam:.6g}'),
@@ -132,7 +132,7 @@ def success_report(outcome: PlanOutcome, robot: str, stamp_ns: int, start: str,
 
 def failure_report(error: Exception, robot: str, stamp_ns: int, start: str,
                    goal: str) -> DiagnosticArray:
-    """An ERROR report naming the failure and the request."""
+    """Build an ERROR report naming the failure and the request."""
     values = [('start', start), ('goal', goal), ('error', type(error).__name__),
               ('reason', str(error))]
     return DiagnosticArray(header=Header(stamp=time_msg(stamp_ns)), status=[_status(

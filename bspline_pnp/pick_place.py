@@ -87,7 +87,7 @@ def quaternion_to_rotation(q: Sequence[float]) -> np.ndarray:
 
 
 def rotation_to_quaternion(rotation: np.ndarray) -> tuple[float, float, float, float]:
-    """Unit quaternion (x, y, z, w), w >= 0, of a rotation matrix (3, 3)."""
+    """Return the unit quaternion (x, y, z, w), w >= 0, of a rotation matrix (3, 3)."""
     m = np.asarray(rotation, dtype=float)
     trace = m[0, 0] + m[1, 1] + m[2, 2]
     if trace > 0.0:
@@ -187,4 +187,3 @@ def _quaternions(samples, rotation_start, rotation_goal) -> np.ndarray:
         return np.column_stack([zeros, zeros, np.sin(half), np.cos(half)])
     rotation = cartesian_trajectory(samples, rotation_start, rotation_goal).rotation
     return np.array([rotation_to_quaternion(r) for r in rotation])
-

@@ -18,9 +18,11 @@ Service ``plan_pick_place`` (``nav_msgs/srv/GetPlan``): ``start`` and ``goal`` a
 pick and place poses in the base frame; ``tolerance`` is ignored. The response holds the
 via points P1..P5, stamped with the planned start plus their times; it is empty on
 failure. On success the node publishes the JointTrajectory on ``joint_trajectory``, the
-dense path on ``planned_path`` and a report on ``/diagnostics``; on failure only an ERROR
-report and a log line. Requests are served one at a time (one mutually exclusive callback
-group on a single-threaded executor); the callback never raises.
+dense path on ``planned_path`` and a report on ``/diagnostics``, right after the response
+has gone out (the JointTrajectory message is built before the response, so a success
+always has its trajectory); on failure only an ERROR report and a log line. Requests are
+served one at a time (one mutually exclusive callback group on a single-threaded
+executor); the callback never raises.
 
 Configuration: the parameter ``config_file`` names a planner file (default
 ``share/bspline_pnp/config/planner.yaml``), read and checked before anything starts; the
@@ -32,6 +34,7 @@ status 1 and a message naming the file, key, value and allowed range. Runtime
 
 from __future__ import annotations
 
+import collections
 import sys
 import traceback
 
@@ -105,6 +108,8 @@ class PlannerNode(Node):
         self._path = self.create_publisher(Path, 'planned_path', qos)
         self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', QoSProfile(
             depth=settings.queue_depth, reliability=ReliabilityPolicy.RELIABLE))
+        self._outbox = collections.deque()
+        self._flush = self.create_guard_condition(self._publish_pending)
         self._service = self.create_service(
             GetPlan, 'plan_pick_place', self._on_request, qos_profile=QoSProfile(
                 depth=settings.queue_depth, history=HistoryPolicy.KEEP_LAST,
@@ -143,9 +148,7 @@ class PlannerNode(Node):
             start_ns = now_ns + int(round(settings.start_delay * 1e9))
             trajectory = conversions.joint_trajectory(
                 outcome, settings.base_frame, start_ns if settings.stamp_policy == 'now' else 0)
-            path = conversions.dense_path(outcome, settings.base_frame, start_ns)
-            response.plan = conversions.via_path(outcome, settings.base_frame, start_ns)
-            report = conversions.success_report(outcome, robot, now_ns, start_text, goal_text)
+            plan = conversions.via_path(outcome, settings.base_frame, start_ns)
         except BsplinePnpError as error:
             self._fail(error, robot, now_ns, start_text, goal_text)
             return response
@@ -155,10 +158,25 @@ class PlannerNode(Node):
             return response
         for warning in outcome.warnings:
             self.get_logger().warning(warning)
-        self._trajectory.publish(trajectory)
-        self._path.publish(path)
-        self._diagnostics.publish(report)
+        # The response goes out first; the topics follow as soon as this callback returns.
+        self._outbox.append((outcome, trajectory, settings.base_frame, start_ns, robot, now_ns,
+                             start_text, goal_text))
+        self._flush.trigger()
+        response.plan = plan
         return response
+
+    def _publish_pending(self) -> None:
+        while self._outbox:
+            outcome, trajectory, frame, start_ns, robot, now_ns, start, goal = \
+                self._outbox.popleft()
+            try:
+                path = conversions.dense_path(outcome, frame, start_ns)
+                report = conversions.success_report(outcome, robot, now_ns, start, goal)
+                self._trajectory.publish(trajectory)
+                self._path.publish(path)
+                self._diagnostics.publish(report)
+            except Exception:  # noqa: B902 - a callback must never raise
+                self.get_logger().error('could not publish a plan:\n' + traceback.format_exc())
 
     def _fail(self, error, robot, now_ns, start_text, goal_text) -> None:
         self.get_logger().error(f'plan_pick_place failed: {error}')

@@ -179,7 +179,7 @@ class PlannerSettings:
 
 
 def default_file() -> str:
-    """The package's planner file (``config/planner.yaml``)."""
+    """Return the path of the package's planner file (``config/planner.yaml``)."""
     return os.path.join(config_dir(), DEFAULT_FILE)
 
 
@@ -243,8 +243,8 @@ def build_settings(values: dict, source: str) -> PlannerSettings:
     except BsplinePnpError as error:
         raise ConfigurationError(source, 'table', checked['table'],
                                  f'a loadable look-up table ({error})') from None
-    optional = {name: (checked[name] or None) for name in ('j_max', 'yaw_rate_max',
-                                                              'yaw_acc_max')}
+    optional = {name: (checked[name] or None)
+                for name in ('j_max', 'yaw_rate_max', 'yaw_acc_max')}
     limits = CartesianLimits(checked['v_max'], checked['a_max'], **optional)
     return PlannerSettings(checked, robot, table, limits,
                            checked['base_frame'] or robot.base_frame)

@@ -21,7 +21,7 @@ import pytest
 
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-FILES = sorted(p for folder in ('bspline_pnp', 'test', 'bench') for p in
+FILES = sorted(p for folder in ('bspline_pnp', 'test', 'bench', 'launch') for p in
                (ROOT / folder).rglob('*.py')) + [ROOT / 'setup.py']
 
 

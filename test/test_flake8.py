@@ -27,6 +27,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 @pytest.mark.flake8
 @pytest.mark.linter
 def test_flake8():
-    rc, errors = main_with_errors(argv=[str(ROOT / d) for d in ('bspline_pnp', 'test', 'bench')]
+    folders = ('bspline_pnp', 'test', 'bench', 'launch')
+    rc, errors = main_with_errors(argv=[str(ROOT / d) for d in folders]
                                   + [str(ROOT / 'setup.py')])
     assert rc == 0, f'Found {len(errors)} code style errors / warnings:\n' + '\n'.join(errors)

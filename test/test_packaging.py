@@ -24,7 +24,7 @@ import sys
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 CORE = ['bspline_pnp.' + p.stem for p in (ROOT / 'bspline_pnp').glob('*.py')
-        if p.stem not in ('__init__',) and not p.stem.endswith('_node')]
+        if p.stem not in ('__init__', 'conversions', 'client') and not p.stem.endswith('_node')]
 CORE += ['bspline_pnp.robots.' + p.stem for p in (ROOT / 'bspline_pnp' / 'robots').glob('*.py')]
 
 
@@ -54,7 +54,11 @@ def test_colcon_build_installs_scripts_and_config(tmp_path):
                          cwd=workspace, env=env, capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stdout + out.stderr
     install = workspace / 'install' / 'bspline_pnp'
-    assert (install / 'lib' / 'bspline_pnp' / 'bspline-pnp').exists()
+    for script in ('bspline-pnp', 'planner_node'):
+        assert (install / 'lib' / 'bspline_pnp' / script).exists()
+    launch = install / 'share' / 'bspline_pnp' / 'launch' / 'pick_place.launch.py'
+    assert launch.exists()
+    compile(launch.read_text(), str(launch), 'exec')
     assert (install / 'share' / 'bspline_pnp' / 'config' / 'lut_paper.yaml').exists()
     assert (install / 'share' / 'bspline_pnp' / 'package.xml').exists()
     for name in ('robot_delta.yaml', 'robot_scara.yaml'):
@@ -62,3 +66,17 @@ def test_colcon_build_installs_scripts_and_config(tmp_path):
     assert (install / 'share' / 'bspline_pnp' / 'urdf' / 'scara.urdf').exists()
     assert (install / 'share' / 'ament_index' / 'resource_index' / 'packages'
             / 'bspline_pnp').exists()
+
+
+def test_launch_file_starts_installed_executables_with_their_configuration():
+    import ast
+    tree = ast.parse((ROOT / 'launch' / 'pick_place.launch.py').read_text())
+    functions = [n.name for n in tree.body if isinstance(n, ast.FunctionDef)]
+    assert functions == ['generate_launch_description']
+    executables = [k.value.value for n in ast.walk(tree) if isinstance(n, ast.Call)
+                   for k in n.keywords if k.arg == 'executable']
+    setup = (ROOT / 'setup.py').read_text()
+    assert executables and all(f"'{e} = bspline_pnp." in setup for e in executables)
+    from bspline_pnp.bringup import NODES
+    assert sorted(executables) == sorted(name for name, _ in NODES)
+    assert 'config_file' in (ROOT / 'launch' / 'pick_place.launch.py').read_text()

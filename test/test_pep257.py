@@ -28,5 +28,6 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 @pytest.mark.pep257
 def test_pep257():
     # Google-style docstrings (Args:, Returns:), as the package's style guide asks.
-    rc = main(argv=['--convention', 'google', str(ROOT / 'bspline_pnp'), str(ROOT / 'bench')])
+    rc = main(argv=['--convention', 'google', str(ROOT / 'bspline_pnp'), str(ROOT / 'bench'),
+                    str(ROOT / 'launch')])
     assert rc == 0, 'Found code style errors / warnings'

@@ -20,7 +20,6 @@ from bspline_pnp.client import pose_message
 from bspline_pnp.pick_place import plan_request, PoseRequest
 from bspline_pnp.planner_settings import build_settings, load_values
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 from nav_msgs.srv import GetPlan
 import numpy as np
@@ -68,7 +67,7 @@ class Harness:
     def settle(self, seconds=0.3):
         spin_until(self.node, lambda: False, seconds)
 
-    def set(self, **values):
+    def set_parameters(self, **values):
         future = self.parameters.set_parameters([Parameter(k, value=v) for k, v in
                                                  values.items()])
         assert spin_until(self.node, future.done, 10.0)
@@ -172,13 +171,13 @@ def test_bad_request_gives_empty_plan_error_report_and_no_trajectory(planner, ne
 
 def test_a_violated_joint_limit_is_an_error_and_the_policy_can_change_back(planner):
     harness, _ = planner
-    assert harness.set(policy='paper') == [True]
+    assert harness.set_parameters(policy='paper') == [True]
     before_t = len(harness.trajectories)
     assert len(harness.call(_pose(EAC_START), _pose(EAC_GOAL)).poses) == 0
     harness.settle()
     assert len(harness.trajectories) == before_t
     assert 'arm_1 torque' in harness.reports[-1].message
-    assert harness.set(policy='both') == [True]
+    assert harness.set_parameters(policy='both') == [True]
     _expect_success(harness, _pose(EAC_START), _pose(EAC_GOAL))
 
 
@@ -199,18 +198,18 @@ def test_start_equal_to_goal_is_a_single_point_at_rest(planner):
 
 def test_set_parameters_is_validated_and_applies_from_the_next_plan(planner):
     harness, _ = planner
-    assert harness.set(eta=1.5) == [False]
-    assert harness.set(height=-0.01) == [False]
-    assert harness.set(v_max=0.0) == [False]
-    assert harness.set(period=0.0) == [False]
-    assert harness.set(robot='hexapod') == [False]
-    assert harness.set(durability='transient_local') == [False]  # read-only
+    assert harness.set_parameters(eta=1.5) == [False]
+    assert harness.set_parameters(height=-0.01) == [False]
+    assert harness.set_parameters(v_max=0.0) == [False]
+    assert harness.set_parameters(period=0.0) == [False]
+    assert harness.set_parameters(robot='hexapod') == [False]
+    assert harness.set_parameters(durability='transient_local') == [False]  # read-only
     _, _, report = _expect_success(harness, _pose(EAC_START), _pose(EAC_GOAL))
     assert {kv.key: kv.value for kv in report.values}['lambda'] == '28'
-    assert harness.set(height=0.02) == [True]
+    assert harness.set_parameters(height=0.02) == [True]
     _, _, report = _expect_success(harness, _pose(EAC_START), _pose(EAC_GOAL))
     assert {kv.key: kv.value for kv in report.values}['lambda'] == '35'
-    assert harness.set(height=0.025) == [True]
+    assert harness.set_parameters(height=0.025) == [True]
     described = harness.parameters.describe_parameters(['eta'])
     assert spin_until(harness.node, described.done, 10.0)
     descriptor = described.result().descriptors[0]

@@ -1,0 +1,41 @@
+# Copyright 2026 The bspline_pnp Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Bring up the pick-and-place planner on a full ROS 2 install.
+
+    ros2 launch bspline_pnp pick_place.launch.py [planner_config:=FILE]
+
+Starts the planner node with its planner file (default: the package's planner.yaml).
+Without ``ros2 launch``, ``bspline-pnp bringup`` starts the same nodes.
+"""
+
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument
+from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
+from launch_ros.actions import Node
+from launch_ros.substitutions import FindPackageShare
+
+
+def generate_launch_description():
+    """Declare the configuration arguments and the nodes."""
+    planner_config = LaunchConfiguration('planner_config')
+    return LaunchDescription([
+        DeclareLaunchArgument(
+            'planner_config',
+            default_value=PathJoinSubstitution(
+                [FindPackageShare('bspline_pnp'), 'config', 'planner.yaml']),
+            description='planner file (ROS parameter-file layout)'),
+        Node(package='bspline_pnp', executable='planner_node', name='planner_node',
+             output='screen', parameters=[{'config_file': planner_config}]),
+    ])
