@@ -29,6 +29,7 @@ demo: $(STAMP)
 	$(ISOLATED) $(BIN)/python -m bspline_pnp.cli plan --start 0 0 0 --goal 0.7 0 0 --height 0.025 \
 		--csv demo_eac.csv
 	@echo "demo: samples of the EAC move written to demo_eac.csv"
+	$(ISOLATED) $(BIN)/python -m bspline_pnp.demo
 
 bench: $(STAMP)
 	$(ISOLATED) $(BIN)/python bench/bench_plan.py

@@ -73,7 +73,8 @@ class PlanClient:
     def _on_report(self, message: DiagnosticArray) -> None:
         self._reports.extend(message.status)
 
-    def _spin_until(self, done, deadline: float) -> bool:
+    def spin_until(self, done, deadline: float) -> bool:
+        """Spin until done() or the monotonic deadline [s]; return done()."""
         while not done():
             remaining = deadline - time.monotonic()
             if remaining <= 0.0:
@@ -88,7 +89,7 @@ class PlanClient:
             return {'status': 'timeout', 'reason': 'the service is not available'}
         began = time.perf_counter()
         future = self.client.call_async(GetPlan.Request(start=start, goal=goal))
-        if not self._spin_until(future.done, deadline):
+        if not self.spin_until(future.done, deadline):
             self.client.remove_pending_request(future)
             return {'status': 'timeout', 'reason': f'no answer within {timeout:g} s'}
         round_trip = time.perf_counter() - began
@@ -117,7 +118,7 @@ class PlanClient:
                 if (values.get('start'), values.get('goal')) == keys:
                     return status
             return None
-        self._spin_until(lambda: match() is not None, deadline)
+        self.spin_until(lambda: match() is not None, deadline)
         return match()
 
     def destroy(self) -> None:

@@ -254,3 +254,18 @@ def test_eight_clients_with_200_requests_each(planner):
         assert len(durations) == 1
     assert process.poll() is None
     assert rss_after - rss_before < 30 * 2**20
+
+
+def test_a_path_leaving_the_workspace_mid_move_is_refused(planner):
+    harness, _ = planner
+    assert harness.set_parameters(height=0.45, out_of_domain='optimize') == [True, True]
+    try:
+        before_t = len(harness.trajectories)
+        plan = harness.call(_pose((-0.3, 0.0, -0.8)), _pose((0.3, 0.0, -0.8)), timeout=60.0)
+        harness.settle()
+        assert len(plan.poses) == 0 and len(harness.trajectories) == before_t
+        assert 'unreachable' in harness.reports[-1].message
+        assert 't = ' in harness.reports[-1].message  # the sample time of the first bad pose
+    finally:
+        assert harness.set_parameters(height=0.025, out_of_domain='error') == [True, True]
+    _expect_success(harness, _pose(EAC_START), _pose(EAC_GOAL))
