@@ -43,6 +43,7 @@ setup(
         'console_scripts': [
             'bspline-pnp = bspline_pnp.cli:main',
             'planner_node = bspline_pnp.planner_node:main',
+            'simulator_node = bspline_pnp.simulator_node:main',
         ],
     },
 )

@@ -15,7 +15,7 @@
 """Bring-up without ``ros2 launch``: the package's nodes as child processes.
 
 ``bspline-pnp bringup`` starts what ``launch/pick_place.launch.py`` starts on a full ROS
-install (today the planner node), passes each its configuration file, forwards SIGINT and
+install (the planner and the simulator), passes each its configuration file, forwards SIGINT and
 SIGTERM to all of them, and exits when they have all stopped: with status 0 if each
 stopped cleanly, else the first non-zero status. If one node dies, the others are stopped.
 """
@@ -29,7 +29,8 @@ import time
 from typing import Optional
 
 #: (executable name, module) of every node that bring-up starts.
-NODES = (('planner_node', 'bspline_pnp.planner_node'),)
+NODES = (('planner_node', 'bspline_pnp.planner_node'),
+         ('simulator_node', 'bspline_pnp.simulator_node'))
 STOP_TIMEOUT = 10.0
 
 
@@ -40,19 +41,22 @@ def _command(module: str, config: Optional[str]) -> list:
     return command
 
 
-def bringup(planner_config: Optional[str] = None, echo=print) -> int:
+def bringup(planner_config: Optional[str] = None, simulator_config: Optional[str] = None,
+            echo=print) -> int:
     """Start the nodes and supervise them until a signal or a node stops.
 
     Args:
         planner_config: Planner file for the planner node (default: the package's).
+        simulator_config: Simulator file for the simulator node (default: the package's).
         echo: Where progress lines go.
 
     Returns:
         The exit status: 0 when every node stopped cleanly.
     """
     children = []
+    configs = {'planner_node': planner_config, 'simulator_node': simulator_config}
     for name, module in NODES:
-        child = subprocess.Popen(_command(module, planner_config))
+        child = subprocess.Popen(_command(module, configs[name]))
         children.append((name, child))
         echo(f'bringup: started {name} (pid {child.pid})')
     stopping = []

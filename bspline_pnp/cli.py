@@ -200,7 +200,42 @@ def cmd_call(args) -> dict:
 def cmd_bringup(args) -> dict:
     """Run `bringup`: the package's nodes as processes until SIGINT or SIGTERM."""
     from bspline_pnp.bringup import bringup
-    return {'status': 'stopped', 'exit_status': bringup(args.planner_config)}
+    return {'status': 'stopped',
+            'exit_status': bringup(args.planner_config, args.simulator_config)}
+
+
+def _simulator_config(args):
+    from bspline_pnp.simulator_settings import build_config, load_values
+    values = load_values(args.config)
+    if args.robot:
+        values['robot'] = args.robot
+    return build_config(values, args.config or 'simulator.yaml (package default)')
+
+
+def cmd_simulate(args) -> dict:
+    """Run `simulate`: plan one move and run it through the closed-loop simulator."""
+    from bspline_pnp.vibration_study import simulate_move
+    config = _simulator_config(args)
+    _, _, summary = simulate_move(config, args.trajectory, args.T,
+                                  _pose_values('start', args.start) if args.start else None,
+                                  _pose_values('goal', args.goal) if args.goal else None,
+                                  args.height, _limits(args))
+    return summary
+
+
+def cmd_vibration(args) -> dict:
+    """Run `vibration`: the paper's Table 3 comparison and the modal-frequency sweep."""
+    from bspline_pnp.vibration_study import compare_trajectories, plot, table_text
+    result = compare_trajectories(_simulator_config(args), args.T)
+    paths = plot(result, args.out) if args.out else []
+    if not args.json:
+        print(table_text(result))
+        for path in paths:
+            print(f'wrote {path}')
+        return {}
+    return {'T': result['T'], 'robot': result['robot'], 'figures': paths,
+            **{m: {k: v for k, v in d.items() if k not in ('t', 'end_effector', 'torque')}
+               for m, d in result['methods'].items()}, 'frequencies': result['frequencies']}
 
 
 def cmd_reproduce(args) -> dict:
@@ -274,10 +309,34 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--timeout', type=_finite, default=5.0, help='[s]')
     p.add_argument('--frame', default='', help="frame_id of the poses (default '')")
 
-    p = add('bringup', cmd_bringup, 'start the planner node (and, later, the simulator and '
-            'recorder) as processes')
+    p = add('bringup', cmd_bringup, 'start the planner and simulator nodes as processes')
     p.add_argument('--planner-config', default=None, help='planner file (default: the '
                    "package's config/planner.yaml)")
+    p.add_argument('--simulator-config', default=None, help='simulator file (default: the '
+                   "package's config/simulator.yaml)")
+
+    p = add('simulate', cmd_simulate, 'plan a move and run it through the closed-loop '
+            'simulator (no ROS)')
+    p.add_argument('--robot', default=None, help="'delta', 'scara' or a robot file")
+    p.add_argument('--config', default=None, help='simulator file (default: the package\'s)')
+    p.add_argument('--trajectory', default='bspline', choices=('bspline', 'piecewise', 'lame'))
+    p.add_argument('--T', type=_finite, default=None,
+                   help='cycle time [s]; default: Eq. 26 or the joint limits')
+    p.add_argument('--start', type=_finite, nargs='+', default=None, metavar='X Y Z [YAW]')
+    p.add_argument('--goal', type=_finite, nargs='+', default=None, metavar='X Y Z [YAW]')
+    p.add_argument('--height', type=_finite, default=None, help='clearance [m]')
+    p.add_argument('--vmax', type=_finite, default=10.0, help='[v] [m/s]')
+    p.add_argument('--amax', type=_finite, default=160.0, help='[a] [m/s^2]')
+    p.add_argument('--jmax', type=_finite, default=None, help='[j] [m/s^3]')
+    p.add_argument('--yaw-rate-max', type=_finite, default=None, help='[rad/s]')
+    p.add_argument('--yaw-acc-max', type=_finite, default=None, help='[rad/s^2]')
+
+    p = add('vibration', cmd_vibration, "the paper's residual-vibration comparison (Table 3) "
+            'and a sweep over the modal frequency')
+    p.add_argument('--robot', default=None)
+    p.add_argument('--config', default=None)
+    p.add_argument('--T', type=_finite, default=0.25, help='cycle time [s] (paper: 0.25)')
+    p.add_argument('--out', default=None, help='folder for the PNG figures')
 
     p = add('reproduce', cmd_reproduce, "the paper's Tables 1 and 2 and cycle times, side by side")
     p.add_argument('--workers', type=int, default=None)

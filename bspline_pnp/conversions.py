@@ -21,13 +21,16 @@ from typing import Sequence
 from bspline_pnp.pick_place import PlanOutcome, PoseRequest
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import AccelStamped, PoseStamped
 from nav_msgs.msg import Path
 import numpy as np
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 DIAGNOSTIC_NAME = 'bspline_pnp: plan_pick_place'
+SIMULATOR_DIAGNOSTIC = 'bspline_pnp: simulator'
 NANO = 1_000_000_000
 
 
@@ -137,3 +140,83 @@ def failure_report(error: Exception, robot: str, stamp_ns: int, start: str,
               ('reason', str(error))]
     return DiagnosticArray(header=Header(stamp=time_msg(stamp_ns)), status=[_status(
         DiagnosticStatus.ERROR, f'planning failed: {error}', robot, values)])
+
+
+def parameter_descriptor(spec) -> ParameterDescriptor:
+    """Build the ROS descriptor of a parameter: description, unit, range, read-only."""
+    text = spec.description + (f' [{spec.unit}]' if spec.unit else '') + f'; {spec.allowed}'
+    descriptor = ParameterDescriptor(description=text, read_only=spec.read_only)
+    if spec.kind in ('double', 'double_array'):
+        descriptor.floating_point_range = [FloatingPointRange(
+            from_value=float(spec.low), to_value=float(spec.high), step=0.0)]
+    elif spec.kind == 'integer':
+        descriptor.integer_range = [IntegerRange(from_value=int(spec.low),
+                                                 to_value=int(spec.high), step=1)]
+    return descriptor
+
+
+def reference_from_message(message: JointTrajectory):
+    """The simulator's Reference of a JointTrajectory (missing fields: zeros or no effort)."""
+    from bspline_pnp.simulation import Reference
+    points = message.points
+    n = len(message.joint_names)
+
+    def column(field, default_zero=True):
+        rows = [list(getattr(p, field)) for p in points]
+        if all(len(r) == 0 for r in rows):
+            return np.zeros((len(points), n)) if default_zero else None
+        if any(len(r) != n for r in rows):
+            return np.full((len(points), max(n, 1)), np.nan)
+        return np.array(rows, dtype=float).reshape(len(points), n)
+
+    times = np.array([p.time_from_start.sec + p.time_from_start.nanosec * 1e-9
+                      for p in points])
+    return Reference(tuple(message.joint_names), times, column('positions'),
+                     column('velocities'), column('accelerations'),
+                     column('effort', default_zero=False))
+
+
+def joint_state(names, stamp_ns: int, position, velocity, effort) -> JointState:
+    """Build a JointState: positions, velocities and estimated torques (effort)."""
+    return JointState(header=Header(stamp=time_msg(stamp_ns)), name=list(names),
+                      position=[float(v) for v in position],
+                      velocity=[float(v) for v in velocity],
+                      effort=[float(v) for v in effort])
+
+
+def acceleration_message(frame: str, stamp_ns: int, linear) -> AccelStamped:
+    """Build the end-effector acceleration message (linear part, base frame) [m/s^2]."""
+    message = AccelStamped(header=Header(frame_id=frame, stamp=time_msg(stamp_ns)))
+    message.accel.linear.x, message.accel.linear.y, message.accel.linear.z = (
+        float(v) for v in linear)
+    return message
+
+
+def move_report(summary: dict, robot: str, stamp_ns: int) -> DiagnosticArray:
+    """Build the per-move simulator report (torques, tracking, residual vibration)."""
+    values = [(f'peak_torque.{k}', f'{v:.6g}') for k, v in summary['peak_torque'].items()]
+    values += [(f'rms_torque.{k}', f'{v:.6g}') for k, v in summary['rms_torque'].items()]
+    for key in ('tracking_error_max', 'feed_forward_error_max', 'residual_u', 'residual_v',
+                'T', 'window', 'saturated_steps'):
+        values.append((key, f'{summary[key]:.6g}'))
+    settle = summary['settle_time']
+    values.append(('settle_time', 'not settled in the window' if settle is None
+                   else f'{settle:.6g}'))
+    saturated = summary['saturated_steps'] > 0
+    message = (f'move done: residual vibration u {summary["residual_u"]:.3g} m/s^2, '
+               f'v {summary["residual_v"]:.3g} m/s^2')
+    if saturated:
+        message += f'; torque clipped at its limit in {summary["saturated_steps"]} steps'
+    status = DiagnosticStatus(level=DiagnosticStatus.WARN if saturated else DiagnosticStatus.OK,
+                              name=SIMULATOR_DIAGNOSTIC, message=message, hardware_id=robot,
+                              values=[KeyValue(key=k, value=v) for k, v in values])
+    return DiagnosticArray(header=Header(stamp=time_msg(stamp_ns)), status=[status])
+
+
+def rejection_report(error: Exception, robot: str, stamp_ns: int) -> DiagnosticArray:
+    """Build an ERROR report for a trajectory the simulator refused."""
+    status = DiagnosticStatus(level=DiagnosticStatus.ERROR, name=SIMULATOR_DIAGNOSTIC,
+                              message=f'trajectory rejected: {error}', hardware_id=robot,
+                              values=[KeyValue(key='error', value=type(error).__name__),
+                                      KeyValue(key='reason', value=str(error))])
+    return DiagnosticArray(header=Header(stamp=time_msg(stamp_ns)), status=[status])

@@ -40,34 +40,21 @@ import traceback
 
 from bspline_pnp import conversions
 from bspline_pnp.errors import BsplinePnpError, ConfigurationError
+from bspline_pnp.node_parameters import declare_config_file, declare_parameters, OVERRIDES
 from bspline_pnp.pick_place import plan_request
 from bspline_pnp.planner_settings import build_settings, load_values, NODE_NAME, \
     PARAMETERS, PlannerSettings, SPECS
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Path
 from nav_msgs.srv import GetPlan
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, \
-    SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 import rclpy
-from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from trajectory_msgs.msg import JointTrajectory
 
 EXIT_CONFIGURATION = 1
-
-
-def _descriptor(spec) -> ParameterDescriptor:
-    text = spec.description + (f' [{spec.unit}]' if spec.unit else '') + f'; {spec.allowed}'
-    descriptor = ParameterDescriptor(description=text, read_only=spec.read_only)
-    if spec.kind == 'double':
-        descriptor.floating_point_range = [FloatingPointRange(
-            from_value=float(spec.low), to_value=float(spec.high), step=0.0)]
-    elif spec.kind == 'integer':
-        descriptor.integer_range = [IntegerRange(from_value=int(spec.low),
-                                                 to_value=int(spec.high), step=1)]
-    return descriptor
 
 
 class PlannerNode(Node):
@@ -80,23 +67,12 @@ class PlannerNode(Node):
             ConfigurationError: A bad planner file, robot file or parameter value.
         """
         super().__init__(NODE_NAME)
-        config_file = self.declare_parameter('config_file', '', ParameterDescriptor(
-            description='planner file (ROS parameter-file layout); empty: the package '
-                        'default', read_only=True)).value
+        config_file = declare_config_file(self)
         values = load_values(config_file or None)
         source = config_file or 'planner.yaml (package default)'
         self._settings = build_settings(values, source)
-        for spec in PARAMETERS:
-            try:
-                value = self.declare_parameter(spec.name, values[spec.name],
-                                               _descriptor(spec)).value
-            except (InvalidParameterTypeException, InvalidParameterValueException) as error:
-                raise ConfigurationError('<ros parameters>', spec.name, str(error),
-                                         spec.allowed) from None
-            if value != values[spec.name]:
-                values[spec.name] = value
-                source = '<ros parameters>'
-        if source == '<ros parameters>':
+        if declare_parameters(self, PARAMETERS, values):
+            source = OVERRIDES
             self._settings = build_settings(values, source)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         settings = self._settings

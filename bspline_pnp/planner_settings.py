@@ -32,74 +32,18 @@ same two functions for runtime ``set_parameters``, so a change applies whole or 
 from __future__ import annotations
 
 from dataclasses import dataclass
-import math
 import os
 from typing import Any, Optional
 
 from bspline_pnp.errors import BsplinePnpError, ConfigurationError
 from bspline_pnp.lookup import config_dir, load_table, LookupTable
+from bspline_pnp.parameters import ParameterSpec, read_parameter_file
 from bspline_pnp.robots.model import Robot
 from bspline_pnp.timing import CartesianLimits
-import yaml
 
 
 NODE_NAME = 'planner_node'
 DEFAULT_FILE = 'planner.yaml'
-
-
-@dataclass(frozen=True)
-class ParameterSpec:
-    """One parameter of the planner node.
-
-    Attributes:
-        name: Parameter name.
-        kind: 'string', 'double' or 'integer'.
-        default: Default value.
-        unit: SI unit, or '' for none.
-        description: One line for ``ros2 param describe``.
-        low: Lower bound (numbers).
-        high: Upper bound (numbers).
-        low_open: Whether the lower bound is excluded.
-        choices: Allowed strings, or None for any non-empty string.
-        read_only: Whether it can change only at start-up.
-    """
-
-    name: str
-    kind: str
-    default: Any
-    unit: str
-    description: str
-    low: float = -math.inf
-    high: float = math.inf
-    low_open: bool = False
-    choices: Optional[tuple[str, ...]] = None
-    read_only: bool = False
-
-    @property
-    def allowed(self) -> str:
-        """The allowed values as text."""
-        if self.kind == 'string':
-            return f'one of {list(self.choices)}' if self.choices else 'a string'
-        low = '(' if self.low_open else '['
-        return f'{self.kind} in {low}{self.low:g}, {self.high:g}]' + (
-            f' [{self.unit}]' if self.unit else '')
-
-    def check(self, value: Any, source: str) -> Any:
-        """Return the value in its type, or raise ConfigurationError naming the range."""
-        if self.kind == 'string':
-            if not isinstance(value, str) or (self.choices and value not in self.choices):
-                raise ConfigurationError(source, self.name, value, self.allowed)
-            return value
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigurationError(source, self.name, value, self.allowed)
-        if self.kind == 'integer' and not float(value).is_integer():
-            raise ConfigurationError(source, self.name, value, self.allowed)
-        number = float(value)
-        inside = (number > self.low if self.low_open else number >= self.low) and \
-            number <= self.high
-        if not (math.isfinite(number) and inside):
-            raise ConfigurationError(source, self.name, value, self.allowed)
-        return int(number) if self.kind == 'integer' else number
 
 
 PARAMETERS = (
@@ -190,33 +134,7 @@ def load_values(path: Optional[str] = None) -> dict:
         ConfigurationError: Unreadable or malformed YAML, an unknown key, or a value
             out of range (names the file, key, value and allowed range).
     """
-    path = default_file() if not path else path
-    try:
-        with open(path, encoding='utf-8') as stream:
-            document = yaml.safe_load(stream)
-    except OSError as error:
-        raise ConfigurationError(path, '<file>', path, f'a readable file ({error.strerror})') \
-            from None
-    except yaml.YAMLError as error:
-        raise ConfigurationError(path, '<yaml>', str(error).splitlines()[0], 'valid YAML') \
-            from None
-    if not isinstance(document, dict) or len(document) != 1:
-        raise ConfigurationError(path, '<root>', document,
-                                 f'one mapping {NODE_NAME}: {{ros__parameters: {{...}}}}')
-    (node, section), = document.items()
-    if node not in (NODE_NAME, f'/{NODE_NAME}', '/**') or not isinstance(section, dict) or \
-            set(section) != {'ros__parameters'}:
-        raise ConfigurationError(path, str(node), section,
-                                 f'{NODE_NAME} (or /**) with one key ros__parameters')
-    given = section['ros__parameters'] or {}
-    if not isinstance(given, dict):
-        raise ConfigurationError(path, f'{node}.ros__parameters', given, 'a mapping')
-    values = {spec.name: spec.default for spec in PARAMETERS}
-    for key, value in given.items():
-        if key not in SPECS:
-            raise ConfigurationError(path, key, value, f'a parameter of {sorted(SPECS)}')
-        values[key] = SPECS[key].check(value, path)
-    return values
+    return read_parameter_file(path or default_file(), NODE_NAME, PARAMETERS)
 
 
 def build_settings(values: dict, source: str) -> PlannerSettings:

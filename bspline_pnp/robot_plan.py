@@ -84,7 +84,7 @@ def plan_for_robot(robot: Robot, start: Sequence[float], goal: Sequence[float], 
                    rotation_start: Optional[np.ndarray] = None,
                    rotation_goal: Optional[np.ndarray] = None,
                    T: Optional[float] = None,  # noqa: N803
-                   **options) -> RobotPlan:
+                   enforce_limits: bool = True, **options) -> RobotPlan:
     """Plan a pick-and-place move for a robot, timed by its joint limits and/or Eq. 26.
 
     Args:
@@ -97,6 +97,8 @@ def plan_for_robot(robot: Robot, start: Sequence[float], goal: Sequence[float], 
         rotation_start: Full pick orientation (3, 3) for arms with a 'pose' task.
         rotation_goal: Full place orientation (3, 3).
         T: Cycle time to use [s]; it must keep every limit.
+        enforce_limits: Whether joint velocity, acceleration, jerk and torque limits are
+            checked (positions always are); off for studies that run a given T anyway.
         **options: Passed to ``planner.plan`` (eta, period, method, table, k,
             out_of_domain, w_a).
 
@@ -112,8 +114,9 @@ def plan_for_robot(robot: Robot, start: Sequence[float], goal: Sequence[float], 
     check_orientations(rotation_start, rotation_goal)
     orientation = (rotation_start, rotation_goal)
 
-    def joints_of(move: Plan, check: bool = True) -> JointSamples:
-        return robot.joint_samples(cartesian_trajectory(move.samples, *orientation), check)
+    def joints_of(move: Plan) -> JointSamples:
+        return robot.joint_samples(cartesian_trajectory(move.samples, *orientation),
+                                   enforce_limits)
 
     if T is not None:
         final = plan(start, goal, height, cartesian_limits, T=T, **options)

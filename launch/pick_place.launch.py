@@ -14,9 +14,10 @@
 
 """Bring up the pick-and-place planner on a full ROS 2 install.
 
-    ros2 launch bspline_pnp pick_place.launch.py [planner_config:=FILE]
+    ros2 launch bspline_pnp pick_place.launch.py [planner_config:=FILE] [simulator_config:=FILE]
 
-Starts the planner node with its planner file (default: the package's planner.yaml).
+Starts the planner and the simulator nodes with their files (default: the package's
+planner.yaml and simulator.yaml).
 Without ``ros2 launch``, ``bspline-pnp bringup`` starts the same nodes.
 """
 
@@ -30,12 +31,20 @@ from launch_ros.substitutions import FindPackageShare
 def generate_launch_description():
     """Declare the configuration arguments and the nodes."""
     planner_config = LaunchConfiguration('planner_config')
+    simulator_config = LaunchConfiguration('simulator_config')
     return LaunchDescription([
         DeclareLaunchArgument(
             'planner_config',
             default_value=PathJoinSubstitution(
                 [FindPackageShare('bspline_pnp'), 'config', 'planner.yaml']),
             description='planner file (ROS parameter-file layout)'),
+        DeclareLaunchArgument(
+            'simulator_config',
+            default_value=PathJoinSubstitution(
+                [FindPackageShare('bspline_pnp'), 'config', 'simulator.yaml']),
+            description='simulator file (ROS parameter-file layout)'),
         Node(package='bspline_pnp', executable='planner_node', name='planner_node',
              output='screen', parameters=[{'config_file': planner_config}]),
+        Node(package='bspline_pnp', executable='simulator_node', name='simulator_node',
+             output='screen', parameters=[{'config_file': simulator_config}]),
     ])

@@ -56,6 +56,7 @@ import math
 from typing import Optional
 
 from bspline_pnp.errors import InvalidRequestError, SingularityError, UnreachableError
+from bspline_pnp.robots import delta_kernels as kernels
 from bspline_pnp.robots.model import CartesianTrajectory, check_branch, JointLimits, \
     JointMotion, Robot, rotation_z
 import numpy as np
@@ -144,6 +145,10 @@ class DeltaRobot(Robot):
         self._arm_moment = (m.upper_arm_mass * m.upper_arm_com + elbow * arm) * GRAVITY
         self._platform_mass = (m.platform_mass + m.payload_mass
                                + 3.0 * (1.0 - m.elbow_fraction) * m.forearm_mass)
+        self.kernel_parameters = np.concatenate([
+            [geometry.upper_arm, geometry.base_radius - geometry.platform_radius,
+             geometry.forearm, self._arm_axis_inertia, self._arm_moment, self._platform_mass,
+             inertia.tool_inertia, GRAVITY], self._radial[:, 0], self._radial[:, 1]])
         self.model = self._pinocchio_model()
         self.data = self.model.createData()
         self.home = (np.asarray(home, dtype=float) if home is not None
@@ -446,8 +451,13 @@ class DeltaRobot(Robot):
         x = np.concatenate([q[:3], platform, q[3:]])
         return x, jc @ qd, jc
 
-    def forward_dynamics(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """Motor accelerations (n,) from the reduced Pinocchio dynamics J_c^T M J_c."""
+    def forward_dynamics_pinocchio(self, q: np.ndarray, qd: np.ndarray,
+                                   tau: np.ndarray) -> np.ndarray:
+        """Motor accelerations (n,) from the reduced Pinocchio dynamics J_c^T M J_c.
+
+        The reference for :meth:`forward_dynamics`: Pinocchio's CRBA and non-linear
+        effects of the tree, reduced through the closed-chain Jacobian.
+        """
         x, xd, jc = self.tree_state(q, qd)
         mass = pin.crba(self.model, self.data, x)
         mass = np.triu(mass) + np.triu(mass, 1).T
@@ -457,6 +467,33 @@ class DeltaRobot(Robot):
         drift[3:6] = self._platform_motion(q, qd, np.zeros_like(q))[3][0]
         bias = bias + mass @ drift
         return np.linalg.solve(jc.T @ mass @ jc, np.asarray(tau, dtype=float) - jc.T @ bias)
+
+    def forward_dynamics(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """Motor accelerations (n,) of one state under torques tau (n,)."""
+        return self.dynamics(q, qd, tau)[0]
+
+    def dynamics(self, q, qd, tau) -> tuple[np.ndarray, np.ndarray]:
+        """Motor accelerations (n,) and tool acceleration (3,) [m/s^2] of one state.
+
+        The compiled closed form (``delta_kernels.dynamics``) of the model of
+        :meth:`forward_dynamics_pinocchio`.
+
+        Raises:
+            UnreachableError: The forearms cannot close at these arm angles.
+        """
+        qdd = np.empty(len(q))
+        acceleration = np.empty(3)
+        if not kernels.dynamics(self.kernel_parameters, np.asarray(q, dtype=float),
+                                np.asarray(qd, dtype=float), np.asarray(tau, dtype=float),
+                                qdd, acceleration):
+            raise UnreachableError(np.full(3, math.nan), f'forearms cannot close at arm angles '
+                                   f'{list(np.asarray(q)[:3])} rad')
+        return qdd, acceleration
+
+    def tip_acceleration(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+        """Tool-point acceleration (3,) [m/s^2] of one state, from the loop constraints."""
+        as_row = (np.asarray(x, dtype=float)[None] for x in (q, qd, qdd))
+        return self._platform_motion(*as_row)[3][0]
 
     def energy(self, q: np.ndarray, qd: np.ndarray) -> float:
         """Kinetic plus potential energy [J] from Pinocchio."""

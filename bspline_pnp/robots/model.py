@@ -305,6 +305,16 @@ class Robot(abc.ABC):
         """Joint accelerations, shape (n,), of one state q, qd (n,) under torques tau (n,)."""
 
     @abc.abstractmethod
+    def tip_acceleration(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+        """Tool-point acceleration (3,) [m/s^2] in the base frame of one state (n,)."""
+
+    def dynamics(self, q: np.ndarray, qd: np.ndarray,
+                 tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Joint accelerations (n,) and tool-point acceleration (3,) of one state."""
+        qdd = self.forward_dynamics(q, qd, tau)
+        return qdd, self.tip_acceleration(q, qd, qdd)
+
+    @abc.abstractmethod
     def energy(self, q: np.ndarray, qd: np.ndarray) -> float:
         """Kinetic plus potential energy [J] of one state q, qd (n,)."""
 

@@ -346,6 +346,13 @@ class SerialRobot(Robot):
         return np.array(pin.aba(self.model, self.data, np.asarray(q, float),
                                 np.asarray(qd, float), np.asarray(tau, float)))
 
+    def tip_acceleration(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+        """Tool-point acceleration (3,) [m/s^2] in the base frame (Pinocchio)."""
+        pin.forwardKinematics(self.model, self.data, np.asarray(q, float),
+                              np.asarray(qd, float), np.asarray(qdd, float))
+        motion = pin.getFrameClassicalAcceleration(self.model, self.data, self._tip_id, LWA)
+        return self._base.rotation.T @ motion.linear
+
     def energy(self, q: np.ndarray, qd: np.ndarray) -> float:
         """Kinetic plus potential energy [J]."""
         q, qd = np.asarray(q, dtype=float), np.asarray(qd, dtype=float)

@@ -1,0 +1,59 @@
+# Copyright 2026 The bspline_pnp Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Declaring a node's parameters from its checked file values, in the ROS layer."""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+from bspline_pnp.conversions import parameter_descriptor
+from bspline_pnp.errors import ConfigurationError
+from bspline_pnp.parameters import ParameterSpec
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.node import Node
+
+OVERRIDES = '<ros parameters>'
+
+
+def declare_config_file(node: Node) -> str:
+    """Declare the read-only ``config_file`` parameter and return its value."""
+    return node.declare_parameter('config_file', '', ParameterDescriptor(
+        description='parameter file (ROS parameter-file layout); empty: the package default',
+        read_only=True)).value
+
+
+def declare_parameters(node: Node, specs: Sequence[ParameterSpec], values: dict) -> bool:
+    """Declare every parameter with its file value as default; apply ROS overrides to values.
+
+    Returns:
+        Whether ``--ros-args -p`` or ``--params-file`` changed any value.
+
+    Raises:
+        ConfigurationError: An override of the wrong type or out of the declared range.
+    """
+    overridden = False
+    for spec in specs:
+        try:
+            value = node.declare_parameter(spec.name, values[spec.name],
+                                           parameter_descriptor(spec)).value
+        except (InvalidParameterTypeException, InvalidParameterValueException) as error:
+            raise ConfigurationError(OVERRIDES, spec.name, str(error), spec.allowed) from None
+        if spec.kind == 'double_array':
+            value = list(value)
+        if value != values[spec.name]:
+            values[spec.name] = value
+            overridden = True
+    return overridden

@@ -1,0 +1,166 @@
+# Copyright 2026 The bspline_pnp Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+r"""Compiled (numba) kernels of the Delta's closed-chain dynamics and of its simulation loop.
+
+The same model as ``DeltaRobot.forward_dynamics_pinocchio`` (the Pinocchio tree reduced
+through the closed-chain Jacobian), in scalar arithmetic so that a simulation step costs
+microseconds: with the forearm matrix S (rows :math:`s_i`), D = diag(:math:`s_i\cdot
+E'_i`), J = S^{-1} D and the drift :math:`a_0 = S^{-1}c`,
+:math:`(I_a 1 + m_p J^T J)\,\ddot\theta = \tau + g_a\cos\theta - m_p J^T(a_0 + g\hat z)`
+and the tool acceleration is :math:`J\ddot\theta + a_0`. Tests compare it with the
+Pinocchio form to 1e-12.
+
+``PARAMETERS`` layout: upper arm L, base minus platform radius, forearm l, arm axis
+inertia, arm gravity moment, platform mass, tool inertia, gravity, cos and sin of the
+three arm azimuths.
+"""
+
+import math
+
+import numba
+import numpy as np
+
+
+@numba.njit(cache=True)
+def _inverse3(m, out):
+    a, b, c = m[0, 0], m[0, 1], m[0, 2]
+    d, e, f = m[1, 0], m[1, 1], m[1, 2]
+    g, h, i = m[2, 0], m[2, 1], m[2, 2]
+    c0, c1, c2 = e * i - f * h, f * g - d * i, d * h - e * g
+    det = a * c0 + b * c1 + c * c2
+    out[0, 0], out[0, 1], out[0, 2] = c0 / det, (c * h - b * i) / det, (b * f - c * e) / det
+    out[1, 0], out[1, 1], out[1, 2] = c1 / det, (a * i - c * g) / det, (c * d - a * f) / det
+    out[2, 0], out[2, 1], out[2, 2] = c2 / det, (b * g - a * h) / det, (a * e - b * d) / det
+    return det
+
+
+@numba.njit(cache=True)
+def dynamics(p, q, qd, tau, qdd, acceleration):
+    """Motor accelerations qdd (n,) and tool acceleration (3,) of one state; False if invalid.
+
+    Args:
+        p: Parameters (see the module docs), shape (14,).
+        q: Motor positions (3 or 4,); qd their rates; tau the motor torques.
+        qdd: Output, motor accelerations.
+        acceleration: Output, tool acceleration [m/s^2].
+    """
+    length, gap, forearm = p[0], p[1], p[2]
+    centres = np.empty((3, 3))
+    d1 = np.empty((3, 3))
+    d2 = np.empty((3, 3))
+    for i in range(3):
+        cp, sp = p[8 + i], p[11 + i]
+        ct, st = math.cos(q[i]), math.sin(q[i])
+        ex, ey, ez = length * ct * cp, length * ct * sp, -length * st
+        centres[i, 0], centres[i, 1], centres[i, 2] = ex + gap * cp, ey + gap * sp, ez
+        d1[i, 0], d1[i, 1], d1[i, 2] = -length * st * cp, -length * st * sp, -length * ct
+        d2[i, 0], d2[i, 1], d2[i, 2] = -ex, -ey, -ez
+    # Platform: the lower intersection of the spheres of radius l about the centres.
+    ex = centres[1] - centres[0]
+    d = math.sqrt(ex[0] ** 2 + ex[1] ** 2 + ex[2] ** 2)
+    ex = ex / d
+    w = centres[2] - centres[0]
+    ii = ex[0] * w[0] + ex[1] * w[1] + ex[2] * w[2]
+    ey = w - ii * ex
+    j = math.sqrt(ey[0] ** 2 + ey[1] ** 2 + ey[2] ** 2)
+    ey = ey / j
+    ez = np.array([ex[1] * ey[2] - ex[2] * ey[1], ex[2] * ey[0] - ex[0] * ey[2],
+                   ex[0] * ey[1] - ex[1] * ey[0]])
+    x = d / 2.0
+    y = (ii * ii + j * j - 2.0 * ii * x) / (2.0 * j)
+    h2 = forearm * forearm - x * x - y * y
+    if h2 < 0.0:
+        return False
+    h = -math.sqrt(h2) if ez[2] > 0.0 else math.sqrt(h2)
+    platform = centres[0] + x * ex + y * ey + h * ez
+    s = np.empty((3, 3))
+    diagonal = np.empty(3)
+    for i in range(3):
+        s[i] = platform - centres[i]
+        diagonal[i] = s[i, 0] * d1[i, 0] + s[i, 1] * d1[i, 1] + s[i, 2] * d1[i, 2]
+    inverse = np.empty((3, 3))
+    if _inverse3(s, inverse) == 0.0:
+        return False
+    jac = inverse * diagonal[np.newaxis, :]
+    velocity = jac @ qd[:3]
+    bias = np.empty(3)
+    for i in range(3):
+        rel = velocity - d1[i] * qd[i]
+        bias[i] = (s[i, 0] * d2[i, 0] + s[i, 1] * d2[i, 1] + s[i, 2] * d2[i, 2]) * qd[i] ** 2 \
+            - (rel[0] ** 2 + rel[1] ** 2 + rel[2] ** 2)
+    drift = inverse @ bias
+    load = drift.copy()
+    load[2] += p[7]
+    mass = p[5] * (jac.T @ jac)
+    rhs = np.empty(3)
+    for i in range(3):
+        mass[i, i] += p[3]
+        rhs[i] = tau[i] + p[4] * math.cos(q[i]) - p[5] * (
+            jac[0, i] * load[0] + jac[1, i] * load[1] + jac[2, i] * load[2])
+    inverse_mass = np.empty((3, 3))
+    _inverse3(mass, inverse_mass)
+    arm = inverse_mass @ rhs
+    qdd[:3] = arm
+    if q.shape[0] > 3:
+        qdd[3] = tau[3] / p[6]
+    acceleration[:] = jac @ arm + drift
+    return True
+
+
+@numba.njit(cache=True)
+def simulate(p, dt, q, qd, q_ref, qd_ref, feed_forward, kp, kd, tau_limit, positions,
+             velocities, torques, accelerations, saturated):
+    """Closed-loop steps (feed-forward plus PD, torque held over each step, RK4).
+
+    Step k uses the reference row k; the outputs row k hold the state after the step
+    and the torque applied during it. Returns the number of steps done (fewer than asked
+    if the forearms could not close: the state left the model's workspace).
+    """
+    n = q.shape[0]
+    k1q, k1v = np.empty(n), np.empty(n)
+    k2v, k3v, k4v = np.empty(n), np.empty(n), np.empty(n)
+    tau = np.empty(n)
+    acc = np.empty(3)
+    acc_end = np.empty(3)
+    for k in range(q_ref.shape[0]):
+        any_saturated = False
+        for i in range(n):
+            value = feed_forward[k, i] + kp[i] * (q_ref[k, i] - q[i]) + kd[i] * (
+                qd_ref[k, i] - qd[i])
+            if value > tau_limit[i]:
+                value, any_saturated = tau_limit[i], True
+            elif value < -tau_limit[i]:
+                value, any_saturated = -tau_limit[i], True
+            tau[i] = value
+        if not dynamics(p, q, qd, tau, k1v, acc):
+            return k
+        k1q[:] = qd
+        if not dynamics(p, q + 0.5 * dt * k1q, qd + 0.5 * dt * k1v, tau, k2v, acc_end):
+            return k
+        k2q = qd + 0.5 * dt * k1v
+        if not dynamics(p, q + 0.5 * dt * k2q, qd + 0.5 * dt * k2v, tau, k3v, acc_end):
+            return k
+        k3q = qd + 0.5 * dt * k2v
+        if not dynamics(p, q + dt * k3q, qd + dt * k3v, tau, k4v, acc_end):
+            return k
+        k4q = qd + dt * k3v
+        q += dt / 6.0 * (k1q + 2.0 * k2q + 2.0 * k3q + k4q)
+        qd += dt / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
+        positions[k] = q
+        velocities[k] = qd
+        torques[k] = tau
+        accelerations[k] = acc
+        saturated[k] = any_saturated
+    return q_ref.shape[0]

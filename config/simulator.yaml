@@ -1,0 +1,28 @@
+# Parameters of the simulator node and of `bspline-pnp simulate` (ROS 2 parameter-file
+# layout). Gains are for the default Delta: with its reduced arm inertia of about
+# 0.25 kg m^2, kp = 3000 N m/rad and kd = 40 N m s/rad give a joint loop of about 17 Hz
+# with a damping ratio near 0.8; the tool axis (0.001 kg m^2) gets the same bandwidth.
+#
+# The end-effector mode (frequency_*, damping_*) is an assumption, not a measurement: the
+# lowest natural frequencies of lightweight parallel pick-and-place robots are reported in
+# the tens of Hz (e.g. Hoevenaars, Krut & Herder, Mech. Mach. Theory 148 (2020) 103775,
+# model and measure them for the Heli4 robot), and carbon-fibre structures have damping
+# ratios of a few per cent. `bspline-pnp vibration` shows how the results depend on them.
+simulator_node:
+  ros__parameters:
+    robot: delta
+    dt: 0.001                    # [s] 1 kHz, RK4
+    kp: [3000.0, 3000.0, 3000.0, 2.0]
+    kd: [40.0, 40.0, 40.0, 0.06]
+    feed_forward: trajectory     # trajectory | inverse_dynamics | none
+    backend: compiled            # compiled | pinocchio
+    frequency_u: 20.0            # [Hz]
+    frequency_v: 30.0            # [Hz]
+    damping_u: 0.03
+    damping_v: 0.03
+    residual_window: 2.0         # [s]
+    settle_threshold: 0.5        # [m/s^2]
+    start_tolerance: 0.01        # [rad]
+    real_time_factor: 1.0        # 0: as fast as possible
+    joint_state_rate: 100.0      # [Hz]
+    home: []                     # empty: the robot's home pose

@@ -1,0 +1,78 @@
+# Copyright 2026 The bspline_pnp Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Planner and simulator over DDS: a plan request ends in joint_states and a move report."""
+
+import time
+
+from bspline_pnp.client import PlanClient, pose_message
+from bspline_pnp.robots.config import load_robot
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+import pytest
+import rclpy
+from ros_helpers import start_node, stop_node
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+
+pytestmark = pytest.mark.ros
+
+
+def _simulator_reports(reports):
+    return [s for s in reports if s.name == 'bspline_pnp: simulator']
+
+
+def test_a_plan_request_is_executed_and_reported(tmp_path):
+    config = tmp_path / 'simulator.yaml'
+    config.write_text('simulator_node:\n  ros__parameters:\n    real_time_factor: 0.0\n'
+                      '    residual_window: 0.5\n')
+    processes = [start_node('bspline_pnp.planner_node'),
+                 start_node('bspline_pnp.simulator_node', '-p', f'config_file:={config}')]
+    rclpy.init()
+    client = PlanClient()
+    states, reports, trajectories = [], [], []
+    client.node.create_subscription(JointState, 'joint_states', states.append, 10)
+    client.node.create_subscription(DiagnosticArray, '/diagnostics',
+                                    lambda m: reports.extend(m.status), 50)
+    client.node.create_subscription(JointTrajectory, 'joint_trajectory', trajectories.append, 10)
+    try:
+        assert client.spin_until(lambda: len(states) > 3, time.monotonic() + 30)
+        robot = load_robot('delta')
+        home, _ = robot.forward_kinematics(robot.home[None])
+        eac_start, eac_goal = (-0.35, 0.0, -0.8), (0.35, 0.0, -0.8)
+        for start, goal, count in ((tuple(home[0]), eac_start, 1), (eac_start, eac_goal, 2)):
+            assert client.spin_until(lambda: client.node.count_subscribers(
+                'joint_trajectory') >= 2, time.monotonic() + 30)
+            result = client.call(pose_message(start), pose_message(goal), 20.0)
+            assert result['status'] == 'planned', result
+            assert client.spin_until(
+                lambda: len([s for s in _simulator_reports(reports)
+                             if s.message.startswith('move done')]) >= count,
+                time.monotonic() + 30), [s.message for s in _simulator_reports(reports)]
+        done = [s for s in _simulator_reports(reports) if s.message.startswith('move done')]
+        assert not [s for s in _simulator_reports(reports)
+                    if s.level == DiagnosticStatus.ERROR]
+        values = {kv.key: kv.value for kv in done[-1].values}
+        assert float(values['T']) == pytest.approx(result['T'], abs=1e-6)
+        assert float(values['window']) == pytest.approx(0.5, abs=2e-3)
+        assert float(values['tracking_error_max']) < 2e-3
+        assert float(values['residual_u']) > 0.0 and 'peak_torque.arm_1' in values
+        efforts = [max(abs(e) for e in s.effort) for s in states]
+        assert len(states[-1].effort) == 4 and max(efforts) > 30.0
+        assert list(states[-1].name) == list(robot.joint_names)
+    finally:
+        client.destroy()
+        rclpy.shutdown()
+        for process in processes:
+            code, _, err = stop_node(process)
+            assert code == 0, err
