@@ -36,6 +36,7 @@ bench: $(STAMP)
 	$(ISOLATED) $(BIN)/python bench/bench_lut.py
 	$(ISOLATED) $(BIN)/python bench/bench_robots.py
 	$(ISOLATED) $(BIN)/python bench/bench_service.py
+	$(ISOLATED) $(BIN)/python bench/bench_simulator.py
 
 clean:
 	rm -rf $(VENV) build install log *.egg-info demo_eac.csv

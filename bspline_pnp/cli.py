@@ -318,7 +318,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = add('simulate', cmd_simulate, 'plan a move and run it through the closed-loop '
             'simulator (no ROS)')
     p.add_argument('--robot', default=None, help="'delta', 'scara' or a robot file")
-    p.add_argument('--config', default=None, help='simulator file (default: the package\'s)')
+    p.add_argument('--config', default=None, help="simulator file (default: the package's)")
     p.add_argument('--trajectory', default='bspline', choices=('bspline', 'piecewise', 'lame'))
     p.add_argument('--T', type=_finite, default=None,
                    help='cycle time [s]; default: Eq. 26 or the joint limits')

@@ -99,9 +99,9 @@ class PlanClient:
         out = {'status': 'planned' if plan.poses else 'failed', 'round_trip': round_trip,
                'via_points': len(plan.poses)}
         if plan.poses:
-            stamps = [p.header.stamp.sec + p.header.stamp.nanosec * 1e-9 for p in plan.poses]
-            out['via_times'] = [s - stamps[0] for s in stamps]
-            out['T'] = stamps[-1] - stamps[0]
+            stamps = [p.header.stamp.sec * 10**9 + p.header.stamp.nanosec for p in plan.poses]
+            out['via_times'] = [(s - stamps[0]) * 1e-9 for s in stamps]  # exact to 1 ns
+            out['T'] = out['via_times'][-1]
             out['via_points_xyz'] = [[p.pose.position.x, p.pose.position.y, p.pose.position.z]
                                      for p in plan.poses]
         if report is not None:

@@ -156,7 +156,7 @@ def parameter_descriptor(spec) -> ParameterDescriptor:
 
 
 def reference_from_message(message: JointTrajectory):
-    """The simulator's Reference of a JointTrajectory (missing fields: zeros or no effort)."""
+    """Build the simulator's Reference of a JointTrajectory (missing fields: zeros)."""
     from bspline_pnp.simulation import Reference
     points = message.points
     n = len(message.joint_names)

@@ -12,12 +12,13 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The end-to-end demo of ``make demo``: the planner node, two requests, a summary table.
+"""The end-to-end demo of ``make demo``: planner and simulator nodes, three moves, a table.
 
-Starts the planner node (default Delta) as a process, calls /plan_pick_place for the
-paper's EAC and for a move between different pick and place heights with a tool turn,
-receives the JointTrajectory of each as a drive bridge would, prints a table and stops
-the node. Exit status 1 if anything failed.
+Starts the planner and the simulator (default Delta, real time) as processes, asks
+/plan_pick_place for a move from the home pose to the EAC's pick point, the paper's EAC,
+and a move between different pick and place heights with a tool turn; waits for each to
+be executed in simulation; prints the planner's and the simulator's figures; stops the
+nodes. Exit status 1 if anything failed.
 """
 
 from __future__ import annotations
@@ -27,54 +28,88 @@ import sys
 import time
 
 from bspline_pnp.client import PlanClient, pose_message
+from bspline_pnp.robots.config import load_robot
+from diagnostic_msgs.msg import DiagnosticArray
 import rclpy
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from trajectory_msgs.msg import JointTrajectory
+from sensor_msgs.msg import JointState
 
-MOVES = (('EAC (b = 0.7 m, h = 0.025 m)', (-0.35, 0.0, -0.8), (0.35, 0.0, -0.8)),
-         ('different heights, tool turn', (-0.3, -0.1, -0.85, 0.0), (0.25, 0.15, -0.78, 0.5)))
+SIMULATOR = 'bspline_pnp: simulator'
+
+
+def _moves():
+    robot = load_robot('delta')
+    home, _ = robot.forward_kinematics(robot.home[None])
+    eac_start, eac_goal = (-0.35, 0.0, -0.8), (0.35, 0.0, -0.8)
+    return (('home to pick', tuple(float(v) for v in home[0]), eac_start),
+            ('EAC (b = 0.7 m, h = 0.025 m)', eac_start, eac_goal),
+            ('different heights, tool turn', eac_goal, (-0.25, 0.15, -0.75, 0.5)))
 
 
 def main() -> int:
     """Run the demo; return the exit status."""
-    node_process = subprocess.Popen([sys.executable, '-m', 'bspline_pnp.planner_node'])
-    print(f'demo: started planner_node (pid {node_process.pid})', flush=True)
+    processes = [subprocess.Popen([sys.executable, '-m', f'bspline_pnp.{name}'])
+                 for name in ('planner_node', 'simulator_node')]
+    print(f'demo: started planner_node and simulator_node (pids '
+          f'{", ".join(str(p.pid) for p in processes)})', flush=True)
     rclpy.init()
     client = PlanClient()
-    received = []
-    client.node.create_subscription(JointTrajectory, 'joint_trajectory', received.append,
-                                    QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+    reports, states = [], []
+    qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
+    client.node.create_subscription(DiagnosticArray, '/diagnostics',
+                                    lambda m: reports.extend(m.status), qos)
+    client.node.create_subscription(JointState, 'joint_states', states.append, qos)
     rows, status = [], 0
     try:
-        for label, start, goal in MOVES:
-            print(f'demo: requesting {label} ...', flush=True)
-            before = len(received)
+        if not client.spin_until(lambda: states and client.node.count_subscribers(
+                'joint_trajectory') > 0, time.monotonic() + 60.0):
+            print('demo: the simulator did not come up', flush=True)
+            return 1
+        for label, start, goal in _moves():
+            print(f'demo: planning {label} ...', flush=True)
+            done = len([s for s in reports if s.name == SIMULATOR])
             result = client.call(pose_message(start), pose_message(goal), timeout=30.0)
-            client.spin_until(lambda: len(received) > before, time.monotonic() + 2.0)
-            points = len(received[-1].points) if len(received) > before else 0
-            rows.append((label, result, points))
-            if result['status'] != 'planned' or points == 0:
+            simulated = {}
+            if result['status'] == 'planned':
+                print(f'demo:   T = {result["T"]:.4f} s; executing in simulation ...',
+                      flush=True)
+                client.spin_until(lambda: len([s for s in reports if s.name == SIMULATOR])
+                                  > done, time.monotonic() + 30.0)
+                new = [s for s in reports if s.name == SIMULATOR][done:]
+                simulated = {kv.key: kv.value for kv in new[0].values} if new else {}
+                print(f'demo:   {new[0].message if new else "no report from the simulator"}',
+                      flush=True)
+            rows.append((label, result, simulated))
+            if result['status'] != 'planned' or 'residual_u' not in simulated:
                 status = 1
     finally:
         client.destroy()
         rclpy.try_shutdown()
-        node_process.send_signal(2)
-        node_process.wait(timeout=20)
+        for process in processes:
+            process.send_signal(2)
+            process.wait(timeout=20)
+    _print_table(rows)
+    return status
+
+
+def _print_table(rows) -> None:
     print()
     print(f'{"move":>30} {"T [s]":>7} {"binding limit":>14} {"lambda":>7} {"k1":>6} {"k2":>6} '
-          f'{"a_peak":>7} {"j_peak":>8} {"tau_max":>7} {"points":>6} {"plan [ms]":>9}')
-    for label, result, points in rows:
+          f'{"a_peak":>7} {"j_peak":>8} {"tau_max":>7} {"track":>8} {"res_u":>7} {"res_v":>7}')
+    for label, result, simulated in rows:
         if result['status'] != 'planned':
             print(f'{label:>30}  {result["status"]}: {result.get("reason", "")}')
             continue
         torque = max(v for k, v in result.items() if k.startswith('peak_torque.'))
+        track = float(simulated.get('tracking_error_max', 'nan'))
         print(f'{label:>30} {result["T"]:7.4f} {result["binding_limit"]:>14} '
               f'{result["lambda"]:7.3g} {result["k1"]:6.3f} {result["k2"]:6.3f} '
               f'{result["peak_acceleration"]:7.1f} {result["peak_jerk"]:8.0f} {torque:7.1f} '
-              f'{points:6d} {result["plan_time"] * 1e3:9.2f}')
-    print('\na_peak [m/s^2], j_peak [m/s^3]: Cartesian peaks; tau_max [N m]: largest joint '
-          'torque; points: JointTrajectory points received by the drive-bridge subscriber')
-    return status
+              f'{track:8.2e} {float(simulated.get("residual_u", "nan")):7.2f} '
+              f'{float(simulated.get("residual_v", "nan")):7.2f}')
+    print('\na_peak [m/s^2], j_peak [m/s^3]: planned Cartesian peaks; tau_max [N m]: planned '
+          'peak joint torque;\ntrack [rad]: simulated peak tracking error; res_u, res_v '
+          '[m/s^2]: simulated residual vibration')
 
 
 if __name__ == '__main__':

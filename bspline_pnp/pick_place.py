@@ -153,7 +153,8 @@ def plan_request(settings: PlannerSettings, start: PoseRequest,
         settings.robot.inverse_kinematics(position[None], rotation[None])
     options = {'eta': settings.eta, 'period': settings.period, 'table': settings.table,
                'out_of_domain': settings.out_of_domain,
-               'w_a': settings.w_a if settings.w_a > 0.0 else None}
+               'w_a': settings.w_a if settings.w_a > 0.0 else None,
+               'torque_headroom': settings.torque_headroom}
     if _pose_task(settings):
         # The orientation turns about one axis; its angle plays the part of the yaw change.
         angle = math.acos(max(-1.0, min(1.0, (np.trace(r1 @ r0.T) - 1.0) / 2.0)))

@@ -52,6 +52,8 @@ PARAMETERS = (
     ParameterSpec('policy', 'string', 'both', '',
                   'cycle time from Eq. 26 (paper), the joint limits (joint) or the larger (both)',
                   choices=('paper', 'joint', 'both')),
+    ParameterSpec('torque_headroom', 'double', 0.1, '',
+                  'fraction of each torque limit kept free for the drive feedback', 0.0, 0.9),
     ParameterSpec('base_frame', 'string', '', '',
                   "frame of the request poses; empty: the robot's base frame"),
     ParameterSpec('v_max', 'double', 10.0, 'm/s', 'Cartesian speed limit [v]',

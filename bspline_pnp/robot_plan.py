@@ -30,7 +30,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from typing import Optional, Sequence
 
-from bspline_pnp.errors import InvalidRequestError
+from bspline_pnp.errors import InvalidRequestError, require_finite
 from bspline_pnp.planner import Plan, plan
 from bspline_pnp.robots.joint_timing import joint_cycle_time
 from bspline_pnp.robots.model import cartesian_trajectory, check_orientations, JointSamples, \
@@ -84,7 +84,8 @@ def plan_for_robot(robot: Robot, start: Sequence[float], goal: Sequence[float], 
                    rotation_start: Optional[np.ndarray] = None,
                    rotation_goal: Optional[np.ndarray] = None,
                    T: Optional[float] = None,  # noqa: N803
-                   enforce_limits: bool = True, **options) -> RobotPlan:
+                   enforce_limits: bool = True, torque_headroom: float = 0.0,
+                   **options) -> RobotPlan:
     """Plan a pick-and-place move for a robot, timed by its joint limits and/or Eq. 26.
 
     Args:
@@ -99,6 +100,9 @@ def plan_for_robot(robot: Robot, start: Sequence[float], goal: Sequence[float], 
         T: Cycle time to use [s]; it must keep every limit.
         enforce_limits: Whether joint velocity, acceleration, jerk and torque limits are
             checked (positions always are); off for studies that run a given T anyway.
+        torque_headroom: Fraction of each torque limit kept free for the feedback of the
+            drive, in [0, 0.9]: the feed-forward torque stays within (1 - headroom) times
+            the limit.
         **options: Passed to ``planner.plan`` (eta, period, method, table, k,
             out_of_domain, w_a).
 
@@ -108,6 +112,10 @@ def plan_for_robot(robot: Robot, start: Sequence[float], goal: Sequence[float], 
     """
     if policy not in POLICIES:
         raise InvalidRequestError('policy', policy, ', '.join(POLICIES))
+    headroom = require_finite('torque_headroom', torque_headroom, '[0, 0.9]')
+    if not 0.0 <= headroom <= 0.9:
+        raise InvalidRequestError('torque_headroom', headroom, '[0, 0.9]')
+    limits_of_joints = robot.limits.with_torque_headroom(headroom)
     cartesian_limits = None if policy == 'joint' else limits
     if cartesian_limits is None and policy != 'joint':
         raise InvalidRequestError('limits', None, f'CartesianLimits for the {policy} policy')
@@ -116,7 +124,7 @@ def plan_for_robot(robot: Robot, start: Sequence[float], goal: Sequence[float], 
 
     def joints_of(move: Plan) -> JointSamples:
         return robot.joint_samples(cartesian_trajectory(move.samples, *orientation),
-                                   enforce_limits)
+                                   enforce_limits, limits_of_joints)
 
     if T is not None:
         final = plan(start, goal, height, cartesian_limits, T=T, **options)
@@ -129,7 +137,7 @@ def plan_for_robot(robot: Robot, start: Sequence[float], goal: Sequence[float], 
     trajectory = cartesian_trajectory(grid, *orientation)
     motion = robot.joint_motion(trajectory)
     torque, gravity = robot.motion_torques(trajectory, motion)
-    joint = joint_cycle_time(motion, torque - gravity, gravity, reference.T, robot.limits)
+    joint = joint_cycle_time(motion, torque - gravity, gravity, reference.T, limits_of_joints)
     bounds = dict(reference.timing.bounds) if cartesian_limits is not None else {}
     bounds.update(joint.bounds)
     if policy == 'both' and joint.T <= reference.T:

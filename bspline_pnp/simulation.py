@@ -34,6 +34,7 @@ r"""Closed-loop simulation of a robot executing a joint trajectory, with residua
 from __future__ import annotations
 
 from dataclasses import dataclass
+import functools
 import math
 from typing import Optional, Sequence
 
@@ -85,7 +86,7 @@ class Compliance:
 
         Returns the response and the final mode state (2 axes, 2), to continue from.
         """
-        phis, gammas, outputs = self.discrete(dt)
+        phis, gammas, outputs = _discrete(self, dt)
         state = np.zeros((2, 2)) if state is None else np.array(state, dtype=float)
         out = np.empty((len(excitation), 2))
         for axis in range(2):
@@ -100,6 +101,11 @@ class Compliance:
             out[:, axis] = column
             state[axis] = (x0, x1)
         return out, state
+
+
+@functools.lru_cache(maxsize=64)
+def _discrete(compliance: Compliance, dt: float):
+    return compliance.discrete(dt)
 
 
 @dataclass(frozen=True)
@@ -143,7 +149,7 @@ class Reference:
 
     @classmethod
     def from_samples(cls, samples) -> 'Reference':
-        """The reference of a plan's JointSamples."""
+        """Build the reference of a plan's JointSamples."""
         return cls(tuple(samples.names), np.asarray(samples.t), np.asarray(samples.position),
                    np.asarray(samples.velocity), np.asarray(samples.acceleration),
                    np.asarray(samples.effort))
@@ -171,7 +177,7 @@ def _hermite5(t, t0, t1, q0, v0, a0, q1, v1, a1):
 
 
 def sample_reference(reference: Reference, times: np.ndarray):
-    """Reference q, qd, qdd and effort at times (K,) [s], holding the last point after the end.
+    """Sample q, qd, qdd and effort at times (K,) [s], holding the last point after the end.
 
     Positions are quintic Hermite interpolants of the points' positions, velocities and
     accelerations (so the reference is smooth even if the points are sparse); effort is
@@ -225,8 +231,12 @@ class MoveRecord:
     u_axis: np.ndarray
 
 
+def _largest(values: np.ndarray) -> float:
+    return float(np.max(np.abs(values))) if values.size else 0.0
+
+
 def summarize(record: MoveRecord, names: Sequence[str], settings: SimulationSettings) -> dict:
-    """The per-move figures: torques, tracking error, residual vibration, settle time.
+    """Compute the per-move figures: torques, tracking error, residual vibration, settling.
 
     Keys: ``peak_torque``, ``rms_torque`` (per joint), ``tracking_error_max`` [rad or m]
     over the move, ``residual_u``, ``residual_v`` (largest |end-effector acceleration| in
@@ -241,12 +251,8 @@ def summarize(record: MoveRecord, names: Sequence[str], settings: SimulationSett
         'peak_torque': {n: float(np.max(np.abs(torque[:, j]))) for j, n in enumerate(names)},
         'rms_torque': {n: float(np.sqrt(np.mean(torque[moving, j] ** 2)))
                        for j, n in enumerate(names)},
-        'tracking_error_max': float(np.max(np.abs(record.position[moving]
-                                                   - record.reference[moving])))
-        if np.any(moving) else 0.0,
-        'feed_forward_error_max': float(np.max(np.abs(torque[moving]
-                                                       - record.feed_forward[moving])))
-        if np.any(moving) else 0.0,
+        'tracking_error_max': _largest(record.position[moving] - record.reference[moving]),
+        'feed_forward_error_max': _largest(torque[moving] - record.feed_forward[moving]),
         'residual_u': float(np.max(np.abs(record.end_effector[after, 0]))) if np.any(after)
         else 0.0,
         'residual_v': float(np.max(np.abs(record.end_effector[after, 1]))) if np.any(after)
@@ -327,7 +333,7 @@ class Simulator:
                                      f'[0, {self.settings.start_tolerance:g}]')
 
     def plan_steps(self, reference: Reference, window: Optional[float] = None):
-        """Reference on the step grid of a move: (end times, q_ref, qd_ref, feed-forward, q_end).
+        """Sample the reference on the step grid: (end times, q_ref, qd_ref, feed-forward, q_end).
 
         The controller acts on the reference at the start of each step; ``q_end`` is the
         reference at the end of each step, against which the state after it is compared.
@@ -389,9 +395,9 @@ class Simulator:
         return out_q, out_qd, out_tau, out_acc, saturated
 
     def _dynamics(self, q, qd, tau):
-        if self.settings.backend == 'pinocchio' and hasattr(self.robot,
-                                                             'forward_dynamics_pinocchio'):
-            qdd = self.robot.forward_dynamics_pinocchio(q, qd, tau)
+        reference = getattr(self.robot, 'forward_dynamics_pinocchio', None)
+        if self.settings.backend == 'pinocchio' and reference is not None:
+            qdd = reference(q, qd, tau)
             return qdd, self.robot.tip_acceleration(q, qd, qdd)
         return self.robot.dynamics(q, qd, tau)
 
@@ -408,7 +414,7 @@ class Simulator:
 
 
 def move_axis(robot: Robot, reference: Reference) -> np.ndarray:
-    """The horizontal unit vector from the first to the last point (x if they coincide)."""
+    """Return the horizontal unit vector from the first to the last point (x if equal)."""
     ends, _ = robot.forward_kinematics(np.asarray(reference.position)[[0, -1]])
     horizontal = np.array([ends[1, 0] - ends[0, 0], ends[1, 1] - ends[0, 1], 0.0])
     norm = float(np.linalg.norm(horizontal))

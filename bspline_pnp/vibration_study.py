@@ -86,7 +86,7 @@ def residual_sweep(record, compliance: Compliance, frequencies: np.ndarray,
 
 def compare_trajectories(config: SimulatorConfig, T: float = 0.25,
                          frequencies: Sequence[float] = tuple(range(10, 61, 2))) -> dict:
-    """The paper's Table 3 comparison on the robot's EAC, and the frequency sweep."""
+    """Run the paper's Table 3 comparison on the robot's EAC, and the frequency sweep."""
     frequencies = np.asarray(frequencies, dtype=float)
     out = {'T': T, 'robot': config.robot.name, 'frequencies': frequencies.tolist(),
            'compliance': vars(config.simulation.compliance), 'methods': {}}
@@ -103,22 +103,25 @@ def compare_trajectories(config: SimulatorConfig, T: float = 0.25,
 
 
 def table_text(result: dict) -> str:
-    """The comparison as text beside the paper's Table 3 (ours in m/s^2 and in g)."""
+    """Write the comparison as text beside the paper's Table 3 (ours in m/s^2 and in g)."""
     methods = result['methods']
     lines = [f'Residual vibration, EAC on {result["robot"]}, T = {result["T"]} s, mode '
              f'{result["compliance"]["frequency_u"]:g} Hz (u) / '
              f'{result["compliance"]["frequency_v"]:g} Hz (v)',
              f'{"":>22}' + ''.join(f'{m:>12}' for m in METHODS) + f'{"B/Lame":>9}'
              f'{"B/Piece":>9}']
+
+    def row(label, values, ratios=True):
+        text = f'{label:>22}' + ''.join(f'{v:12.2f}' for v in values)
+        return text + (f'{values[2] / values[0]:9.0%}{values[2] / values[1]:9.0%}'
+                       if ratios else '')
+
     for axis, key in ((0, 'residual_u'), (1, 'residual_v')):
         ours = [methods[m][key] for m in METHODS]
-        lines.append(f'{"ours " + "uv"[axis] + " [m/s^2]":>22}' + ''.join(f'{v:12.2f}' for v in ours)
-                     + f'{ours[2] / ours[0]:9.0%}{ours[2] / ours[1]:9.0%}')
-        lines.append(f'{"ours " + "uv"[axis] + " [g]":>22}' + ''.join(f'{v / G:12.2f}'
-                                                                       for v in ours))
-        paper = [PAPER_TABLE_3[m][axis] for m in METHODS]
-        lines.append(f'{"paper " + "uv"[axis] + " [g]":>22}' + ''.join(f'{v:12.2f}' for v in paper)
-                     + f'{paper[2] / paper[0]:9.0%}{paper[2] / paper[1]:9.0%}')
+        name = 'uv'[axis]
+        lines.append(row(f'ours {name} [m/s^2]', ours))
+        lines.append(row(f'ours {name} [g]', [v / G for v in ours], ratios=False))
+        lines.append(row(f'paper {name} [g]', [PAPER_TABLE_3[m][axis] for m in METHODS]))
     peaks = [max(methods[m]['peak_torque'].values()) for m in METHODS]
     lines.append(f'{"peak torque [N m]":>22}' + ''.join(f'{v:12.1f}' for v in peaks))
     clipped = [methods[m]['saturated_steps'] for m in METHODS]

@@ -20,6 +20,8 @@ import subprocess
 import sys
 import time
 
+from bspline_pnp.pick_place import plan_request, PoseRequest
+from bspline_pnp.planner_settings import build_settings, load_values
 import pytest
 from ros_helpers import ROOT, stop_node
 
@@ -52,7 +54,10 @@ def test_bringup_serves_the_client_and_stops_cleanly(stop_signal):
         assert out.returncode == 0, out.stderr
         data = json.loads(out.stdout)
         assert data['status'] == 'planned' and data['via_points'] == 5
-        assert data['T'] == pytest.approx(0.2154, abs=1e-3)
+        settings = build_settings(load_values(), 'test')
+        expected = plan_request(settings, PoseRequest('', (-0.35, 0, -0.8), (0, 0, 0, 1)),
+                                PoseRequest('', (0.35, 0, -0.8), (0, 0, 0, 1))).result.T
+        assert data['T'] == pytest.approx(expected, abs=2e-9)
         assert data['binding_limit'] == 'arm_1.torque'
         bad = _cli('call', '--start', '-0.35', '0', '-0.8', '--goal', '0', '0', '-1.5',
                    '--json')
@@ -65,7 +70,8 @@ def test_bringup_serves_the_client_and_stops_cleanly(stop_signal):
         if process.poll() is None:
             process.kill()
     assert code == 0, stderr
-    assert 'started planner_node' in stdout and 'planner_node exited with status 0' in stdout
+    for name in ('planner_node', 'simulator_node'):
+        assert f'started {name}' in stdout and f'{name} exited with status 0' in stdout
 
 
 def test_call_without_a_service_times_out_with_status_3():

@@ -24,7 +24,7 @@ import sys
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 #: Modules of the ROS layer (besides the nodes); everything else must not import ROS.
-ROS_LAYER = ('conversions', 'client', 'demo')
+ROS_LAYER = ('conversions', 'client', 'demo', 'node_parameters')
 CORE = ['bspline_pnp.' + p.stem for p in (ROOT / 'bspline_pnp').glob('*.py')
         if p.stem not in ('__init__',) + ROS_LAYER and not p.stem.endswith('_node')]
 CORE += ['bspline_pnp.robots.' + p.stem for p in (ROOT / 'bspline_pnp' / 'robots').glob('*.py')]

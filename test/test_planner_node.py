@@ -15,6 +15,7 @@
 """The planner node over DDS: the drive-bridge contract, bad requests, parameters, load."""
 
 import math
+import time
 
 from bspline_pnp.client import pose_message
 from bspline_pnp.pick_place import plan_request, PoseRequest
@@ -234,7 +235,9 @@ def test_eight_clients_with_200_requests_each(planner):
 
     for i in range(8):
         send(i)
+    deadline = time.monotonic() + 600.0
     while any(c < 200 for c in counts):
+        assert time.monotonic() < deadline, f'answers so far: {counts}'
         rclpy.spin_once(harness.node, timeout_sec=0.05)
         for i, future in list(pending.items()):
             if future.done():

@@ -69,7 +69,10 @@ def _energy_drift(robot, q, qd, seconds, dt=1e-3):
 
 def test_delta_free_motion_conserves_energy_over_one_second():
     robot = load_robot('delta')
-    robot.model.gravity.linear = np.zeros(3)  # drifting without gravity stays in the workspace
+    # Drifting without gravity stays in the workspace: switch it off in the Pinocchio model
+    # and in the compiled closed form (its gravity and the arms' gravity moment).
+    robot.model.gravity.linear = np.zeros(3)
+    robot.kernel_parameters[[4, 7]] = 0.0
     qd = np.array([0.4, -0.3, 0.1, 2.0])
     drift, q = _energy_drift(robot, robot.home.copy(), qd, 1.0)
     assert np.max(np.abs(q - robot.home)) > 0.1  # it did move

@@ -68,7 +68,7 @@ def test_a_plan_request_is_executed_and_reported(tmp_path):
         assert float(values['tracking_error_max']) < 2e-3
         assert float(values['residual_u']) > 0.0 and 'peak_torque.arm_1' in values
         efforts = [max(abs(e) for e in s.effort) for s in states]
-        assert len(states[-1].effort) == 4 and max(efforts) > 30.0
+        assert len(states[-1].effort) == 4 and max(efforts) > 10.0  # holding needs 3.4
         assert list(states[-1].name) == list(robot.joint_names)
     finally:
         client.destroy()

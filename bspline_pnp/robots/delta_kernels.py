@@ -52,7 +52,9 @@ def dynamics(p, q, qd, tau, qdd, acceleration):
 
     Args:
         p: Parameters (see the module docs), shape (14,).
-        q: Motor positions (3 or 4,); qd their rates; tau the motor torques.
+        q: Motor positions, shape (3,) or (4,) with the tool axis.
+        qd: Motor rates.
+        tau: Motor torques.
         qdd: Output, motor accelerations.
         acceleration: Output, tool acceleration [m/s^2].
     """

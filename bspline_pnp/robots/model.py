@@ -24,7 +24,7 @@ in how they do it.
 from __future__ import annotations
 
 import abc
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import math
 from typing import Optional, Sequence
 
@@ -71,6 +71,11 @@ class JointLimits:
     def names(self) -> tuple[str, ...]:
         """Joint names."""
         return tuple(j.name for j in self.joints)
+
+    def with_torque_headroom(self, headroom: float) -> 'JointLimits':
+        """Return the same limits with each torque limit reduced by the fraction ``headroom``."""
+        return JointLimits(tuple(replace(j, torque=j.torque * (1.0 - headroom))
+                                 for j in self.joints))
 
     def array(self, quantity: str) -> np.ndarray:
         """Limits of one quantity for every joint, shape (n,) (position: (n, 2); no jerk: inf)."""
@@ -324,8 +329,14 @@ class Robot(abc.ABC):
         tau = self.inverse_dynamics(motion.position, motion.velocity, motion.acceleration)
         return tau, self.gravity(motion.position)
 
-    def joint_samples(self, trajectory: CartesianTrajectory, check: bool = True) -> JointSamples:
+    def joint_samples(self, trajectory: CartesianTrajectory, check: bool = True,
+                      limits: Optional[JointLimits] = None) -> JointSamples:
         """Joint samples with feed-forward torque; every sample checked against the limits.
+
+        Args:
+            trajectory: The Cartesian trajectory.
+            check: Whether limits other than position are checked.
+            limits: The limits to check (default: the robot's).
 
         Raises:
             JointLimitError: The first violated limit (joint, time, value, limit), when
@@ -337,7 +348,8 @@ class Robot(abc.ABC):
         samples = JointSamples(self.joint_names, *(_readonly(np.ascontiguousarray(a)) for a in (
             motion.t, motion.position, motion.velocity, motion.acceleration, motion.jerk,
             effort)))
-        check_limits(samples, self.limits, ('position',) + (QUANTITIES[1:] if check else ()))
+        check_limits(samples, self.limits if limits is None else limits,
+                     ('position',) + (QUANTITIES[1:] if check else ()))
         return samples
 
 

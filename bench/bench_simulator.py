@@ -1,0 +1,77 @@
+# Copyright 2026 The bspline_pnp Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Benchmark: simulated seconds per wall second at 1 kHz on the default Delta.
+
+Runs the EAC move plus its residual window (2.2 s simulated) in batch mode, in the node's
+chunks of 10 steps (100 Hz joint_states), and with the Pinocchio backend for comparison.
+Target: at least 20x real time. Prints; asserts nothing.
+"""
+
+import time
+
+from bspline_pnp.robot_plan import plan_for_robot
+from bspline_pnp.simulation import Reference, Session, SimulationSettings, Simulator
+from bspline_pnp.simulator_settings import build_config, load_values
+from bspline_pnp.timing import PAPER_LIMITS
+
+
+def _rate(function, simulated, repeats):
+    function()
+    best = []
+    for _ in range(repeats):
+        began = time.perf_counter()
+        function()
+        best.append(time.perf_counter() - began)
+    best.sort()
+    return simulated / best[len(best) // 2]
+
+
+def main():
+    """Run the benchmark and print the table."""
+    config = build_config(load_values(), 'bench')
+    robot = config.robot
+    move = robot.reference_move
+    result = plan_for_robot(robot, move['start'], move['goal'], move['height'], PAPER_LIMITS)
+    reference = Reference.from_samples(result.joints)
+    simulated = reference.duration + config.simulation.residual_window
+
+    def batch(settings=config.simulation):
+        Simulator(robot, settings, reference.position[0]).execute(reference)
+
+    def chunks():
+        session = Session(robot, config.simulation, reference.position[0])
+        session.submit(reference)
+        while session.executing:
+            session.advance(10)
+
+    pinocchio = SimulationSettings(**{**vars(config.simulation), 'backend': 'pinocchio'})
+    short = 0.05
+    rows = [('batch, compiled Delta dynamics', _rate(batch, simulated, 10)),
+            ('node chunks of 10 steps, compiled', _rate(chunks, simulated, 10)),
+            ('batch, Pinocchio backend (first 0.05 s)', _rate(
+                lambda: Simulator(robot, pinocchio, reference.position[0]).execute(
+                    Reference(reference.names, reference.t[:51], reference.position[:51],
+                              reference.velocity[:51], reference.acceleration[:51],
+                              reference.effort[:51]), window=0.0), short, 3))]
+    print(f'{robot.name}: EAC move + {config.simulation.residual_window:g} s window, dt = '
+          f'{config.simulation.dt * 1e3:g} ms, RK4')
+    print(f'{"":>44} {"simulated s per wall s":>24}')
+    for name, rate in rows:
+        print(f'{name:>44} {rate:24.1f}')
+    print(f'target: at least 20x real time; node chunks reach {rows[1][1]:.0f}x')
+
+
+if __name__ == '__main__':
+    main()
