@@ -44,6 +44,7 @@ setup(
             'bspline-pnp = bspline_pnp.cli:main',
             'planner_node = bspline_pnp.planner_node:main',
             'simulator_node = bspline_pnp.simulator_node:main',
+            'recorder_node = bspline_pnp.recorder_node:main',
         ],
     },
 )

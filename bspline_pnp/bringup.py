@@ -15,7 +15,8 @@
 """Bring-up without ``ros2 launch``: the package's nodes as child processes.
 
 ``bspline-pnp bringup`` starts what ``launch/pick_place.launch.py`` starts on a full ROS
-install (the planner and the simulator), passes each its configuration file, forwards SIGINT and
+install (the planner, the simulator and, optionally, the recorder), passes each its
+configuration file, forwards SIGINT and
 SIGTERM to all of them, and exits when they have all stopped: with status 0 if each
 stopped cleanly, else the first non-zero status. If one node dies, the others are stopped.
 """
@@ -42,12 +43,13 @@ def _command(module: str, config: Optional[str]) -> list:
 
 
 def bringup(planner_config: Optional[str] = None, simulator_config: Optional[str] = None,
-            echo=print) -> int:
+            record: Optional[str] = None, echo=print) -> int:
     """Start the nodes and supervise them until a signal or a node stops.
 
     Args:
         planner_config: Planner file for the planner node (default: the package's).
         simulator_config: Simulator file for the simulator node (default: the package's).
+        record: Bag folder for the recorder node, or None for no recording.
         echo: Where progress lines go.
 
     Returns:
@@ -55,8 +57,12 @@ def bringup(planner_config: Optional[str] = None, simulator_config: Optional[str
     """
     children = []
     configs = {'planner_node': planner_config, 'simulator_node': simulator_config}
-    for name, module in NODES:
-        child = subprocess.Popen(_command(module, configs[name]))
+    commands = [(name, _command(module, configs[name])) for name, module in NODES]
+    if record:
+        commands.append(('recorder_node', [sys.executable, '-m', 'bspline_pnp.recorder_node',
+                                           '--out', record]))
+    for name, command in commands:
+        child = subprocess.Popen(command)
         children.append((name, child))
         echo(f'bringup: started {name} (pid {child.pid})')
     stopping = []

@@ -201,7 +201,7 @@ def cmd_bringup(args) -> dict:
     """Run `bringup`: the package's nodes as processes until SIGINT or SIGTERM."""
     from bspline_pnp.bringup import bringup
     return {'status': 'stopped',
-            'exit_status': bringup(args.planner_config, args.simulator_config)}
+            'exit_status': bringup(args.planner_config, args.simulator_config, args.record)}
 
 
 def _simulator_config(args):
@@ -236,6 +236,13 @@ def cmd_vibration(args) -> dict:
     return {'T': result['T'], 'robot': result['robot'], 'figures': paths,
             **{m: {k: v for k, v in d.items() if k not in ('t', 'end_effector', 'torque')}
                for m, d in result['methods'].items()}, 'frequencies': result['frequencies']}
+
+
+def cmd_record(args) -> dict:
+    """Run `record`: record topics into a bag until SIGINT or SIGTERM."""
+    from bspline_pnp.recorder_node import DEFAULT_TOPICS, record
+    counts = record(args.out, args.topics or DEFAULT_TOPICS)
+    return {'out': args.out, 'messages': sum(counts.values()), 'counts': counts}
 
 
 def cmd_reproduce(args) -> dict:
@@ -314,6 +321,7 @@ def build_parser() -> argparse.ArgumentParser:
                    "package's config/planner.yaml)")
     p.add_argument('--simulator-config', default=None, help='simulator file (default: the '
                    "package's config/simulator.yaml)")
+    p.add_argument('--record', default=None, metavar='DIR', help='also record a bag into DIR')
 
     p = add('simulate', cmd_simulate, 'plan a move and run it through the closed-loop '
             'simulator (no ROS)')
@@ -330,6 +338,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--jmax', type=_finite, default=None, help='[j] [m/s^3]')
     p.add_argument('--yaw-rate-max', type=_finite, default=None, help='[rad/s]')
     p.add_argument('--yaw-acc-max', type=_finite, default=None, help='[rad/s^2]')
+
+    p = add('record', cmd_record, 'record topics into a rosbag2 bag (MCAP) until SIGINT/SIGTERM')
+    p.add_argument('--out', required=True, help='bag folder to create')
+    p.add_argument('--topics', nargs='+', default=None, help='topics (default: the '
+                   'trajectory, joint states, path, diagnostics, end-effector acceleration)')
 
     p = add('vibration', cmd_vibration, "the paper's residual-vibration comparison (Table 3) "
             'and a sweep over the modal frequency')

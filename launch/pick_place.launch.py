@@ -17,12 +17,13 @@
     ros2 launch bspline_pnp pick_place.launch.py [planner_config:=FILE] [simulator_config:=FILE]
 
 Starts the planner and the simulator nodes with their files (default: the package's
-planner.yaml and simulator.yaml).
+planner.yaml and simulator.yaml), and with record:=true the recorder into bag:=DIR.
 Without ``ros2 launch``, ``bspline-pnp bringup`` starts the same nodes.
 """
 
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument
+from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import Node
 from launch_ros.substitutions import FindPackageShare
@@ -45,6 +46,13 @@ def generate_launch_description():
             description='simulator file (ROS parameter-file layout)'),
         Node(package='bspline_pnp', executable='planner_node', name='planner_node',
              output='screen', parameters=[{'config_file': planner_config}]),
+        DeclareLaunchArgument('record', default_value='false',
+                              description='also record a bag with the recorder node'),
+        DeclareLaunchArgument('bag', default_value='bspline_pnp_bag',
+                              description='bag folder of the recorder (must not exist)'),
         Node(package='bspline_pnp', executable='simulator_node', name='simulator_node',
              output='screen', parameters=[{'config_file': simulator_config}]),
+        Node(package='bspline_pnp', executable='recorder_node', name='recorder_node',
+             output='screen', arguments=['--out', LaunchConfiguration('bag')],
+             condition=IfCondition(LaunchConfiguration('record'))),
     ])

@@ -56,7 +56,7 @@ def test_colcon_build_installs_scripts_and_config(tmp_path):
                          cwd=workspace, env=env, capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stdout + out.stderr
     install = workspace / 'install' / 'bspline_pnp'
-    for script in ('bspline-pnp', 'planner_node'):
+    for script in ('bspline-pnp', 'planner_node', 'simulator_node', 'recorder_node'):
         assert (install / 'lib' / 'bspline_pnp' / script).exists()
     launch = install / 'share' / 'bspline_pnp' / 'launch' / 'pick_place.launch.py'
     assert launch.exists()
@@ -80,5 +80,5 @@ def test_launch_file_starts_installed_executables_with_their_configuration():
     setup = (ROOT / 'setup.py').read_text()
     assert executables and all(f"'{e} = bspline_pnp." in setup for e in executables)
     from bspline_pnp.bringup import NODES
-    assert sorted(executables) == sorted(name for name, _ in NODES)
+    assert sorted(executables) == sorted([name for name, _ in NODES] + ['recorder_node'])
     assert 'config_file' in (ROOT / 'launch' / 'pick_place.launch.py').read_text()

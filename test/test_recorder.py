@@ -1,0 +1,178 @@
+# Copyright 2026 The bspline_pnp Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The recorder over DDS: every message in the bag, two independent readers, kills."""
+
+import pathlib
+import signal
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import AccelStamped
+from mcap.reader import make_reader, NonSeekingReader
+from mcap_ros2.decoder import DecoderFactory
+from nav_msgs.msg import Path
+import pytest
+import rclpy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from ros_helpers import start_node, stop_node
+from rosbags.rosbag2 import Reader
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+import yaml
+
+pytestmark = pytest.mark.ros
+
+TOPICS = {'/joint_trajectory': JointTrajectory, '/joint_states': JointState,
+          '/planned_path': Path, '/diagnostics': DiagnosticArray,
+          '/end_effector_acceleration': AccelStamped}
+
+
+def _spin(node, seconds, done=lambda: False):
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline and not done():
+        rclpy.spin_once(node, timeout_sec=0.02)
+    return done()
+
+
+def _simulator_config(tmp_path):
+    path = tmp_path / 'simulator.yaml'
+    path.write_text('simulator_node:\n  ros__parameters:\n    residual_window: 0.3\n')
+    return str(path)
+
+
+def _bag_messages(bag):
+    with Reader(bag) as reader:
+        out = {}
+        for connection, _, data in reader.messages():
+            out.setdefault(connection.topic, []).append(bytes(data))
+    return out
+
+
+def test_every_message_of_a_run_is_in_the_bag(tmp_path):
+    bag = tmp_path / 'bag'
+    recorder = _start_recorder(bag)
+    nodes = [start_node('bspline_pnp.planner_node'),
+             start_node('bspline_pnp.simulator_node', '-p',
+                        f'config_file:={_simulator_config(tmp_path)}')]
+    rclpy.init()
+    node = rclpy.create_node('recorder_test')
+    received = {topic: [] for topic in TOPICS}
+    qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+    for topic, kind in TOPICS.items():
+        node.create_subscription(kind, topic, lambda d, t=topic: received[t].append(
+            (time.monotonic(), bytes(d))), qos, raw=True)
+    try:
+        assert _spin(node, 60, lambda: all(node.count_subscribers(t) >= 2 for t in TOPICS)
+                     and all(node.count_publishers(t) >= 1 for t in TOPICS))
+        _spin(node, 1.0)  # let every subscription match
+        began = time.monotonic()
+        from bspline_pnp.client import pose_message
+        from bspline_pnp.robots.config import load_robot
+        from nav_msgs.srv import GetPlan
+        robot = load_robot('delta')
+        home, _ = robot.forward_kinematics(robot.home[None])
+        client = node.create_client(GetPlan, 'plan_pick_place')
+        assert client.wait_for_service(timeout_sec=30)
+        future = client.call_async(GetPlan.Request(start=pose_message(tuple(home[0])),
+                                                   goal=pose_message((-0.35, 0.0, -0.8))))
+        assert _spin(node, 20, future.done) and len(future.result().plan.poses) == 5
+        assert _spin(node, 20, lambda: any(
+            b'move done' in data for _, data in received['/diagnostics']))
+        _spin(node, 0.5)
+        ended = time.monotonic()
+        recorder.send_signal(signal.SIGINT)
+        code, out, err = stop_node(recorder, timeout=30)
+        assert code == 0, err
+    finally:
+        node.destroy_node()
+        rclpy.shutdown()
+        for process in nodes:
+            stop_node(process)
+    in_bag = _bag_messages(bag)
+    for topic in TOPICS:  # every message seen while both were listening is in the bag
+        window = [data for t, data in received[topic] if began <= t <= ended - 0.2]
+        assert window, topic
+        recorded = set(in_bag.get(topic, []))
+        assert all(data in recorded for data in window), topic
+    assert len(in_bag['/joint_trajectory']) == 1 and len(in_bag['/planned_path']) == 1
+    assert len(in_bag['/joint_states']) > 20
+    metadata = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    counts = {t['topic_metadata']['name']: t['message_count']
+              for t in metadata['topics_with_message_count']}
+    assert counts == {topic: len(messages) for topic, messages in in_bag.items()}
+    assert metadata['message_count'] == sum(counts.values())
+    assert metadata['storage_identifier'] == 'mcap'
+    mcap_file = next(bag.glob('*.mcap'))
+    with open(mcap_file, 'rb') as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        decoded = {}
+        for _, channel, message, ros in reader.iter_decoded_messages():
+            decoded.setdefault(channel.topic, []).append((message.data, ros))
+    assert {t: len(m) for t, m in decoded.items()} == counts
+    assert all(data in set(in_bag[t]) for t, items in decoded.items() for data, _ in items)
+    trajectory = decoded['/joint_trajectory'][0][1]
+    assert list(trajectory.joint_names) == list(robot.joint_names)
+    assert 'recorder_node: wrote' in out
+
+
+def _start_recorder(bag, *extra):
+    import subprocess
+    import sys
+    from ros_helpers import ROOT
+    return subprocess.Popen([sys.executable, '-m', 'bspline_pnp.recorder_node', '--out',
+                             str(bag), *extra], cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def _count_readable(mcap_file: pathlib.Path):
+    """Messages readable from the start of a (possibly cut) MCAP file, and whether it ended."""
+    count = 0
+    with open(mcap_file, 'rb') as stream:
+        try:
+            for _ in NonSeekingReader(stream).iter_messages(log_time_order=False):
+                count += 1
+        except Exception:  # noqa: B902 - any decoding error marks the cut
+            return count, False
+    return count, True
+
+
+@pytest.mark.parametrize('kill', [signal.SIGKILL, signal.SIGTERM])
+def test_a_killed_recording_stays_readable(tmp_path, kill):
+    bag = tmp_path / 'bag'
+    simulator = start_node('bspline_pnp.simulator_node', '-p',
+                           f'config_file:={_simulator_config(tmp_path)}')
+    recorder = _start_recorder(bag, '--topics', '/joint_states')
+    try:
+        deadline = time.monotonic() + 60
+        mcap_file = None
+        while time.monotonic() < deadline:
+            files = list(bag.glob('*.mcap')) if bag.exists() else []
+            if files and _count_readable(files[0])[0] >= 100:
+                mcap_file = files[0]
+                break
+            time.sleep(0.2)
+        assert mcap_file is not None, 'the recording did not start'
+        recorder.send_signal(kill)
+        code, _, err = stop_node(recorder, timeout=30)
+    finally:
+        stop_node(simulator)
+    count, complete = _count_readable(mcap_file)
+    assert count >= 100
+    if kill == signal.SIGKILL:
+        assert code == -signal.SIGKILL and not (bag / 'metadata.yaml').exists()
+    else:
+        assert code == 0, err
+        assert complete
+        assert count == sum(len(m) for m in _bag_messages(bag).values())
