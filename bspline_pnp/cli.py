@@ -245,6 +245,18 @@ def cmd_record(args) -> dict:
     return {'out': args.out, 'messages': sum(counts.values()), 'counts': counts}
 
 
+def cmd_plot(args) -> dict:
+    """Run `plot`: the paper's figures from a bag, or the trajectory figures without one."""
+    from bspline_pnp import figures
+    import os
+    if args.bag is not None and not os.path.isdir(args.bag):
+        from bspline_pnp.errors import InvalidRequestError
+        raise InvalidRequestError('bag', args.bag, 'an existing bag folder')
+    paths = (figures.bag_figures(args.bag, args.out) if args.bag
+             else figures.trajectory_figures(args.out, args.robot, args.T))
+    return {'figures': paths}
+
+
 def cmd_reproduce(args) -> dict:
     """Run `reproduce`: the paper's figures side by side with ours."""
     from bspline_pnp.reproduce import reproduce
@@ -343,6 +355,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--out', required=True, help='bag folder to create')
     p.add_argument('--topics', nargs='+', default=None, help='topics (default: the '
                    'trajectory, joint states, path, diagnostics, end-effector acceleration)')
+
+    p = add('plot', cmd_plot, "the paper's figures as PNG: from a bag (Figs. 9, 10, 12, 13) "
+            'or, without one, of the planned trajectories (Figs. 5, 9, 10)')
+    p.add_argument('bag', nargs='?', default=None, help='bag folder')
+    p.add_argument('--out', required=True, help='folder for the PNG files')
+    p.add_argument('--robot', default='delta', help='without a bag: the robot')
+    p.add_argument('--T', type=_finite, default=0.25, help='without a bag: cycle time [s]')
 
     p = add('vibration', cmd_vibration, "the paper's residual-vibration comparison (Table 3) "
             'and a sweep over the modal frequency')

@@ -12,17 +12,20 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The end-to-end demo of ``make demo``: planner and simulator nodes, three moves, a table.
+"""The end-to-end demo of ``make demo``: planner, simulator and recorder, three moves.
 
-Starts the planner and the simulator (default Delta, real time) as processes, asks
-/plan_pick_place for a move from the home pose to the EAC's pick point, the paper's EAC,
-and a move between different pick and place heights with a tool turn; waits for each to
-be executed in simulation; prints the planner's and the simulator's figures; stops the
-nodes. Exit status 1 if anything failed.
+Starts the planner, the simulator (default Delta, real time) and the recorder as
+processes, asks /plan_pick_place for a move from the home pose to the EAC's pick point,
+the paper's EAC, and a move between different pick and place heights with a tool turn;
+waits for each to be executed in simulation; stops everything cleanly; prints the
+planner's and the simulator's figures; and leaves the bag and the PNG figures (from the
+bag, and of the planned trajectories) in ``demo_output/<time>/``. Exit status 1 if
+anything failed.
 """
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import time
@@ -48,10 +51,15 @@ def _moves():
 
 def main() -> int:
     """Run the demo; return the exit status."""
+    folder = os.path.join('demo_output', time.strftime('%Y%m%d-%H%M%S', time.gmtime()))
+    os.makedirs(folder)
+    bag = os.path.join(folder, 'bag')
     processes = [subprocess.Popen([sys.executable, '-m', f'bspline_pnp.{name}'])
                  for name in ('planner_node', 'simulator_node')]
-    print(f'demo: started planner_node and simulator_node (pids '
-          f'{", ".join(str(p.pid) for p in processes)})', flush=True)
+    recorder = subprocess.Popen([sys.executable, '-m', 'bspline_pnp.recorder_node', '--out',
+                                 bag])
+    print(f'demo: started planner_node, simulator_node and recorder_node (pids '
+          f'{", ".join(str(p.pid) for p in processes + [recorder])})', flush=True)
     rclpy.init()
     client = PlanClient()
     reports, states = [], []
@@ -62,7 +70,8 @@ def main() -> int:
     rows, status = [], 0
     try:
         if not client.spin_until(lambda: states and client.node.count_subscribers(
-                'joint_trajectory') > 0, time.monotonic() + 60.0):
+                'joint_trajectory') > 1 and client.node.count_subscribers('joint_states') > 1,
+                time.monotonic() + 60.0):
             print('demo: the simulator did not come up', flush=True)
             return 1
         for label, start, goal in _moves():
@@ -82,13 +91,21 @@ def main() -> int:
             rows.append((label, result, simulated))
             if result['status'] != 'planned' or 'residual_u' not in simulated:
                 status = 1
+        client.spin_until(lambda: False, time.monotonic() + 0.5)  # the last messages
     finally:
         client.destroy()
         rclpy.try_shutdown()
-        for process in processes:
+        for process in [recorder] + processes:
             process.send_signal(2)
             process.wait(timeout=20)
     _print_table(rows)
+    from bspline_pnp import figures
+    print('\ndemo: drawing the figures ...', flush=True)
+    paths = figures.bag_figures(bag, os.path.join(folder, 'figures'))
+    paths += figures.trajectory_figures(os.path.join(folder, 'figures'))
+    print(f'demo: bag in {bag}, {len(paths)} figures in {os.path.join(folder, "figures")}')
+    if recorder.returncode != 0 or not os.path.isfile(os.path.join(bag, 'metadata.yaml')):
+        status = 1
     return status
 
 

@@ -136,3 +136,12 @@ def test_plan_robot_errors_exit_2_with_one_line():
     out = run('plan', '--start', '0', '0', '0', '--goal', '0.7', '0', '0', '--height', '0.025',
               '--robot', 'no_such_robot')
     assert out.returncode == 2 and 'no_such_robot' in out.stderr
+
+
+def test_plot_without_a_bag_draws_the_trajectory_figures(tmp_path):
+    out = run('plot', '--out', str(tmp_path), '--json')
+    assert out.returncode == 0, out.stderr
+    names = sorted(pathlib.Path(p).name for p in json.loads(out.stdout)['figures'])
+    assert names == ['fig05_acceleration_jerk.png', 'fig09_joint_acceleration.png',
+                     'fig10_joint_jerk.png']
+    assert run('plot', str(tmp_path / 'missing'), '--out', str(tmp_path)).returncode == 2

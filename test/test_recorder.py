@@ -125,6 +125,12 @@ def test_every_message_of_a_run_is_in_the_bag(tmp_path):
     trajectory = decoded['/joint_trajectory'][0][1]
     assert list(trajectory.joint_names) == list(robot.joint_names)
     assert 'recorder_node: wrote' in out
+    from bspline_pnp.figures import bag_figures
+    paths = bag_figures(str(bag), str(tmp_path / 'figures'))
+    assert sorted(pathlib.Path(p).name for p in paths) == [
+        'fig09_bag_joint_acceleration.png', 'fig10_bag_joint_jerk.png',
+        'fig12_joint_torque.png', 'fig13_end_effector_acceleration.png']
+    assert all(pathlib.Path(p).read_bytes()[:8] == b'\x89PNG\r\n\x1a\n' for p in paths)
 
 
 def _start_recorder(bag, *extra):
