@@ -17,7 +17,8 @@
 * ``trajectory_figures``: Fig. 5 (norms of the Cartesian acceleration and jerk of the
   three trajectories, normalized b = 1, T = 1), Figs. 9-10 (joint acceleration and jerk of
   joints 1 and 3 against time on the robot, EAC at T = 0.25 s).
-* ``bag_figures``: from a recorded bag, Figs. 9-10 from ``/joint_trajectory``, Fig. 12
+* ``bag_figures``: from a recorded bag, Fig. 5 from ``/planned_path`` (by differences),
+  Figs. 9-10 from ``/joint_trajectory``, Fig. 12
   (estimated joint torques) from ``/joint_states`` and Fig. 13 (end-effector
   acceleration, horizontal and vertical) from ``/end_effector_acceleration``.
 """
@@ -117,11 +118,35 @@ def _stamp(header) -> float:
 
 
 def bag_figures(bag: str, folder: str) -> list:
-    """Write Figs. 9, 10, 12 and 13 from a recorded bag; return the paths."""
+    """Write Figs. 5, 9, 10, 12 and 13 from a recorded bag; return the paths."""
     pyplot = _pyplot()
     os.makedirs(folder, exist_ok=True)
     data = read_bag(bag)
     paths: list = []
+    paths_recorded = [m for _, m in data.get('/planned_path', [])]
+    if paths_recorded:
+        figure, axes = pyplot.subplots(1, 2, figsize=(10, 4))
+        for index, message in enumerate(paths_recorded):
+            if len(message.poses) < 5:
+                continue
+            first = message.poses[0].header.stamp
+            t = np.array([(p.header.stamp.sec - first.sec) + (p.header.stamp.nanosec
+                                                              - first.nanosec) * 1e-9
+                          for p in message.poses])
+            position = np.array([[p.pose.position.x, p.pose.position.y, p.pose.position.z]
+                                 for p in message.poses])
+            acceleration = np.gradient(np.gradient(position, t, axis=0), t, axis=0)
+            jerk = np.gradient(acceleration, t, axis=0)
+            axes[0].plot(t, np.linalg.norm(acceleration, axis=1), label=f'move {index + 1}')
+            axes[1].plot(t, np.linalg.norm(jerk, axis=1), label=f'move {index + 1}')
+        for axis, name, unit in zip(axes, ('acceleration', 'jerk'), ('m/s^2', 'm/s^3')):
+            axis.set_xlabel('time [s]')
+            axis.set_ylabel(f'{name} norm [{unit}]')
+            axis.grid(True, alpha=0.3)
+        axes[0].legend()
+        figure.suptitle('Fig. 5: acceleration and jerk of the recorded paths (differences of '
+                        'planned_path)')
+        _save(figure, folder, 'fig05_bag_acceleration_jerk.png', paths)
     trajectories = [m for _, m in data.get('/joint_trajectory', [])]
     if trajectories:
         series_a, series_j = [], []
