@@ -12,17 +12,20 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Declaring a node's parameters from its checked file values, in the ROS layer."""
+"""Node plumbing shared by the package's nodes: parameters from checked files, and main()."""
 
 from __future__ import annotations
 
-from typing import Sequence
+import sys
+from typing import Callable, Sequence
 
 from bspline_pnp.conversions import parameter_descriptor
 from bspline_pnp.errors import ConfigurationError
 from bspline_pnp.parameters import ParameterSpec
 from rcl_interfaces.msg import ParameterDescriptor
+import rclpy
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 OVERRIDES = '<ros parameters>'
@@ -57,3 +60,40 @@ def declare_parameters(node: Node, specs: Sequence[ParameterSpec], values: dict)
             values[spec.name] = value
             overridden = True
     return overridden
+
+
+def configure(node: Node, specs: Sequence[ParameterSpec], load: Callable, build: Callable,
+              default_name: str):
+    """Read the config_file parameter's file, declare the parameters, build the settings.
+
+    Returns:
+        (settings, source): what ``build(values, source)`` made, and where the values came
+        from (the file, or ``<ros parameters>`` when command-line overrides changed any).
+    """
+    config_file = declare_config_file(node)
+    values = load(config_file or None)
+    source = config_file or f'{default_name} (package default)'
+    settings = build(values, source)
+    if declare_parameters(node, specs, values):
+        source = OVERRIDES
+        settings = build(values, source)
+    return settings, source
+
+
+def run_node(factory: Callable[[], Node], name: str, args=None) -> int:
+    """Create a node and spin it until shutdown; exit status 1 on a configuration error."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = factory()
+        rclpy.spin(node)
+    except ConfigurationError as error:
+        print(f'{name}: configuration error: {error}', file=sys.stderr)
+        return 1
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0

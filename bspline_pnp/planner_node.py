@@ -39,8 +39,8 @@ import sys
 import traceback
 
 from bspline_pnp import conversions
-from bspline_pnp.errors import BsplinePnpError, ConfigurationError
-from bspline_pnp.node_parameters import declare_config_file, declare_parameters, OVERRIDES
+from bspline_pnp.errors import BsplinePnpError
+from bspline_pnp.node_parameters import configure, run_node
 from bspline_pnp.pick_place import plan_request
 from bspline_pnp.planner_settings import build_settings, load_values, NODE_NAME, \
     PARAMETERS, PlannerSettings, SPECS
@@ -48,13 +48,9 @@ from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Path
 from nav_msgs.srv import GetPlan
 from rcl_interfaces.msg import SetParametersResult
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from trajectory_msgs.msg import JointTrajectory
-
-EXIT_CONFIGURATION = 1
 
 
 class PlannerNode(Node):
@@ -67,13 +63,8 @@ class PlannerNode(Node):
             ConfigurationError: A bad planner file, robot file or parameter value.
         """
         super().__init__(NODE_NAME)
-        config_file = declare_config_file(self)
-        values = load_values(config_file or None)
-        source = config_file or 'planner.yaml (package default)'
-        self._settings = build_settings(values, source)
-        if declare_parameters(self, PARAMETERS, values):
-            source = OVERRIDES
-            self._settings = build_settings(values, source)
+        self._settings, source = configure(self, PARAMETERS, load_values, build_settings,
+                                           'planner.yaml')
         self.add_on_set_parameters_callback(self._on_set_parameters)
         settings = self._settings
         durability = (DurabilityPolicy.TRANSIENT_LOCAL
@@ -166,21 +157,7 @@ class PlannerNode(Node):
 
 def main(args=None) -> int:
     """Run the planner node until shutdown; exit status 1 on a configuration error."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = PlannerNode()
-        rclpy.spin(node)
-    except ConfigurationError as error:
-        print(f'{NODE_NAME}: configuration error: {error}', file=sys.stderr)
-        return EXIT_CONFIGURATION
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(PlannerNode, NODE_NAME, args)
 
 
 if __name__ == '__main__':

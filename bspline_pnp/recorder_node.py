@@ -24,12 +24,14 @@ bag cleanly (last chunk, summary, metadata.yaml with the message counts).
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 import time
 from typing import Optional, Sequence
 
 from bspline_pnp.bag import BagWriter
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -86,7 +88,12 @@ def record(out: str, topics: Sequence[str] = DEFAULT_TOPICS, args: Optional[list
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RCLError:
+        if rclpy.ok():  # a signal shut the context down under the executor: that is a stop
+            raise
     finally:
+        for stop in (signal.SIGINT, signal.SIGTERM):  # a second signal must not cut the close
+            signal.signal(stop, signal.SIG_IGN)
         counts = {}
         if node is not None:
             node.bag.close()

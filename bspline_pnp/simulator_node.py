@@ -36,14 +36,12 @@ import sys
 import traceback
 
 from bspline_pnp import conversions
-from bspline_pnp.errors import BsplinePnpError, ConfigurationError
-from bspline_pnp.node_parameters import declare_config_file, declare_parameters, OVERRIDES
+from bspline_pnp.errors import BsplinePnpError
+from bspline_pnp.node_parameters import configure, run_node
 from bspline_pnp.simulation import Session
 from bspline_pnp.simulator_settings import build_config, load_values, NODE_NAME, PARAMETERS
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import AccelStamped
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -63,12 +61,8 @@ class SimulatorNode(Node):
             ConfigurationError: A bad simulator file, robot file or parameter value.
         """
         super().__init__(NODE_NAME)
-        config_file = declare_config_file(self)
-        values = load_values(config_file or None)
-        source = config_file or 'simulator.yaml (package default)'
-        config = build_config(values, source)
-        if declare_parameters(self, PARAMETERS, values):
-            config = build_config(values, OVERRIDES)
+        config, source = configure(self, PARAMETERS, load_values, build_config,
+                                   'simulator.yaml')
         self._config = config
         self._session = Session(config.robot, config.simulation, config.home)
         self._start_ns = self.get_clock().now().nanoseconds
@@ -128,21 +122,7 @@ class SimulatorNode(Node):
 
 def main(args=None) -> int:
     """Run the simulator node until shutdown; exit status 1 on a configuration error."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = SimulatorNode()
-        rclpy.spin(node)
-    except ConfigurationError as error:
-        print(f'{NODE_NAME}: configuration error: {error}', file=sys.stderr)
-        return 1
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(SimulatorNode, NODE_NAME, args)
 
 
 if __name__ == '__main__':

@@ -128,8 +128,9 @@ def test_every_message_of_a_run_is_in_the_bag(tmp_path):
     from bspline_pnp.figures import bag_figures
     paths = bag_figures(str(bag), str(tmp_path / 'figures'))
     assert sorted(pathlib.Path(p).name for p in paths) == [
-        'fig05_bag_acceleration_jerk.png', 'fig09_bag_joint_acceleration.png', 'fig10_bag_joint_jerk.png',
-        'fig12_joint_torque.png', 'fig13_end_effector_acceleration.png']
+        'fig05_bag_acceleration_jerk.png', 'fig09_bag_joint_acceleration.png',
+        'fig10_bag_joint_jerk.png', 'fig12_joint_torque.png',
+        'fig13_end_effector_acceleration.png']
     assert all(pathlib.Path(p).read_bytes()[:8] == b'\x89PNG\r\n\x1a\n' for p in paths)
 
 
