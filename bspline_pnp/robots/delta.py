@@ -56,7 +56,6 @@ import math
 from typing import Optional
 
 from bspline_pnp.errors import InvalidRequestError, SingularityError, UnreachableError
-from bspline_pnp.robots import delta_kernels as kernels
 from bspline_pnp.robots.model import CartesianTrajectory, check_branch, JointLimits, \
     JointMotion, Robot, rotation_z
 import numpy as np
@@ -481,6 +480,7 @@ class DeltaRobot(Robot):
         Raises:
             UnreachableError: The forearms cannot close at these arm angles.
         """
+        from bspline_pnp.robots import delta_kernels as kernels  # numba: only where needed
         qdd = np.empty(len(q))
         acceleration = np.empty(3)
         if not kernels.dynamics(self.kernel_parameters, np.asarray(q, dtype=float),
