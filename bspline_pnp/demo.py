@@ -71,7 +71,7 @@ def main() -> int:
     try:
         if not client.spin_until(lambda: states and client.node.count_subscribers(
                 'joint_trajectory') > 1 and client.node.count_subscribers('joint_states') > 1,
-                time.monotonic() + 60.0):
+                time.monotonic() + 180.0):
             print('demo: the simulator did not come up', flush=True)
             return 1
         for label, start, goal in _moves():

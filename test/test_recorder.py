@@ -74,8 +74,9 @@ def test_every_message_of_a_run_is_in_the_bag(tmp_path):
         node.create_subscription(kind, topic, lambda d, t=topic: received[t].append(
             (time.monotonic(), bytes(d))), qos, raw=True)
     try:
-        assert _spin(node, 60, lambda: all(node.count_subscribers(t) >= 2 for t in TOPICS)
-                     and all(node.count_publishers(t) >= 1 for t in TOPICS))
+        assert _spin(node, 180, lambda: all(node.count_subscribers(t) >= 2 for t in TOPICS)
+                     and all(node.count_publishers(t) >= 1 for t in TOPICS)
+                     and received['/joint_states'])  # the simulator is stepping
         _spin(node, 1.0)  # let every subscription match
         began = time.monotonic()
         from bspline_pnp.client import pose_message
@@ -162,7 +163,7 @@ def test_a_killed_recording_stays_readable(tmp_path, kill):
                            f'config_file:={_simulator_config(tmp_path)}')
     recorder = _start_recorder(bag, '--topics', '/joint_states')
     try:
-        deadline = time.monotonic() + 60
+        deadline = time.monotonic() + 180
         mcap_file = None
         while time.monotonic() < deadline:
             files = list(bag.glob('*.mcap')) if bag.exists() else []

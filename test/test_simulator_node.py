@@ -46,7 +46,7 @@ def test_a_plan_request_is_executed_and_reported(tmp_path):
                                     lambda m: reports.extend(m.status), 50)
     client.node.create_subscription(JointTrajectory, 'joint_trajectory', trajectories.append, 10)
     try:
-        assert client.spin_until(lambda: len(states) > 3, time.monotonic() + 30)
+        assert client.spin_until(lambda: len(states) > 3, time.monotonic() + 180)
         robot = load_robot('delta')
         home, _ = robot.forward_kinematics(robot.home[None])
         eac_start, eac_goal = (-0.35, 0.0, -0.8), (0.35, 0.0, -0.8)

@@ -166,3 +166,16 @@ def simulate(p, dt, q, qd, q_ref, qd_ref, feed_forward, kp, kd, tau_limit, posit
         accelerations[k] = acc
         saturated[k] = any_saturated
     return q_ref.shape[0]
+
+
+def warm_up() -> None:
+    """Compile (or load from the cache) both kernels once, e.g. at installation."""
+    p = np.array([0.35, 0.15, 0.8, 0.25, 3.0, 1.5, 0.001, 9.81, 1.0, -0.5, -0.5, 0.0,
+                  0.866, -0.866])
+    q = np.array([0.5, 0.5, 0.5, 0.0])
+    qd = np.zeros(4)
+    dynamics(p, q, qd, np.zeros(4), np.empty(4), np.empty(3))
+    rows = np.tile(q, (2, 1))
+    simulate(p, 1e-3, q.copy(), qd.copy(), rows, np.zeros((2, 4)), np.zeros((2, 4)),
+             np.ones(4), np.ones(4), np.full(4, 100.0), np.empty((2, 4)), np.empty((2, 4)),
+             np.empty((2, 4)), np.empty((2, 3)), np.zeros(2, dtype=np.bool_))
