@@ -16,6 +16,7 @@
 
 import os
 import pathlib
+import signal
 import subprocess
 import sys
 import time
@@ -31,19 +32,34 @@ def start_node(module, *ros_args):
     command = [sys.executable, '-m', module]
     if ros_args:
         command += ['--ros-args', *ros_args]
+    return start_process(command)
+
+
+def start_process(command):
+    """Start a child in its own process group, so that nothing of it outlives a test."""
     return subprocess.Popen(command, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, env=dict(os.environ))
+                            text=True, env=dict(os.environ), start_new_session=True)
 
 
 def stop_node(process, timeout=10.0):
-    """Stop a node with SIGINT; return (exit status, stdout, stderr)."""
+    """Stop a node with SIGINT; return (exit status, stdout, stderr).
+
+    Whatever is left of its process group afterwards (children of a bring-up) is killed.
+    """
     if process.poll() is None:
         process.send_signal(2)
+    if process.stdout is not None and process.stdout.closed:  # stopped and read before
+        out, err = '', ''
+    else:
+        try:
+            out, err = process.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            out, err = process.communicate()
     try:
-        out, err = process.communicate(timeout=timeout)
-    except subprocess.TimeoutExpired:
-        process.kill()
-        out, err = process.communicate()
+        os.killpg(process.pid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
     return process.returncode, out, err
 
 

@@ -23,7 +23,7 @@ import time
 from bspline_pnp.pick_place import plan_request, PoseRequest
 from bspline_pnp.planner_settings import build_settings, load_values
 import pytest
-from ros_helpers import ROOT, stop_node
+from ros_helpers import ROOT, start_process, stop_node
 
 pytestmark = pytest.mark.ros
 
@@ -34,8 +34,7 @@ def _cli(*args, timeout=60):
 
 
 def _bringup():
-    return subprocess.Popen([sys.executable, '-m', 'bspline_pnp.cli', 'bringup'], cwd=ROOT,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return start_process([sys.executable, '-m', 'bspline_pnp.cli', 'bringup'])
 
 
 def _call_when_up(*args):
@@ -67,8 +66,7 @@ def test_bringup_serves_the_client_and_stops_cleanly(stop_signal):
         process.send_signal(stop_signal)
         code, stdout, stderr = stop_node(process, timeout=30)
     finally:
-        if process.poll() is None:
-            process.kill()
+        stop_node(process, timeout=30)  # on failure too: no node may outlive the test
     assert code == 0, stderr
     for name in ('planner_node', 'simulator_node'):
         assert f'started {name}' in stdout and f'{name} exited with status 0' in stdout

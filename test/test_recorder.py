@@ -99,7 +99,7 @@ def test_every_message_of_a_run_is_in_the_bag(tmp_path):
     finally:
         node.destroy_node()
         rclpy.shutdown()
-        for process in nodes:
+        for process in nodes + [recorder]:
             stop_node(process)
     in_bag = _bag_messages(bag)
     for topic in TOPICS:  # every message seen while both were listening is in the bag
@@ -136,12 +136,10 @@ def test_every_message_of_a_run_is_in_the_bag(tmp_path):
 
 
 def _start_recorder(bag, *extra):
-    import subprocess
     import sys
-    from ros_helpers import ROOT
-    return subprocess.Popen([sys.executable, '-m', 'bspline_pnp.recorder_node', '--out',
-                             str(bag), *extra], cwd=ROOT, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+    from ros_helpers import start_process
+    return start_process([sys.executable, '-m', 'bspline_pnp.recorder_node', '--out', str(bag),
+                          *extra])
 
 
 def _count_readable(mcap_file: pathlib.Path):
@@ -176,6 +174,7 @@ def test_a_killed_recording_stays_readable(tmp_path, kill):
         code, _, err = stop_node(recorder, timeout=30)
     finally:
         stop_node(simulator)
+        stop_node(recorder)
     count, complete = _count_readable(mcap_file)
     assert count >= 100
     if kill == signal.SIGKILL:
