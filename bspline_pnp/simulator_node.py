@@ -66,7 +66,8 @@ class SimulatorNode(Node):
         self._config = config
         self._session = Session(config.robot, config.simulation, config.home)
         self._start_ns = self.get_clock().now().nanoseconds
-        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        # A deep history, so that a slow subscriber (a recorder) loses nothing for a second.
+        qos = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
         self._states = self.create_publisher(JointState, 'joint_states', qos)
         self._acceleration = self.create_publisher(AccelStamped, 'end_effector_acceleration',
                                                    qos)

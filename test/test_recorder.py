@@ -91,8 +91,9 @@ def test_every_message_of_a_run_is_in_the_bag(tmp_path):
         assert _spin(node, 20, future.done) and len(future.result().plan.poses) == 5
         assert _spin(node, 20, lambda: any(
             b'move done' in data for _, data in received['/diagnostics']))
-        _spin(node, 0.5)
-        ended = time.monotonic()
+        for process in nodes:  # no more messages; let the recorder drain its queue
+            stop_node(process)
+        _spin(node, 2.0)
         recorder.send_signal(signal.SIGINT)
         code, out, err = stop_node(recorder, timeout=30)
         assert code == 0, err
@@ -103,7 +104,7 @@ def test_every_message_of_a_run_is_in_the_bag(tmp_path):
             stop_node(process)
     in_bag = _bag_messages(bag)
     for topic in TOPICS:  # every message seen while both were listening is in the bag
-        window = [data for t, data in received[topic] if began <= t <= ended - 0.2]
+        window = [data for t, data in received[topic] if t >= began]
         assert window, topic
         recorded = set(in_bag.get(topic, []))
         assert all(data in recorded for data in window), topic
