@@ -19,8 +19,7 @@ chunks of 10 steps (100 Hz joint_states), and with the Pinocchio backend for com
 Target: at least 20x real time. Prints; asserts nothing.
 """
 
-import time
-
+from benchtools import timed
 from bspline_pnp.robot_plan import plan_for_robot
 from bspline_pnp.simulation import Reference, Session, SimulationSettings, Simulator
 from bspline_pnp.simulator_settings import build_config, load_values
@@ -28,14 +27,7 @@ from bspline_pnp.timing import PAPER_LIMITS
 
 
 def _rate(function, simulated, repeats):
-    function()
-    best = []
-    for _ in range(repeats):
-        began = time.perf_counter()
-        function()
-        best.append(time.perf_counter() - began)
-    best.sort()
-    return simulated / best[len(best) // 2]
+    return simulated / timed(function, repeats)[0]
 
 
 def main():

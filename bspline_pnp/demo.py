@@ -30,6 +30,7 @@ import subprocess
 import sys
 import time
 
+from bspline_pnp import conversions
 from bspline_pnp.client import PlanClient, pose_message
 from bspline_pnp.robots.config import load_robot
 from diagnostic_msgs.msg import DiagnosticArray
@@ -37,7 +38,7 @@ import rclpy
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
-SIMULATOR = 'bspline_pnp: simulator'
+SIMULATOR = conversions.SIMULATOR_DIAGNOSTIC
 
 
 def _moves():

@@ -39,6 +39,7 @@ import math
 from typing import Optional, Sequence
 
 from bspline_pnp.errors import InvalidRequestError, UnreachableError
+from bspline_pnp.robots.integrator import rk4_step
 from bspline_pnp.robots.model import Robot
 import numpy as np
 from scipy.linalg import expm
@@ -381,16 +382,9 @@ class Simulator:
                 qd_ref[k] - self.qd)
             clipped = np.clip(tau, -self._limits, self._limits)
             saturated[k] = bool(np.any(clipped != tau))
-            q, qd = self.q, self.qd
-            a1, out_acc[k] = dynamics(q, qd, clipped)
-            a2, _ = dynamics(q + 0.5 * dt * qd, qd + 0.5 * dt * a1, clipped)
-            v2 = qd + 0.5 * dt * a1
-            a3, _ = dynamics(q + 0.5 * dt * v2, qd + 0.5 * dt * a2, clipped)
-            v3 = qd + 0.5 * dt * a2
-            a4, _ = dynamics(q + dt * v3, qd + dt * a3, clipped)
-            v4 = qd + dt * a3
-            self.q = q + dt / 6.0 * (qd + 2 * v2 + 2 * v3 + v4)
-            self.qd = qd + dt / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
+            first, out_acc[k] = dynamics(self.q, self.qd, clipped)
+            self.q, self.qd = rk4_step(lambda q, qd: dynamics(q, qd, clipped)[0], self.q,
+                                       self.qd, dt, first)
             out_q[k], out_qd[k], out_tau[k] = self.q, self.qd, clipped
         return out_q, out_qd, out_tau, out_acc, saturated
 

@@ -62,8 +62,8 @@ def test_delta_closed_form_equals_pinocchio_rnea_through_the_closed_chain():
 def _energy_drift(robot, q, qd, seconds, dt=1e-3):
     zero = np.zeros(len(q))
     start = robot.energy(q, qd)
-    for step in range(int(round(seconds / dt))):
-        q, qd = rk4_step(robot, q, qd, dt, lambda t, a, b: zero, step * dt)
+    for _ in range(int(round(seconds / dt))):
+        q, qd = rk4_step(lambda a, b: robot.forward_dynamics(a, b, zero), q, qd, dt)
     return abs(robot.energy(q, qd) - start) / abs(start), q
 
 

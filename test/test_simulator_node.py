@@ -17,6 +17,7 @@
 import time
 
 from bspline_pnp.client import PlanClient, pose_message
+from bspline_pnp.conversions import SIMULATOR_DIAGNOSTIC
 from bspline_pnp.robots.config import load_robot
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import pytest
@@ -29,7 +30,7 @@ pytestmark = pytest.mark.ros
 
 
 def _simulator_reports(reports):
-    return [s for s in reports if s.name == 'bspline_pnp: simulator']
+    return [s for s in reports if s.name == SIMULATOR_DIAGNOSTIC]
 
 
 def test_a_plan_request_is_executed_and_reported(tmp_path):

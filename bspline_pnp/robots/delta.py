@@ -186,8 +186,11 @@ class DeltaRobot(Robot):
 
     # Kinematics -------------------------------------------------------------------------
 
-    def _arm_angles(self, platform: np.ndarray, t: Optional[np.ndarray]) -> np.ndarray:
-        """Elbow-out arm angles (N, 3) for platform centres (N, 3); raises if unreachable."""
+    def _ik_terms(self, platform: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per arm, the angle of (A, B) and C / rho of A cos(theta) + B sin(theta) = C, (N, 3).
+
+        The arm reaches its platform point iff |C / rho| <= 1 (NaN where rho = 0).
+        """
         g = self.geometry
         a = platform @ self._radial.T + g.platform_radius - g.base_radius
         y = platform @ self._tangent.T
@@ -195,9 +198,14 @@ class DeltaRobot(Robot):
         big_a = -2.0 * g.upper_arm * a
         big_b = 2.0 * g.upper_arm * z
         big_c = g.forearm ** 2 - g.upper_arm ** 2 - a ** 2 - y ** 2 - z ** 2
-        rho = np.hypot(big_a, big_b)
         with np.errstate(divide='ignore', invalid='ignore'):
-            ratio = big_c / rho
+            ratio = big_c / np.hypot(big_a, big_b)
+        return np.arctan2(big_b, big_a), ratio
+
+    def _arm_angles(self, platform: np.ndarray, t: Optional[np.ndarray]) -> np.ndarray:
+        """Elbow-out arm angles (N, 3) for platform centres (N, 3); raises if unreachable."""
+        g = self.geometry
+        phase, ratio = self._ik_terms(platform)
         bad = ~(np.abs(ratio) <= 1.0)
         if np.any(bad):
             k, i = np.argwhere(bad)[0]
@@ -206,21 +214,14 @@ class DeltaRobot(Robot):
                       f'[{abs(g.forearm - g.upper_arm):g}, {g.forearm + g.upper_arm:g}] m)')
             raise UnreachableError(platform[k] + self._tool, reason,
                                    None if t is None else float(t[k]))
-        return np.arctan2(big_b, big_a) + np.arccos(ratio)
+        return phase + np.arccos(ratio)
 
     def reachable(self, position: np.ndarray) -> np.ndarray:
         """Which tool positions (N, 3) are reachable, within the arm limits and not singular."""
-        g = self.geometry
         platform = self._platform(np.atleast_2d(np.asarray(position, dtype=float)))
-        a = platform @ self._radial.T + g.platform_radius - g.base_radius
-        y = platform @ self._tangent.T
-        z = platform[:, 2:3]
-        big_a, big_b = -2.0 * g.upper_arm * a, 2.0 * g.upper_arm * z
-        big_c = g.forearm ** 2 - g.upper_arm ** 2 - a ** 2 - y ** 2 - z ** 2
-        with np.errstate(divide='ignore', invalid='ignore'):
-            ratio = big_c / np.hypot(big_a, big_b)
+        phase, ratio = self._ik_terms(platform)
         ok = np.all(np.abs(ratio) <= 1.0, axis=1)
-        theta = np.arctan2(big_b, big_a) + np.arccos(np.clip(ratio, -1.0, 1.0))
+        theta = phase + np.arccos(np.clip(ratio, -1.0, 1.0))
         bounds = self.limits.array('position')[:3]
         ok &= np.all((theta >= bounds[:, 0]) & (theta <= bounds[:, 1]), axis=1)
         measure = self._measures(self._forearms(platform, theta), theta)[0]

@@ -16,28 +16,27 @@
 
 from __future__ import annotations
 
-from typing import Callable
+from typing import Callable, Optional
 
-from bspline_pnp.robots.model import Robot
 import numpy as np
 
 
-def rk4_step(robot: Robot, q: np.ndarray, qd: np.ndarray, dt: float,
-             torque: Callable[[float, np.ndarray, np.ndarray], np.ndarray],
-             t: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+def rk4_step(acceleration: Callable[[np.ndarray, np.ndarray], np.ndarray], q: np.ndarray,
+             qd: np.ndarray, dt: float,
+             first: Optional[np.ndarray] = None) -> tuple[np.ndarray, np.ndarray]:
     """Advance q, qd (n,) by one classical Runge-Kutta step of dt [s].
 
-    The torque is evaluated at each stage, ``torque(t, q, qd) -> (n,)``, so a controller
-    inside it sees the state it acts on. Fourth order: over a smooth motion the energy
-    error per step is O(dt^5).
+    ``acceleration(q, qd) -> qdd`` is evaluated at the four stages (with the inputs held
+    over the step, as a digital drive holds its torque); ``first`` is its value at (q, qd)
+    when the caller has it already. Fourth order: over a smooth motion the energy error
+    per step is O(dt^5).
     """
-    def rate(time, position, velocity):
-        return velocity, robot.forward_dynamics(position, velocity, torque(time, position,
-                                                                           velocity))
-
-    k1q, k1v = rate(t, q, qd)
-    k2q, k2v = rate(t + dt / 2, q + dt / 2 * k1q, qd + dt / 2 * k1v)
-    k3q, k3v = rate(t + dt / 2, q + dt / 2 * k2q, qd + dt / 2 * k2v)
-    k4q, k4v = rate(t + dt, q + dt * k3q, qd + dt * k3v)
-    return (q + dt / 6 * (k1q + 2 * k2q + 2 * k3q + k4q),
-            qd + dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v))
+    a1 = acceleration(q, qd) if first is None else first
+    v2 = qd + 0.5 * dt * a1
+    a2 = acceleration(q + 0.5 * dt * qd, v2)
+    v3 = qd + 0.5 * dt * a2
+    a3 = acceleration(q + 0.5 * dt * v2, v3)
+    v4 = qd + dt * a3
+    a4 = acceleration(q + dt * v3, v4)
+    return (q + dt / 6.0 * (qd + 2.0 * v2 + 2.0 * v3 + v4),
+            qd + dt / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4))

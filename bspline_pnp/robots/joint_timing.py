@@ -44,7 +44,7 @@ import numpy as np
 MARGIN = 1e-4
 
 
-def _refined_max(values: np.ndarray) -> tuple[float, int]:
+def _refined_max(values: np.ndarray) -> float:
     """Largest value of a uniformly sampled smooth curve, refined by a parabola."""
     k = int(np.argmax(values))
     peak = float(values[k])
@@ -53,7 +53,7 @@ def _refined_max(values: np.ndarray) -> tuple[float, int]:
         curvature = left - 2.0 * peak + right
         if curvature < 0.0:
             peak -= (right - left) ** 2 / (8.0 * curvature)
-    return peak, k
+    return peak
 
 
 def joint_cycle_time(motion: JointMotion, dynamic: np.ndarray, gravity: np.ndarray,
@@ -94,7 +94,7 @@ def joint_cycle_time(motion: JointMotion, dynamic: np.ndarray, gravity: np.ndarr
         for j, name in enumerate(limits.names):
             if quantity == 'jerk' and limits.joints[j].jerk is None:
                 continue
-            peak, _ = _refined_max(factor[:, j])
+            peak = _refined_max(factor[:, j])
             bounds[f'{name}.{quantity}'] = reference * peak
     binding = max(bounds, key=bounds.get)
     return CycleTime(bounds[binding] * (1.0 + MARGIN), binding, bounds)

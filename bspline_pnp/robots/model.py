@@ -31,6 +31,7 @@ from typing import Optional, Sequence
 from bspline_pnp.errors import BranchFlipError, InvalidRequestError, JointLimitError
 from bspline_pnp.ppoly import _readonly
 import numpy as np
+import pinocchio as pin
 
 
 QUANTITIES = ('position', 'velocity', 'acceleration', 'jerk', 'torque')
@@ -120,24 +121,6 @@ def rotation_z(yaw: np.ndarray) -> np.ndarray:
     return out
 
 
-def _log_rotation(rotation: np.ndarray) -> np.ndarray:
-    """Rotation vector of a rotation matrix, shape (3,) (angle up to pi)."""
-    cos_angle = np.clip((np.trace(rotation) - 1.0) / 2.0, -1.0, 1.0)
-    angle = math.acos(cos_angle)
-    skew = np.array([rotation[2, 1] - rotation[1, 2], rotation[0, 2] - rotation[2, 0],
-                     rotation[1, 0] - rotation[0, 1]])
-    if angle < 1e-9:
-        return skew / 2.0
-    if math.pi - angle < 1e-6:
-        # Near a half turn the skew part vanishes; take the axis from the symmetric part.
-        axis = np.sqrt(np.maximum((np.diag(rotation) + 1.0) / 2.0, 0.0))
-        index = int(np.argmax(axis))
-        axis = (rotation[index] + rotation[:, index]) / (4.0 * axis[index])
-        axis[index] = math.sqrt(max((rotation[index, index] + 1.0) / 2.0, 0.0))
-        return angle * axis / np.linalg.norm(axis)
-    return angle / (2.0 * math.sin(angle)) * skew
-
-
 def _exp_rotation(vectors: np.ndarray) -> np.ndarray:
     """Rotation matrices of rotation vectors, shape (N, 3) -> (N, 3, 3) (Rodrigues)."""
     angle = np.linalg.norm(vectors, axis=1)
@@ -174,7 +157,7 @@ def cartesian_trajectory(samples, rotation_start: Optional[np.ndarray] = None,
         angular[:, :, 2] = yaw[:, 1:]
     else:
         start = _rotation('rotation_start', rotation_start)
-        axis = _log_rotation(_rotation('rotation_goal', rotation_goal) @ start.T)
+        axis = pin.log3(_rotation('rotation_goal', rotation_goal) @ start.T)
         rotation = _exp_rotation(phase[:, :1] * axis[None, :]) @ start
         angular = phase[:, 1:, None] * axis[None, None, :]
     return CartesianTrajectory(np.asarray(samples.t), np.asarray(samples.position),
