@@ -19,6 +19,7 @@ $(STAMP): requirements.txt setup.py setup.cfg package.xml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(PIP) install -q -r requirements.txt
 	$(PIP) install -q --no-deps --no-build-isolation -e .
+	$(BIN)/python -c 'from bspline_pnp import profile_kernels; profile_kernels.warm_up()'
 	$(BIN)/python -c 'from bspline_pnp.robots import delta_kernels; delta_kernels.warm_up()'
 	touch $@
 

@@ -22,23 +22,22 @@ lives on the knot sequence of Eq. 14,
 
 whose two outer interior knots are the virtual knots. The 11 control points follow
 from Eq. 10: the five via-point conditions of Eq. 8 (at 0, k1/2, 1/2, 1 - k1/2, 1)
-
-
 and the six zero end conditions of Eq. 9 on velocity, acceleration and jerk. Being
 quintic, the profile is C4 across every knot.
 
-The basis is built on each of the six knot spans directly in the power basis, by the
-Cox-de Boor recursion of Eq. 4 applied to polynomial coefficients, so the profile
-comes out as a :class:`~bspline_pnp.ppoly.PiecewisePolynomial` without any
-point-wise basis evaluation.
+``control_points`` solves Eq. 10 as written: the basis is built on each of the six knot
+spans in the power basis, by the Cox-de Boor recursion of Eq. 4 applied to polynomial
+coefficients. The planner's hot path solves for the same spline (quintics joined C4 at
+five simple knots) span by span in a compiled kernel (``profile_kernels.spline_coeffs``)
+and holds it as a :class:`~bspline_pnp.ppoly.PiecewisePolynomial`.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 import functools
-import math
 
+from bspline_pnp import profile_kernels as kernels
 from bspline_pnp.errors import InvalidRequestError, require_open_unit
 from bspline_pnp.indices import PolynomialMotion
 from bspline_pnp.ppoly import _readonly, PiecewisePolynomial
@@ -121,14 +120,12 @@ class BSplineProfile(PolynomialMotion):
     Attributes:
         k1: Time ratio factor k1 = tau_8 / tau_9 of Eq. 13, in (0, 1).
         k2: Time ratio factor k2 = tau_7 / tau_8 of Eq. 13, in (0, 1).
-        knots: Knot vector of Eq. 14, shape (17,).
         via: Via-point values at tau = 0, k1/2, 1/2, 1 - k1/2, 1, shape (5, d).
         curve: The curve in the power basis on the six knot spans.
     """
 
     k1: float
     k2: float
-    knots: np.ndarray
     via: np.ndarray
     curve: PiecewisePolynomial
     name = 'bspline'
@@ -161,10 +158,18 @@ class BSplineProfile(PolynomialMotion):
     @classmethod
     def _build(cls, k1: float, k2: float, via: np.ndarray) -> 'BSplineProfile':
         """Fast constructor for callers that have validated k1, k2 and via (5, d)."""
-        knots = knot_vector(k1, k2)
-        curve = PiecewisePolynomial.from_arrays(
-            knots[DEGREE:N_CONTROL + 1], _spline_coeffs(knots, via))
-        return cls(k1, k2, _readonly(knots), _readonly(via), curve)
+        via = np.ascontiguousarray(via, dtype=float)
+        breaks = np.empty(N_CONTROL - DEGREE + 1)
+        coeffs = np.empty((N_CONTROL - DEGREE, DEGREE + 1, via.shape[1]))
+        if not kernels.spline_coeffs(k1, k2, via, breaks, coeffs):
+            raise InvalidRequestError('(k1, k2)', (k1, k2), '(0, 1) x (0, 1)',
+                                      'the spline system is singular')
+        return cls(k1, k2, _readonly(via), PiecewisePolynomial.from_arrays(breaks, coeffs))
+
+    @functools.cached_property
+    def knots(self) -> np.ndarray:
+        """Knot vector of Eq. 14, shape (17,)."""
+        return _readonly(knot_vector(self.k1, self.k2))
 
     @functools.cached_property
     def control_points(self) -> np.ndarray:
@@ -182,64 +187,6 @@ class BSplineProfile(PolynomialMotion):
     def evaluate(self, tau: np.ndarray, order: int = 0) -> np.ndarray:
         """Evaluate the derivative of the given order (0 to 5), shape tau.shape + (d,)."""
         return self.curve.evaluate(tau, order)
-
-
-def _continuity_template() -> tuple[np.ndarray, ...]:
-    """Constant part of the 36 x 36 system that defines the spline span by span.
-
-    Unknowns are a[j, i], the coefficient of y^i on span j with y = (tau - beta_j) / h_j.
-    Rows: 25 for C0..C4 continuity at the five interior knots (scaled by h_j^r), 5 for
-    the via points, 6 for the zero end derivatives of orders 1-3. Only the continuity
-    entries -(h_j / h_{j+1})^r r! of span j + 1 depend on the knots; their positions
-    and the powers r are returned with the template.
-    """
-    n = DEGREE + 1
-    spans = N_CONTROL - DEGREE
-    matrix = np.zeros((spans * n, spans * n))
-    falling = np.array([[math.perm(i, r) for i in range(n)] for r in range(n)], dtype=float)
-    rows, cols, powers = [], [], []
-    row = 0
-    for j in range(spans - 1):
-        for r in range(DEGREE):
-            matrix[row, j * n:(j + 1) * n] = falling[r]
-            rows.append(row)
-            cols.append((j + 1) * n + r)
-            powers.append(r)
-            row += 1
-    for j in (0, 2, 3, 4):  # s(0), s(k1 / 2), s(1 / 2), s(1 - k1 / 2): span starts
-        matrix[row, j * n] = 1.0
-        row += 1
-    matrix[row, (spans - 1) * n:] = 1.0  # s(1)
-    row += 1
-    for r in (1, 2, 3):
-        matrix[row, r] = 1.0
-        matrix[row + 1, (spans - 1) * n:] = falling[r]
-        row += 2
-    factorial = np.array([math.factorial(r) for r in powers], dtype=float)
-    for array in (matrix, factorial):
-        array.setflags(write=False)
-    return matrix, np.array(rows), np.array(cols), np.array(powers), factorial
-
-
-_TEMPLATE, _ROWS, _COLS, _POWERS, _FACTORIAL = _continuity_template()
-_VIA_ROWS = np.arange(25, 30)
-_JUNCTIONS = np.repeat(np.arange(N_CONTROL - DEGREE - 1), DEGREE)
-
-
-def _spline_coeffs(knots: np.ndarray, via: np.ndarray) -> np.ndarray:
-    """Power-basis coefficients (6, 6, d) of the spline, in x = tau - beta_j per span.
-
-    Equivalent to Eq. 10 (the same spline space: quintics joined C4 at five simple
-    knots), solved in a scaled piecewise form that needs no basis evaluation.
-    """
-    widths = np.diff(knots[DEGREE:N_CONTROL + 1])
-    matrix = _TEMPLATE.copy()
-    ratio = widths[_JUNCTIONS] / widths[_JUNCTIONS + 1]
-    matrix[_ROWS, _COLS] = -(ratio ** _POWERS) * _FACTORIAL
-    rhs = np.zeros((matrix.shape[0], via.shape[1]))
-    rhs[_VIA_ROWS] = via
-    scaled = _refined_solve(matrix, rhs).reshape(widths.size, DEGREE + 1, via.shape[1])
-    return scaled / (widths[:, None] ** np.arange(DEGREE + 1))[:, :, None]
 
 
 def _refined_solve(matrix: np.ndarray, rhs: np.ndarray) -> np.ndarray:

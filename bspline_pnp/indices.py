@@ -74,12 +74,12 @@ class PolynomialMotion:
 
     def peaks(self, scale: tuple[float, float], orders: tuple[int, ...]) -> np.ndarray:
         """Exact peaks of the scaled derivative norms (see PiecewisePolynomial.norm_peaks)."""
-        return self.scaled(scale).norm_peaks(orders)[0]
+        return self.curve.norm_stats(orders, scale)[0]
 
     def stats(self, scale: tuple[float, float], orders: tuple[int, ...]
               ) -> tuple[np.ndarray, np.ndarray]:
         """(peaks, rms) of the scaled derivative norms, in one pass."""
-        peaks, _, rms = self.scaled(scale).norm_stats(orders)
+        peaks, _, rms = self.curve.norm_stats(orders, scale)
         return peaks, rms
 
 

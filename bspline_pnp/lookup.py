@@ -60,6 +60,11 @@ def config_dir() -> str:
                              'a folder holding the package configuration')
 
 
+def _cubic(g: tuple[float, ...], lam: float) -> float:
+    """g[0] + g[1] lam + g[2] lam^2 + g[3] lam^3 (Eq. 23), by Horner's rule."""
+    return float(((g[3] * lam + g[2]) * lam + g[1]) * lam + g[0])
+
+
 @dataclass(frozen=True)
 class LookupTable:
     """Cubic fits of k1* and k2* against lambda over an explicit domain.
@@ -98,8 +103,7 @@ class LookupTable:
                 'generate a table for this eta (bspline-pnp lut) or enable online optimization')
         if not self.lambda_min <= lam <= self.lambda_max:
             raise DomainError(lam, self.lambda_min, self.lambda_max, self.source)
-        powers = lam ** np.arange(4)
-        return float(np.dot(self.g1, powers)), float(np.dot(self.g2, powers))
+        return _cubic(self.g1, lam), _cubic(self.g2, lam)
 
     @classmethod
     def from_dict(cls, data: dict, source: str) -> 'LookupTable':

@@ -85,7 +85,12 @@ class LocalFrame:
 
     def via_points(self) -> np.ndarray:
         """P1..P5 in the base frame [m], shape (5, 3)."""
-        return self.to_base(np.stack([U_VIA, self.v_via], axis=1))
+        c, s = math.cos(self.gamma), math.sin(self.gamma)
+        points = np.empty((5, 3))
+        points[:, 0] = self.origin[0] + self.b * c * U_VIA
+        points[:, 1] = self.origin[1] + self.b * s * U_VIA
+        points[:, 2] = self.origin[2] + self.v_via
+        return points
 
     def to_base(self, local: np.ndarray, derivative: bool = False) -> np.ndarray:
         """Map local (s_u, v) to base-frame (x, y, z) by Eq. 1.
@@ -121,13 +126,14 @@ def local_frame(start: np.ndarray, goal: np.ndarray, height: float, eta: float) 
     goal = _point('goal', goal)
     height = require_positive('height', height)
     eta = require_open_unit('eta', eta)
-    dx, dy = goal[0] - start[0], goal[1] - start[1]
-    b = math.hypot(dx, dy)
+    x0, y0, z0 = start.tolist()
+    x1, y1, z1 = goal.tolist()
+    b = math.hypot(x1 - x0, y1 - y0)
     if b < VERTICAL_TOLERANCE:
         b, gamma = 0.0, 0.0
     else:
-        gamma = math.atan2(dy, dx)
-    dz = float(goal[2] - start[2])
+        gamma = math.atan2(y1 - y0, x1 - x0)
+    dz = z1 - z0
     v3 = max(0.0, dz) + height
     v_via = np.array([0.0, eta * v3, v3, dz + eta * (v3 - dz), dz])
     lam = b / (v3 - 0.5 * dz)
@@ -149,6 +155,7 @@ def _point(name: str, value) -> np.ndarray:
                                   '3 finite numbers (x, y, z)') from None
     if point.size != 3:
         raise InvalidRequestError(f'{name} position size', point.size, '3 (x, y, z)')
-    for axis, coordinate in zip('xyz', point):
-        require_finite(f'{name}.{axis}', coordinate)
+    if not math.isfinite(point.sum()):
+        for axis, coordinate in zip('xyz', point):
+            require_finite(f'{name}.{axis}', coordinate)
     return point

@@ -28,11 +28,12 @@ import functools
 import math
 from typing import Optional, Sequence
 
+from bspline_pnp import profile_kernels as kernels
 from bspline_pnp.baselines import LameProfile, PiecewisePolyProfile
 from bspline_pnp.bspline_profile import BSplineProfile
 from bspline_pnp.errors import InvalidRequestError, require_finite, require_open_unit, \
     require_positive
-from bspline_pnp.indices import Indices, MotionProfile
+from bspline_pnp.indices import Indices, MotionProfile, PolynomialMotion
 from bspline_pnp.lookup import LookupTable, paper_table
 from bspline_pnp.path import local_frame, LocalFrame, shortest_yaw_change, U_VIA
 from bspline_pnp.ppoly import _readonly
@@ -196,7 +197,10 @@ def _factors(frame: LocalFrame, table: LookupTable, k: Optional[tuple[float, flo
 
 def _build_profile(method: str, frame: LocalFrame, k1: float, k2: float) -> MotionProfile:
     if method == 'bspline':
-        return BSplineProfile._build(k1, k2, np.stack([U_VIA, frame.v_via], axis=1))
+        via = np.empty((5, 2))
+        via[:, 0] = U_VIA
+        via[:, 1] = frame.v_via
+        return BSplineProfile._build(k1, k2, via)
     if method == 'piecewise':
         return PiecewisePolyProfile.create(frame.v_via)
     if frame.dz != 0.0 or frame.is_vertical:
@@ -255,8 +259,8 @@ def plan(start: Sequence[float], goal: Sequence[float], height: float,
     frame = local_frame(start_xyz, goal_xyz, height, eta)
     yaw_change = shortest_yaw_change(yaw_start, yaw_goal)
     table = paper_table() if table is None else table
-    if (np.all(np.abs(goal_xyz - start_xyz) <= SAME_POSE_TOLERANCE)
-            and abs(yaw_change) <= SAME_POSE_TOLERANCE):
+    if (max(abs(g - s) for g, s in zip(goal_xyz.tolist(), start_xyz.tolist()))
+            <= SAME_POSE_TOLERANCE and abs(yaw_change) <= SAME_POSE_TOLERANCE):
         return _no_motion(frame, yaw_start)
     if method == 'bspline':
         k1, k2, k_source = _factors(frame, table, k, out_of_domain, w_a)
@@ -282,11 +286,11 @@ def plan(start: Sequence[float], goal: Sequence[float], height: float,
     if count + 1 > MAX_SAMPLES:
         raise InvalidRequestError('samples (T / period)', count + 1, f'[1, {MAX_SAMPLES}]',
                                   'increase the period')
-    t = np.arange(count) * period
-    if duration - t[-1] > 1e-9 * max(period, duration):
-        t = np.append(t, duration)
-    else:
-        t[-1] = duration
+    last = (count - 1) * period
+    extra = duration - last > 1e-9 * max(period, duration)
+    t = np.arange(count + extra, dtype=float)
+    t *= period
+    t[-1] = duration
     samples = _sample(profile, frame, duration, t, yaw_start, yaw_change)
     length = frame.b if frame.b > 0.0 else frame.mean_rise
     indices = Indices.from_stats(peaks_tau, rms_tau, length)
@@ -305,17 +309,25 @@ def _via_points(profile: MotionProfile, frame: LocalFrame) -> np.ndarray:
 
 def _sample(profile: MotionProfile, frame: LocalFrame, duration: float, t: np.ndarray,
             yaw_start: float, yaw_change: float) -> Samples:
-    tau = np.clip(t / duration, 0.0, 1.0)
-    local = profile.sample(tau, 3)
-    time_scale = duration ** -np.arange(4.0)
-    local = local * time_scale[None, :, None]
-    cartesian = frame.to_base(local, derivative=True)
-    cartesian[:, 0] += frame.origin
-    yaw = yaw_change * local[:, :, 0]
-    yaw[:, 0] += yaw_start
-    parts = [cartesian[:, r] for r in range(4)] + [yaw[:, r] for r in range(4)]
-    parts.append(local[:, :, 0])
-    return Samples(_readonly(np.array(t)), *(_readonly(np.ascontiguousarray(p)) for p in parts))
+    t = np.array(t, dtype=float)
+    if isinstance(profile, PolynomialMotion):
+        c, s = math.cos(frame.gamma), math.sin(frame.gamma)
+        axes = np.array([[frame.b * c, frame.b * s, 0.0], [0.0, 0.0, 1.0]])
+        cartesian, yaw = np.empty((4, t.size, 3)), np.empty((4, t.size))
+        phase = np.empty((t.size, 4))
+        kernels.sample_move(profile.curve.breaks, profile.curve.coeffs, t, duration, axes,
+                            frame.origin, yaw_start, yaw_change, cartesian, yaw, phase)
+    else:
+        tau = np.clip(t / duration, 0.0, 1.0)
+        local = profile.sample(tau, 3) * (duration ** -np.arange(4.0))[None, :, None]
+        cartesian = np.moveaxis(frame.to_base(local, derivative=True), 1, 0).copy()
+        cartesian[0] += frame.origin
+        yaw = (yaw_change * local[:, :, 0]).T.copy()
+        yaw[0] += yaw_start
+        phase = np.ascontiguousarray(local[:, :, 0])
+    for array in (t, cartesian, yaw, phase):
+        array.setflags(write=False)  # the views below inherit it
+    return Samples(t, *cartesian, *yaw, phase)
 
 
 def _rest_samples(t: np.ndarray, origin: np.ndarray, yaw: float) -> Samples:

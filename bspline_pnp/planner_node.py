@@ -38,7 +38,7 @@ import collections
 import sys
 import traceback
 
-from bspline_pnp import conversions
+from bspline_pnp import conversions, profile_kernels
 from bspline_pnp.errors import BsplinePnpError
 from bspline_pnp.node_parameters import configure, run_node
 from bspline_pnp.pick_place import plan_request
@@ -77,6 +77,7 @@ class PlannerNode(Node):
             depth=settings.queue_depth, reliability=ReliabilityPolicy.RELIABLE))
         self._outbox = collections.deque()
         self._flush = self.create_guard_condition(self._publish_pending)
+        profile_kernels.warm_up()  # compiled planning kernels loaded before the first request
         self._service = self.create_service(
             GetPlan, 'plan_pick_place', self._on_request, qos_profile=QoSProfile(
                 depth=settings.queue_depth, history=HistoryPolicy.KEEP_LAST,

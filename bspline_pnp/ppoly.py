@@ -31,13 +31,13 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 import functools
 import math
+from typing import Optional, Sequence
 
+from bspline_pnp import profile_kernels as kernels
 import numpy as np
 
 
-GRID = 256
-GRID_CANDIDATES = 4
-NEWTON_STEPS = 2
+GRID = kernels.GRID
 
 
 def _readonly(array: np.ndarray) -> np.ndarray:
@@ -118,22 +118,10 @@ class PiecewisePolynomial:
         Returns:
             Values of shape (N, max_order + 1, d).
         """
-        tau = np.asarray(tau, dtype=float)
-        m, n, d = self.coeffs.shape
-        index = np.searchsorted(self.breaks[1:-1], tau, side='right')
-        x = tau - self.breaks[index]
-        out = np.einsum('nk,nkc->nc', x[:, None] ** np.arange(n), self._stacked(max_order)[index])
-        return out.reshape(tau.size, max_order + 1, d)
-
-    @functools.lru_cache(maxsize=4)
-    def _stacked(self, max_order: int) -> np.ndarray:
-        """Coefficients of derivatives 0..max_order side by side, shape (m, k + 1, R * d)."""
-        m, n, d = self.coeffs.shape
-        stacked = np.zeros((m, n, max_order + 1, d))
-        for r in range(max_order + 1):
-            c = self.derivative_coeffs(r)
-            stacked[:, :c.shape[1], r, :] = c
-        return stacked.reshape(m, n, -1)
+        tau = np.ascontiguousarray(tau, dtype=float).reshape(-1)
+        out = np.empty((tau.size, max_order + 1, self.coeffs.shape[2]))
+        kernels.sample(self.breaks, self.coeffs, tau, out)
+        return out
 
     def norm_peaks(self, orders: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
         """Peaks of ||p^(r)|| for every r in orders, and the tau where each occurs.
@@ -143,60 +131,33 @@ class PiecewisePolynomial:
         peaks, where, _ = self.norm_stats(orders)
         return peaks, where
 
-    def norm_stats(self, orders: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Peak, where the peak is, and RMS of ||p^(r)|| for every r in orders.
+    def norm_stats(self, orders: tuple[int, ...], scale: Optional[Sequence[float]] = None
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Peak, where the peak is, and RMS of ||scale * p^(r)|| for every r in orders.
 
         The squared norm, a polynomial on each span, is evaluated on a grid of
-        GRID points per span; the best GRID_CANDIDATES grid points of each order are
-        then polished by Newton's method on the derivative of the squared norm,
-        staying within one grid step. A peak at a span end is taken as it is.
-        The result is the exact peak up to about 1e-12 relative whenever the local
-        maxima of a span are more than one grid step (1/255 of the span) apart, which
-        the tests check against the companion-matrix roots in
-        :func:`norm_peaks_by_roots`; it is never below the grid maximum.
+        GRID points per span; every grid maximum is then polished by Newton's method on
+        the derivative of the squared norm, staying within one grid step. A peak at a
+        span end is taken as it is. The result is the exact peak up to about 1e-12
+        relative whenever the local maxima of a span are more than one grid step
+        (1/255 of the span) apart, which the tests check against the companion-matrix
+        roots in :func:`norm_peaks_by_roots`; it is never below the grid maximum.
+        The RMS is closed-form. Compiled: see ``profile_kernels.norm_stats``.
 
-        The RMS is closed-form (see :meth:`norm_rms`).
+        Args:
+            orders: Derivative orders.
+            scale: Factor of each axis (default 1).
 
         Returns:
             (peaks, where, rms), each of shape (len(orders),).
         """
-        widths = np.diff(self.breaks)
-        m = widths.size
-        squares = [self._norm_squared_scaled(r, widths) for r in orders]
-        width = max(q.shape[1] for q in squares)
-        q = np.zeros((len(orders), m, width))
-        for o, square in enumerate(squares):
-            q[o, :, :square.shape[1]] = square
-        grid_values = (q @ _grid_powers(width)).reshape(len(orders), -1)
-        best = np.argpartition(-grid_values, GRID_CANDIDATES - 1, axis=1)[:, :GRID_CANDIDATES]
-        span, node = np.divmod(best, GRID)
-        y0 = node / (GRID - 1.0)
-        c = q[np.arange(len(orders))[:, None], span]
-        powers = np.arange(width)
-        d1 = c[..., 1:] * powers[1:]
-        d2 = d1[..., 1:] * powers[1:-1]
-        y = y0
-        step = 1.0 / (GRID - 1.0)
-        lo = np.maximum(y0 - step, 0.0)
-        hi = np.minimum(y0 + step, 1.0)
-        for _ in range(NEWTON_STEPS):
-            yp = y[..., None] ** powers
-            slope = np.sum(d1 * yp[..., :-1], axis=-1)
-            curvature = np.sum(d2 * yp[..., :-2], axis=-1)
-            # Newton only where the squared norm is concave; elsewhere stay put.
-            y = np.clip(y - slope / np.where(curvature < 0.0, curvature, -np.inf), lo, hi)
-        polished = np.sum(c * y[..., None] ** powers, axis=-1)
-        grid_best = np.take_along_axis(grid_values, best, axis=1)
-        use_polished = polished >= grid_best
-        values = np.where(use_polished, polished, grid_best)
-        y = np.where(use_polished, y, y0)
-        pick = np.argmax(values, axis=1)
-        rows = np.arange(len(orders))
-        peaks = np.sqrt(np.maximum(values[rows, pick], 0.0))
-        chosen = span[rows, pick]
-        where = self.breaks[chosen] + widths[chosen] * y[rows, pick]
-        integrals = (q @ (1.0 / np.arange(1.0, width + 1.0))) @ widths
-        rms = np.sqrt(np.maximum(integrals / (self.breaks[-1] - self.breaks[0]), 0.0))
+        d = self.coeffs.shape[2]
+        factors = np.ones(d) if scale is None else np.asarray(scale, dtype=float)
+        if factors.shape != (d,):
+            raise ValueError(f'scale needs {d} values, got {factors.shape}')
+        peaks, where, rms = np.empty(len(orders)), np.empty(len(orders)), np.empty(len(orders))
+        kernels.norm_stats(self.breaks, self.coeffs, factors, _orders(orders), peaks, where,
+                           rms)
         return peaks, where, rms
 
     def norm_rms(self, order: int) -> float:
@@ -210,6 +171,14 @@ class PiecewisePolynomial:
         c = c * (widths[:, None] ** np.arange(n))[:, :, None]
         outer = np.einsum('mad,mbd->mab', c, c).reshape(c.shape[0], n * n)
         return outer @ _antidiagonal_sum(n)
+
+
+@functools.lru_cache(maxsize=None)
+def _orders(orders: tuple[int, ...]) -> np.ndarray:
+    """Return the orders as a read-only int64 array, made once per tuple."""
+    array = np.array(orders, dtype=np.int64)
+    array.setflags(write=False)
+    return array
 
 
 @functools.lru_cache(maxsize=None)
@@ -228,15 +197,6 @@ def _falling_factorials(k: int, order: int) -> np.ndarray:
     factors = np.array([math.perm(j, order) for j in range(order, k + 1)], dtype=float)
     factors.setflags(write=False)
     return factors
-
-
-@functools.lru_cache(maxsize=None)
-def _grid_powers(width: int) -> np.ndarray:
-    """Powers y^k of the grid nodes, shape (width, GRID)."""
-    nodes = np.linspace(0.0, 1.0, GRID)
-    matrix = nodes[None, :] ** np.arange(width)[:, None]
-    matrix.setflags(write=False)
-    return matrix
 
 
 def norm_peaks_by_roots(curve: PiecewisePolynomial, order: int) -> float:
