@@ -11,7 +11,7 @@ PIP := $(BIN)/pip --disable-pip-version-check
 ISOLATED := unshare -n sh -c 'ip link set lo up && exec "$$@"' sh \
 	env ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=$$(shuf -i 0-101 -n 1)
 
-.PHONY: setup test demo bench lint clean
+.PHONY: setup test demo bench peers lint clean
 
 setup: $(STAMP)
 
@@ -32,6 +32,9 @@ demo: $(STAMP)
 		--csv demo_eac.csv
 	@echo "demo: samples of the EAC move written to demo_eac.csv"
 	$(ISOLATED) $(BIN)/python -m bspline_pnp.demo
+
+peers: $(STAMP)
+	$(ISOLATED) $(BIN)/python bench/bench_peers.py
 
 bench: $(STAMP)
 	$(ISOLATED) $(BIN)/python bench/bench_plan.py

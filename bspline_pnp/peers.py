@@ -130,14 +130,14 @@ def _local_to_move(name: str, reference: Plan, t: np.ndarray, local: np.ndarray)
 
 
 def _local_curve(reference: Plan, tau: np.ndarray, order: int) -> np.ndarray:
-    """Derivatives 0..order of our curve in metres along (u, v), shape (N, order + 1, 2)."""
+    """Evaluate derivatives 0..order of our curve in metres along (u, v), (N, order + 1, 2)."""
     local = reference.profile.sample(tau, order).copy()
     local[:, :, 0] *= reference.frame.b
     return local
 
 
 def toppra_path(reference: Plan):
-    """TOPP-RA's geometric path: our B-spline curve in (u, v) [m] against arc length [m]."""
+    """Build TOPP-RA's geometric path: our curve in (u, v) [m] against arc length [m]."""
     tau = np.linspace(0.0, 1.0, PATH_POINTS)
     local = _local_curve(reference, tau, 1)
     speed = np.linalg.norm(local[:, 1], axis=1)
@@ -147,7 +147,7 @@ def toppra_path(reference: Plan):
 
 
 def toppra_constraints(limits: CartesianLimits):
-    """The norm limits [v], [a] as one TOPP-RA second-order constraint (module docs)."""
+    """Write the norm limits [v], [a] as one TOPP-RA second-order constraint (module docs)."""
     angles = 2.0 * math.pi * np.arange(POLYGON) / POLYGON
     matrix = np.zeros((POLYGON + 1, 3))
     matrix[:POLYGON, 0], matrix[:POLYGON, 1] = np.cos(angles), np.sin(angles)

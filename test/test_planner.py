@@ -44,6 +44,27 @@ def test_samples_start_and_end_at_rest_on_the_via_points(eac):
     np.testing.assert_allclose(result.via_points[:, 2], [0, 0.0125, 0.025, 0.0125, 0], atol=1e-15)
 
 
+@pytest.mark.parametrize('method', ['bspline', 'piecewise'])
+def test_compiled_sampling_matches_the_profile_mapped_by_eq_1(method):
+    result = plan([0.1, -0.2, -0.8, 0.3], [0.5, 0.1, -0.75, -0.4], 0.04, PAPER_LIMITS,
+                  period=7e-4, method=method)
+    s, frame, duration = result.samples, result.frame, result.T
+    local = result.profile.sample(s.t / duration, 3) * (duration ** -np.arange(4.0))[:, None]
+    axis_u = frame.b * np.array([math.cos(frame.gamma), math.sin(frame.gamma), 0.0])
+    for order, values in enumerate((s.position, s.velocity, s.acceleration, s.jerk)):
+        expected = np.outer(local[:, order, 0], axis_u)
+        expected[:, 2] += local[:, order, 1]
+        if order == 0:
+            expected += frame.origin
+        scale = np.max(np.abs(expected)) + 1.0
+        np.testing.assert_allclose(values, expected, rtol=0, atol=1e-12 * scale)
+    yaw = result.yaw_change * local[:, :, 0]
+    yaw[:, 0] += result.yaw_start
+    np.testing.assert_allclose(np.stack([s.yaw, s.yaw_rate, s.yaw_acceleration, s.yaw_jerk], 1),
+                               yaw, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(s.phase, local[:, :, 0], rtol=1e-12, atol=1e-9)
+
+
 def test_heading_and_base_frame_transform():
     result = plan([0.1, 0.2, -0.8], [0.1, 0.6, -0.8], 0.05, PAPER_LIMITS)
     assert result.frame.gamma == pytest.approx(math.pi / 2)
