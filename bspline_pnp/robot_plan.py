@@ -135,8 +135,7 @@ def plan_for_robot(robot: Robot, start: Sequence[float], goal: Sequence[float], 
         return RobotPlan(robot.name, policy, reference, joints_of(reference))
     grid = reference.evaluate(np.linspace(0.0, reference.T, TIMING_GRID))
     trajectory = cartesian_trajectory(grid, *orientation)
-    motion = robot.joint_motion(trajectory)
-    torque, gravity = robot.motion_torques(trajectory, motion)
+    motion, torque, gravity = robot.motion_and_torques(trajectory)
     joint = joint_cycle_time(motion, torque - gravity, gravity, reference.T, limits_of_joints)
     bounds = dict(reference.timing.bounds) if cartesian_limits is not None else {}
     bounds.update(joint.bounds)

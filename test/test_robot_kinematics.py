@@ -119,6 +119,34 @@ def test_joint_derivatives_match_differences_of_ik_positions(name):
         assert np.max(np.abs(numeric - motion.jerk[inner]) / scale) < 1e-5
 
 
+def test_compiled_delta_conversion_matches_the_numpy_form(delta):
+    samples = plan((-0.3, 0.1, -0.85, 0.2), (0.35, -0.05, -0.75, -0.5), 0.06, PAPER_LIMITS,
+                   period=5e-4).samples
+    trajectory = cartesian_trajectory(samples)
+    fast, fast_tau, fast_gravity = delta.motion_and_torques(trajectory)
+    motion = delta.joint_motion(trajectory)
+    tau, gravity = delta.motion_torques(trajectory, motion)
+    pairs = [(fast.position, motion.position), (fast.velocity, motion.velocity),
+             (fast.acceleration, motion.acceleration), (fast.jerk, motion.jerk),
+             (fast_tau, tau), (fast_gravity, gravity)]
+    for compiled, reference in pairs:
+        scale = np.max(np.abs(reference))
+        np.testing.assert_allclose(compiled, reference, rtol=0, atol=1e-12 * scale)
+
+
+@pytest.mark.parametrize('threshold, error', [(0.0, UnreachableError),
+                                               (0.3, SingularityError)])
+def test_compiled_delta_conversion_hands_failures_to_the_typed_errors(threshold, error):
+    robot = load_robot('delta')
+    robot.singularity_threshold = threshold or robot.singularity_threshold
+    height = 0.5 if error is UnreachableError else 0.02
+    samples = plan((-0.35, 0.0, -0.8), (0.5, 0.0, -0.9), height, PAPER_LIMITS,
+                   k=(0.31, 0.12)).samples
+    with pytest.raises(error) as raised:
+        robot.joint_samples(cartesian_trajectory(samples), check=False)
+    assert 0.0 <= raised.value.t <= samples.t[-1]
+
+
 def test_unreachable_pose_is_a_typed_error(delta, scara):
     with pytest.raises(UnreachableError) as error:
         delta.inverse_kinematics(np.array([[0.0, 0.0, -1.3]]), rotation_z(np.zeros(1)))

@@ -374,6 +374,34 @@ class DeltaRobot(Robot):
         check_branch(self.joint_names, t, *parts[:3])
         return JointMotion(t, *parts)
 
+    def motion_and_torques(self, trajectory: CartesianTrajectory
+                           ) -> tuple[JointMotion, np.ndarray, np.ndarray]:
+        """Joint motion and torques by the compiled form of joint_motion and motion_torques.
+
+        Any sample the kernel finds unreachable or too close to a singularity is handed to
+        the NumPy form, which raises the typed error naming it.
+        """
+        from bspline_pnp.robots import delta_kernels as kernels  # numba: only where needed
+        yaw = trajectory.yaw
+        if not self.yaw_axis and np.any(np.abs(yaw[:, 0] - yaw[0, 0]) > 1e-12):
+            return super().motion_and_torques(trajectory)
+        n = len(trajectory.t)
+        q, qd, qdd, qddd, tau, gravity = (np.empty((n, 3)) for _ in range(6))
+        bad = kernels.joint_motion(
+            self.kernel_parameters, self.geometry.tool_offset, self.singularity_threshold,
+            *(np.ascontiguousarray(a, dtype=float) for a in (
+                trajectory.position, trajectory.velocity, trajectory.acceleration,
+                trajectory.jerk)), q, qd, qdd, qddd, tau, gravity)
+        if bad >= 0:
+            return super().motion_and_torques(trajectory)
+        parts = [q, qd, qdd, qddd]
+        if self.yaw_axis:
+            parts = [np.column_stack([p, yaw[:, r]]) for r, p in enumerate(parts)]
+            tau = np.column_stack([tau, self.inertia.tool_inertia * yaw[:, 2]])
+            gravity = np.column_stack([gravity, np.zeros(n)])
+        check_branch(self.joint_names, trajectory.t, *parts[:3])
+        return JointMotion(trajectory.t, *parts), tau, gravity
+
     # Dynamics ---------------------------------------------------------------------------
 
     def _platform_motion(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray):

@@ -168,6 +168,88 @@ def simulate(p, dt, q, qd, q_ref, qd_ref, feed_forward, kp, kd, tau_limit, posit
     return q_ref.shape[0]
 
 
+@numba.njit(cache=True, error_model='numpy')
+def joint_motion(p, tool_offset, threshold, position, velocity, acceleration, jerk, q, qd, qdd,
+                 qddd, tau, gravity):
+    """Closed-form IK, exact joint derivatives to jerk and feed-forward torque, per sample.
+
+    The formulas of ``DeltaRobot.joint_motion`` and ``motion_torques`` in scalar form
+    (elbow-out branch, forearm s_i, elbow derivatives E', E'' = -E, E''' = -E').
+
+    Args:
+        p: Parameters (see the module docs), shape (14,).
+        tool_offset: Tool point below the platform centre [m].
+        threshold: Smallest allowed singularity measure.
+        position: Tool positions (N, 3); velocity, acceleration, jerk likewise.
+        q: Output arm angles (N, 3); qd, qdd, qddd likewise.
+        tau: Output feed-forward torques of the arms (N, 3).
+        gravity: Output holding torques of the arms (N, 3).
+
+    Returns:
+        -1 when every sample is fine, else the first sample that is unreachable or too
+        close to a singularity (the caller's NumPy form then names the reason).
+    """
+    length, gap, forearm = p[0], p[1], p[2]
+    inertia, moment, mass, g = p[3], p[4], p[5], p[7]
+    s = np.empty((3, 3))
+    d1 = np.empty((3, 3))
+    d2 = np.empty((3, 3))
+    inverse = np.empty((3, 3))
+    s1 = np.empty(3)
+    s2 = np.empty(3)
+    for k in range(position.shape[0]):
+        x, y, z = position[k, 0], position[k, 1], position[k, 2] + tool_offset
+        for i in range(3):
+            cp, sp = p[8 + i], p[11 + i]
+            radial = x * cp + y * sp - gap
+            tangent = -x * sp + y * cp
+            big_a, big_b = -2.0 * length * radial, 2.0 * length * z
+            big_c = forearm ** 2 - length ** 2 - radial ** 2 - tangent ** 2 - z ** 2
+            rho = math.hypot(big_a, big_b)
+            if not (rho > 0.0 and abs(big_c) <= rho):
+                return k
+            theta = math.atan2(big_b, big_a) + math.acos(big_c / rho)
+            q[k, i] = theta
+            ct, st = math.cos(theta), math.sin(theta)
+            ex, ey, ez = length * ct * cp, length * ct * sp, -length * st
+            s[i, 0], s[i, 1], s[i, 2] = x - gap * cp - ex, y - gap * sp - ey, z - ez
+            d1[i, 0], d1[i, 1], d1[i, 2] = -length * st * cp, -length * st * sp, -length * ct
+            d2[i, 0], d2[i, 1], d2[i, 2] = -ex, -ey, -ez
+        serial = 1e300
+        for i in range(3):
+            serial = min(serial, abs(s[i, 0] * d1[i, 0] + s[i, 1] * d1[i, 1]
+                                     + s[i, 2] * d1[i, 2]) / (forearm * length))
+        det = _inverse3(s, inverse)
+        if min(serial, abs(det) / forearm ** 3) < threshold:
+            return k
+        v, a, j = velocity[k], acceleration[k], jerk[k]
+        for i in range(3):
+            diagonal = s[i, 0] * d1[i, 0] + s[i, 1] * d1[i, 1] + s[i, 2] * d1[i, 2]
+            rate = (s[i, 0] * v[0] + s[i, 1] * v[1] + s[i, 2] * v[2]) / diagonal
+            sd2, sa, s11 = 0.0, 0.0, 0.0
+            for c in range(3):
+                s1[c] = v[c] - d1[i, c] * rate
+                sd2 += s[i, c] * d2[i, c]
+                sa += s[i, c] * a[c]
+                s11 += s1[c] * s1[c]
+            second = (sa - sd2 * rate ** 2 + s11) / diagonal
+            third, s12 = 0.0, 0.0
+            for c in range(3):
+                s2[c] = a[c] - d2[i, c] * rate ** 2 - d1[i, c] * second
+                s12 += s1[c] * s2[c]
+                third += s[i, c] * (j[c] + d1[i, c] * rate ** 3 - 3.0 * d2[i, c] * rate * second)
+            third = (third + 3.0 * s12) / diagonal
+            qd[k, i], qdd[k, i], qddd[k, i] = rate, second, third
+            # J^T f = D S^-T f; (S^-T f)_i is column i of S^-1 dotted with f.
+            moving = mass * (inverse[0, i] * a[0] + inverse[1, i] * a[1]
+                             + inverse[2, i] * (a[2] + g))
+            lifted = mass * inverse[2, i] * g
+            holding = -moment * math.cos(q[k, i])
+            tau[k, i] = inertia * second + holding + diagonal * moving
+            gravity[k, i] = holding + diagonal * lifted
+    return -1
+
+
 def warm_up() -> None:
     """Compile (or load from the cache) both kernels once, e.g. at installation."""
     p = np.array([0.35, 0.15, 0.8, 0.25, 3.0, 1.5, 0.001, 9.81, 1.0, -0.5, -0.5, 0.0,
@@ -176,6 +258,9 @@ def warm_up() -> None:
     qd = np.zeros(4)
     dynamics(p, q, qd, np.zeros(4), np.empty(4), np.empty(3))
     rows = np.tile(q, (2, 1))
+    cartesian = np.array([[0.0, 0.0, -0.9], [0.01, 0.0, -0.9]])
+    joint_motion(p, 0.0, 1e-3, cartesian, np.zeros((2, 3)), np.zeros((2, 3)), np.zeros((2, 3)),
+                 *(np.empty((2, 3)) for _ in range(6)))
     simulate(p, 1e-3, q.copy(), qd.copy(), rows, np.zeros((2, 4)), np.zeros((2, 4)),
              np.ones(4), np.ones(4), np.full(4, 100.0), np.empty((2, 4)), np.empty((2, 4)),
              np.empty((2, 4)), np.empty((2, 3)), np.zeros(2, dtype=np.bool_))

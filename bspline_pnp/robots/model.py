@@ -312,6 +312,16 @@ class Robot(abc.ABC):
         tau = self.inverse_dynamics(motion.position, motion.velocity, motion.acceleration)
         return tau, self.gravity(motion.position)
 
+    def motion_and_torques(self, trajectory: CartesianTrajectory
+                           ) -> tuple[JointMotion, np.ndarray, np.ndarray]:
+        """Joint motion, feed-forward torques and their gravity part along a trajectory.
+
+        Raises:
+            RobotError: From the kinematics (unreachable, singular, branch flip).
+        """
+        motion = self.joint_motion(trajectory)
+        return (motion, *self.motion_torques(trajectory, motion))
+
     def joint_samples(self, trajectory: CartesianTrajectory, check: bool = True,
                       limits: Optional[JointLimits] = None) -> JointSamples:
         """Joint samples with feed-forward torque; every sample checked against the limits.
@@ -326,8 +336,7 @@ class Robot(abc.ABC):
                 ``check`` is set; position limits are always checked.
             RobotError: From the kinematics (unreachable, singular, branch flip).
         """
-        motion = self.joint_motion(trajectory)
-        effort, _ = self.motion_torques(trajectory, motion)
+        motion, effort, _ = self.motion_and_torques(trajectory)
         samples = JointSamples(self.joint_names, *(_readonly(np.ascontiguousarray(a)) for a in (
             motion.t, motion.position, motion.velocity, motion.acceleration, motion.jerk,
             effort)))
