@@ -16,12 +16,13 @@
 
 from __future__ import annotations
 
+import array
 from typing import Sequence
 
 from bspline_pnp.pick_place import PlanOutcome, PoseRequest
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import AccelStamped, PoseStamped
+from geometry_msgs.msg import AccelStamped, Point, Pose, PoseStamped, Quaternion
 from nav_msgs.msg import Path
 import numpy as np
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -60,16 +61,28 @@ def duration_msg(seconds: float) -> Duration:
 
 def _poses(frame: str, start_ns: int, times: np.ndarray, positions: np.ndarray,
            quaternions: np.ndarray) -> list:
-    poses = []
-    for t, p, q in zip(times, positions, quaternions):
-        pose = PoseStamped()
-        pose.header.frame_id = frame
-        pose.header.stamp = time_msg(start_ns + int(round(t * NANO)))
-        position, orientation = pose.pose.position, pose.pose.orientation
-        position.x, position.y, position.z = (float(v) for v in p)
-        orientation.x, orientation.y, orientation.z, orientation.w = (float(v) for v in q)
-        poses.append(pose)
-    return poses
+    stamps = start_ns + np.rint(np.asarray(times) * NANO).astype(np.int64)
+    seconds, rest = np.divmod(stamps, NANO)
+    rows = zip(seconds.tolist(), rest.tolist(), np.asarray(positions).tolist(),
+               np.asarray(quaternions).tolist())
+    return [_pose_stamped(frame, sec, nanosec, p, q) for sec, nanosec, p, q in rows]
+
+
+def _fields(message_type, **slots):
+    """Make a message by writing its slots directly (see ``_trajectory_point``)."""
+    message = _new(message_type)
+    message._check_fields = False
+    for name, value in slots.items():
+        setattr(message, '_' + name, value)
+    return message
+
+
+def _pose_stamped(frame: str, sec: int, nanosec: int, p: list, q: list) -> PoseStamped:
+    """Write a PoseStamped's fields directly, with values already of their types."""
+    header = _fields(Header, stamp=_fields(Time, sec=sec, nanosec=nanosec), frame_id=frame)
+    pose = _fields(Pose, position=_fields(Point, x=p[0], y=p[1], z=p[2]),
+                   orientation=_fields(Quaternion, x=q[0], y=q[1], z=q[2], w=q[3]))
+    return _fields(PoseStamped, header=header, pose=pose)
 
 
 def via_path(outcome: PlanOutcome, frame: str, start_ns: int) -> Path:
@@ -91,17 +104,33 @@ def dense_path(outcome: PlanOutcome, frame: str, start_ns: int) -> Path:
 def joint_trajectory(outcome: PlanOutcome, frame: str, stamp_ns: int) -> JointTrajectory:
     """Build the JointTrajectory of a plan: every sample, the last one exactly at rest."""
     joints = outcome.result.joints
-    count = len(joints.t)
-    rows = zip(joints.t, joints.position.tolist(), joints.velocity.tolist(),
-               joints.acceleration.tolist(), joints.effort.tolist())
-    points = []
-    for k, (t, q, qd, qdd, tau) in enumerate(rows):
-        if k == count - 1:
-            qd, qdd = [0.0] * len(qd), [0.0] * len(qdd)
-        points.append(JointTrajectoryPoint(positions=q, velocities=qd, accelerations=qdd,
-                                           effort=tau, time_from_start=duration_msg(t)))
+    nanoseconds = np.rint(np.asarray(joints.t) * NANO).astype(np.int64)
+    seconds, rest = np.divmod(nanoseconds, NANO)
+    velocity, acceleration = np.array(joints.velocity), np.array(joints.acceleration)
+    velocity[-1] = acceleration[-1] = 0.0
+    rows = zip(joints.position.tolist(), velocity.tolist(), acceleration.tolist(),
+               joints.effort.tolist(), seconds.tolist(), rest.tolist())
+    points = [_trajectory_point(*row) for row in rows]
     return JointTrajectory(header=Header(frame_id=frame, stamp=time_msg(stamp_ns)),
                            joint_names=list(joints.names), points=points)
+
+
+def _trajectory_point(q: list, qd: list, qdd: list, tau: list, sec: int,
+                      nanosec: int) -> JointTrajectoryPoint:
+    """Write a JointTrajectoryPoint's fields directly, with values already of their types.
+
+    The generated constructor costs about 10 us a point (it makes four empty arrays and a
+    Duration, then replaces them); writing the same slots costs a quarter of that, which
+    matters because the trajectory is built before the service answers. A test checks the
+    result against the constructor's and through serialization.
+    """
+    return _fields(JointTrajectoryPoint, positions=array.array('d', q),
+                   velocities=array.array('d', qd), accelerations=array.array('d', qdd),
+                   effort=array.array('d', tau),
+                   time_from_start=_fields(Duration, sec=sec, nanosec=nanosec))
+
+
+_new = object.__new__
 
 
 def _status(level: bytes, message: str, hardware_id: str,

@@ -134,8 +134,7 @@ def test_compiled_delta_conversion_matches_the_numpy_form(delta):
         np.testing.assert_allclose(compiled, reference, rtol=0, atol=1e-12 * scale)
 
 
-@pytest.mark.parametrize('threshold, error', [(0.0, UnreachableError),
-                                               (0.3, SingularityError)])
+@pytest.mark.parametrize('threshold, error', [(0.0, UnreachableError), (0.3, SingularityError)])
 def test_compiled_delta_conversion_hands_failures_to_the_typed_errors(threshold, error):
     robot = load_robot('delta')
     robot.singularity_threshold = threshold or robot.singularity_threshold

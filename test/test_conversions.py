@@ -1,0 +1,78 @@
+# Copyright 2026 The bspline_pnp Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+
+"""Message conversions: the fast JointTrajectory builder against the generated constructors."""
+
+from bspline_pnp import conversions
+from bspline_pnp.pick_place import plan_request, PoseRequest
+from bspline_pnp.planner_settings import build_settings, load_values
+from builtin_interfaces.msg import Duration
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Path
+import numpy as np
+from rclpy.serialization import deserialize_message, serialize_message
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+
+def _outcome():
+    settings = build_settings(load_values(), 'test')
+    return plan_request(settings, PoseRequest('', (-0.35, 0.0, -0.8), (0, 0, 0, 1)),
+                        PoseRequest('', (0.35, 0.0, -0.8), (0, 0, 0, 1)))
+
+
+def test_trajectory_points_equal_the_constructors_and_survive_serialization():
+    outcome = _outcome()
+    joints = outcome.result.joints
+    message = conversions.joint_trajectory(outcome, 'base_link', 123)
+    assert len(message.points) == len(joints.t)
+    for k in (0, 1, len(joints.t) // 2, len(joints.t) - 1):
+        total = int(round(float(joints.t[k]) * 1e9))
+        last = k == len(joints.t) - 1
+        expected = JointTrajectoryPoint(
+            positions=joints.position[k].tolist(),
+            velocities=[0.0] * 4 if last else joints.velocity[k].tolist(),
+            accelerations=[0.0] * 4 if last else joints.acceleration[k].tolist(),
+            effort=joints.effort[k].tolist(),
+            time_from_start=Duration(sec=total // 10 ** 9, nanosec=total % 10 ** 9))
+        assert message.points[k] == expected
+    copy = deserialize_message(serialize_message(message), JointTrajectory)
+    assert copy == message
+    assert copy.points[-1].time_from_start.nanosec == int(round(outcome.result.T * 1e9))
+    np.testing.assert_array_equal(copy.points[7].positions, joints.position[7])
+    assert list(copy.points[-1].velocities) == [0.0] * 4
+
+
+def test_path_poses_equal_the_constructors_and_survive_serialization():
+    outcome = _outcome()
+    samples = outcome.result.cartesian.samples
+    start_ns = 5 * 10 ** 9 + 7
+    message = conversions.dense_path(outcome, 'base_link', start_ns)
+    assert len(message.poses) == len(samples.t)
+    k = len(samples.t) // 3
+    pose = message.poses[k]
+    expected = PoseStamped()
+    expected.header.frame_id = 'base_link'
+    expected.header.stamp = conversions.time_msg(start_ns + int(round(samples.t[k] * 1e9)))
+    expected.pose.position.x, expected.pose.position.y, expected.pose.position.z = \
+        samples.position[k].tolist()
+    o = expected.pose.orientation
+    o.x, o.y, o.z, o.w = np.asarray(outcome.orientation)[k].tolist()
+    assert pose == expected
+    copy = deserialize_message(serialize_message(message), Path)
+    assert copy == message
+    via = conversions.via_path(outcome, 'base_link', start_ns)
+    assert deserialize_message(serialize_message(via), Path) == via
+    np.testing.assert_allclose([[p.pose.position.x, p.pose.position.z] for p in via.poses],
+                               outcome.result.cartesian.via_points[:, [0, 2]], atol=0)
