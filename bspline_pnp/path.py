@@ -85,12 +85,10 @@ class LocalFrame:
 
     def via_points(self) -> np.ndarray:
         """P1..P5 in the base frame [m], shape (5, 3)."""
-        c, s = math.cos(self.gamma), math.sin(self.gamma)
-        points = np.empty((5, 3))
-        points[:, 0] = self.origin[0] + self.b * c * U_VIA
-        points[:, 1] = self.origin[1] + self.b * s * U_VIA
-        points[:, 2] = self.origin[2] + self.v_via
-        return points
+        bx, by = self.b * math.cos(self.gamma), self.b * math.sin(self.gamma)
+        x, y, z = self.origin.tolist()
+        return np.array([[x + bx * u, y + by * u, z + v]
+                         for u, v in zip((0.0, 0.0, 0.5, 1.0, 1.0), self.v_via.tolist())])
 
     def to_base(self, local: np.ndarray, derivative: bool = False) -> np.ndarray:
         """Map local (s_u, v) to base-frame (x, y, z) by Eq. 1.

@@ -291,7 +291,7 @@ def plan(start: Sequence[float], goal: Sequence[float], height: float,
     t = np.arange(count + extra, dtype=float)
     t *= period
     t[-1] = duration
-    samples = _sample(profile, frame, duration, t, yaw_start, yaw_change)
+    samples = _sample(profile, frame, duration, t, yaw_start, yaw_change, copy=False)
     length = frame.b if frame.b > 0.0 else frame.mean_rise
     indices = Indices.from_stats(peaks_tau, rms_tau, length)
     peaks = tuple(float(p / duration ** r) for r, p in zip((1, 2, 3), peaks_tau))
@@ -308,8 +308,9 @@ def _via_points(profile: MotionProfile, frame: LocalFrame) -> np.ndarray:
 
 
 def _sample(profile: MotionProfile, frame: LocalFrame, duration: float, t: np.ndarray,
-            yaw_start: float, yaw_change: float) -> Samples:
-    t = np.array(t, dtype=float)
+            yaw_start: float, yaw_change: float, copy: bool = True) -> Samples:
+    """Sample at times t; copy=False takes t over (a fresh float array of the caller's)."""
+    t = np.array(t, dtype=float) if copy else t
     if isinstance(profile, PolynomialMotion):
         c, s = math.cos(frame.gamma), math.sin(frame.gamma)
         axes = np.array([[frame.b * c, frame.b * s, 0.0], [0.0, 0.0, 1.0]])
