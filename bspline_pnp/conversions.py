@@ -68,21 +68,19 @@ def _poses(frame: str, start_ns: int, times: np.ndarray, positions: np.ndarray,
     return [_pose_stamped(frame, sec, nanosec, p, q) for sec, nanosec, p, q in rows]
 
 
-def _fields(message_type, **slots):
-    """Make a message by writing its slots directly (see ``_trajectory_point``)."""
-    message = _new(message_type)
-    message._check_fields = False
-    for name, value in slots.items():
-        setattr(message, '_' + name, value)
-    return message
-
-
 def _pose_stamped(frame: str, sec: int, nanosec: int, p: list, q: list) -> PoseStamped:
-    """Write a PoseStamped's fields directly, with values already of their types."""
-    header = _fields(Header, stamp=_fields(Time, sec=sec, nanosec=nanosec), frame_id=frame)
-    pose = _fields(Pose, position=_fields(Point, x=p[0], y=p[1], z=p[2]),
-                   orientation=_fields(Quaternion, x=q[0], y=q[1], z=q[2], w=q[3]))
-    return _fields(PoseStamped, header=header, pose=pose)
+    """Write a PoseStamped's fields directly (see ``_trajectory_point``)."""
+    stamp, header, position, orientation, pose, message = (
+        _new(t) for t in (Time, Header, Point, Quaternion, Pose, PoseStamped))
+    for part in (stamp, header, position, orientation, pose, message):
+        part._check_fields = False
+    stamp._sec, stamp._nanosec = sec, nanosec
+    header._stamp, header._frame_id = stamp, frame
+    position._x, position._y, position._z = p
+    orientation._x, orientation._y, orientation._z, orientation._w = q
+    pose._position, pose._orientation = position, orientation
+    message._header, message._pose = header, pose
+    return message
 
 
 def via_path(outcome: PlanOutcome, frame: str, start_ns: int) -> Path:
@@ -124,10 +122,17 @@ def _trajectory_point(q: list, qd: list, qdd: list, tau: list, sec: int,
     matters because the trajectory is built before the service answers. A test checks the
     result against the constructor's and through serialization.
     """
-    return _fields(JointTrajectoryPoint, positions=array.array('d', q),
-                   velocities=array.array('d', qd), accelerations=array.array('d', qdd),
-                   effort=array.array('d', tau),
-                   time_from_start=_fields(Duration, sec=sec, nanosec=nanosec))
+    point = _new(JointTrajectoryPoint)
+    point._check_fields = False
+    point._positions = array.array('d', q)
+    point._velocities = array.array('d', qd)
+    point._accelerations = array.array('d', qdd)
+    point._effort = array.array('d', tau)
+    duration = point._time_from_start = _new(Duration)
+    duration._check_fields = False
+    duration._sec = sec
+    duration._nanosec = nanosec
+    return point
 
 
 _new = object.__new__

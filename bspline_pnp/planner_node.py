@@ -35,6 +35,7 @@ status 1 and a message naming the file, key, value and allowed range. Runtime
 from __future__ import annotations
 
 import collections
+import gc
 import sys
 import traceback
 
@@ -82,6 +83,9 @@ class PlannerNode(Node):
             GetPlan, 'plan_pick_place', self._on_request, qos_profile=QoSProfile(
                 depth=settings.queue_depth, history=HistoryPolicy.KEEP_LAST,
                 reliability=ReliabilityPolicy.RELIABLE))
+        # What exists now lives as long as the node: keep it out of the collector's full
+        # passes, which otherwise stall a request for tens of milliseconds now and then.
+        gc.freeze()
         self.get_logger().info(
             f'serving plan_pick_place for {settings.robot.name} in {settings.base_frame} '
             f'(policy {settings.policy}, {source})')

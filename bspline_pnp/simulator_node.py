@@ -32,6 +32,7 @@ speed, 0 as fast as possible.
 
 from __future__ import annotations
 
+import gc
 import sys
 import traceback
 
@@ -81,6 +82,7 @@ class SimulatorNode(Node):
         if factor == 0.0:
             self._steps = max(self._steps, FAST_TICK_STEPS)
         self.create_timer(period, self._on_tick)
+        gc.freeze()  # as in the planner node: no full collector passes over the set-up
         self.get_logger().info(
             f'simulating {config.robot.name} at {1 / dt:.0f} Hz, real-time factor '
             f'{factor:g}, holding {[round(v, 4) for v in config.home]} ({source})')

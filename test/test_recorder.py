@@ -60,6 +60,11 @@ def _bag_messages(bag):
     return out
 
 
+def _recorder_subscribed(node, topic):
+    return any(info.node_name == 'recorder_node'
+               for info in node.get_subscriptions_info_by_topic(topic))
+
+
 def test_every_message_of_a_run_is_in_the_bag(tmp_path):
     bag = tmp_path / 'bag'
     recorder = _start_recorder(bag)
@@ -74,7 +79,9 @@ def test_every_message_of_a_run_is_in_the_bag(tmp_path):
         node.create_subscription(kind, topic, lambda d, t=topic: received[t].append(
             (time.monotonic(), bytes(d))), qos, raw=True)
     try:
-        assert _spin(node, 180, lambda: all(node.count_subscribers(t) >= 2 for t in TOPICS)
+        # The recorder itself must be subscribed to every topic (the simulator also
+        # subscribes to /joint_trajectory, so a count alone is not enough).
+        assert _spin(node, 180, lambda: all(_recorder_subscribed(node, t) for t in TOPICS)
                      and all(node.count_publishers(t) >= 1 for t in TOPICS)
                      and received['/joint_states'])  # the simulator is stepping
         _spin(node, 1.0)  # let every subscription match
