@@ -283,8 +283,10 @@ class DeltaRobot(Robot):
         of a Delta cannot tilt. Raises UnreachableError or SingularityError.
         """
         position = np.atleast_2d(np.asarray(position, dtype=float))
-        theta = self._arm_angles(self._platform(position), t)
-        self._check_singularity(self._forearms(self._platform(position), theta), theta, t)
+        theta = self._compiled_arm_angles(position)
+        if theta is None:  # the NumPy form names the unreachable or singular pose
+            theta = self._arm_angles(self._platform(position), t)
+            self._check_singularity(self._forearms(self._platform(position), theta), theta, t)
         if not self.yaw_axis:
             return theta
         rotation = np.asarray(rotation, dtype=float).reshape(-1, 3, 3)
@@ -293,6 +295,17 @@ class DeltaRobot(Robot):
             0.0 if seed is None else float(seed[3]))
         yaw = yaw + 2.0 * math.pi * round((reference - yaw[0]) / (2.0 * math.pi))
         return np.column_stack([theta, yaw])
+
+    def _compiled_arm_angles(self, position: np.ndarray) -> Optional[np.ndarray]:
+        """Arm angles (N, 3) by the compiled kernel, or None if a pose is not fine."""
+        from bspline_pnp.robots import delta_kernels as kernels  # numba: only where needed
+        position = np.ascontiguousarray(position, dtype=float)
+        zeros = np.zeros_like(position)
+        out = [np.empty_like(position) for _ in range(6)]
+        bad = kernels.joint_motion(self.kernel_parameters, self.geometry.tool_offset,
+                                   self.singularity_threshold, position, zeros, zeros, zeros,
+                                   *out)
+        return out[0] if bad < 0 else None
 
     def _forearms(self, platform: np.ndarray, theta: np.ndarray) -> np.ndarray:
         elbow, _, _ = self._arms(theta)
