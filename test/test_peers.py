@@ -17,6 +17,7 @@
 
 import math
 import os
+import subprocess
 import sys
 
 from bspline_pnp import peers
@@ -154,3 +155,15 @@ def test_bench_claims_follow_the_numbers(row, verdicts):
     assert 'at least 10x faster than TOPP-RA: ' + toppra in lines[5]
     assert "no higher than Ruckig's with the same 1 kHz sampling: " + chained in lines[6]
     assert math.isfinite(float(lines[3].split('median ')[1].rstrip(').')))
+
+
+def test_make_peers_runs_end_to_end_on_three_moves():
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    run = subprocess.run([sys.executable, 'bench_peers.py', '--quick'], cwd=os.path.join(
+        root, 'bench'), capture_output=True, text=True, timeout=600, check=False)
+    assert run.returncode == 0, run.stderr[-2000:]
+    out = run.stdout
+    assert out.count('**') >= 14  # seven claims, each with a verdict
+    for move in ('| EAC | 28.0 |', '| w0.1 h0.02 | 5.0 |', '| w0.1 h0.05 | 2.0 |'):
+        assert move in out
+    assert 'TOPP-RA' in out and 'Ruckig (chained)' in out and 'Planning time at 1 kHz' in out
