@@ -15,8 +15,8 @@
 
 r"""Compiled (numba) kernels of the planner's hot path: spline solve, exact peaks, sampling.
 
-The same algorithms as the NumPy code they replace, in scalar loops, so that one plan costs
-tens of microseconds instead of hundreds of small NumPy calls:
+Scalar loops instead of about 150 small NumPy calls (3-5 us each), so that the numerical
+part of a plan costs tens of microseconds:
 
 - :func:`spline_coeffs` solves the 36 x 36 span-by-span system of the quintic B-spline
   (see ``bspline_profile``) by LU with partial pivoting, then refines once with the
@@ -26,8 +26,9 @@ tens of microseconds instead of hundreds of small NumPy calls:
   ``GRID`` points per span, polishes every grid maximum near the best by safeguarded
   Newton on the derivative of the squared norm within one grid step either side, and
   integrates the squared norm in closed form for the RMS;
-- :func:`sample` and :func:`sample_move` evaluate derivatives 0..3 by Horner's rule,
-  the latter straight into the base frame (Eq. 1) with the yaw along the u profile.
+- :func:`sample` evaluates derivatives of any order by Horner's rule, all orders and axes
+  together, and :func:`sample_move` does so for orders 0..3 straight into the base frame
+  (Eq. 1) with the yaw along the u profile.
 
 ``warm_up`` compiles them (or loads them from numba's cache) once, at installation.
 """
@@ -42,8 +43,9 @@ SPANS = 6
 SIZE = SPANS * (DEGREE + 1)
 GRID = 64
 MAX_ITERATIONS = 60  # safeguarded Newton, per bracket
-#: Grid values this far (relative) below the best so far are not polished: the maximum
-#: within one grid step of a grid point exceeds it by far less.
+#: Grid values this far (relative) below the best so far are not polished. This assumes
+#: the maximum within one grid step of a grid point exceeds it by less, which holds by
+#: orders of magnitude for the motion profiles (tests against companion-matrix roots).
 SCREEN = 1e-2
 _SPLIT = 134217729.0  # 2^27 + 1, Dekker's splitting constant
 
