@@ -21,6 +21,7 @@ $(STAMP): requirements.txt setup.py setup.cfg package.xml
 	$(PIP) install -q --no-deps --no-build-isolation -e .
 	$(BIN)/python -c 'from bspline_pnp import profile_kernels; profile_kernels.warm_up()'
 	$(BIN)/python -c 'from bspline_pnp.robots import delta_kernels; delta_kernels.warm_up()'
+	$(BIN)/python -c 'from bspline_pnp.robots.config import load_robot; load_robot().warm_up()'
 	touch $@
 
 test: $(STAMP)

@@ -78,7 +78,9 @@ class PlannerNode(Node):
             depth=settings.queue_depth, reliability=ReliabilityPolicy.RELIABLE))
         self._outbox = collections.deque()
         self._flush = self.create_guard_condition(self._publish_pending)
-        profile_kernels.warm_up()  # compiled planning kernels loaded before the first request
+        # Compiled kernels loaded (or, in a fresh install, compiled) before the first request.
+        profile_kernels.warm_up()
+        settings.robot.warm_up()
         self._service = self.create_service(
             GetPlan, 'plan_pick_place', self._on_request, qos_profile=QoSProfile(
                 depth=settings.queue_depth, history=HistoryPolicy.KEEP_LAST,

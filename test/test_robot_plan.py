@@ -14,6 +14,9 @@
 
 """The robot plan facade: timing policies, joint-limit T, limit checks, configuration errors."""
 
+import subprocess
+import sys
+
 from bspline_pnp.errors import ConfigurationError, InvalidRequestError, JointLimitError, \
     SingularityError, UnreachableError
 from bspline_pnp.robot_plan import plan_for_robot
@@ -173,3 +176,28 @@ def test_a_chain_joint_missing_from_the_limits_is_named(tmp_path):
     with pytest.raises(ConfigurationError) as error:
         load_robot(_write(tmp_path, text))
     assert error.value.key == 'joints' and "missing: ['joint_2']" in str(error.value)
+
+
+WARM_UP_CHECK = """
+from bspline_pnp import profile_kernels
+from bspline_pnp.pick_place import plan_request, PoseRequest
+from bspline_pnp.planner_settings import build_settings, load_values
+from bspline_pnp.robots import delta_kernels
+settings = build_settings(load_values(), 'test')
+profile_kernels.warm_up()
+settings.robot.warm_up()
+kernels = [getattr(module, name) for module in (profile_kernels, delta_kernels)
+           for name in dir(module) if hasattr(getattr(module, name), 'signatures')]
+before = [len(kernel.signatures) for kernel in kernels]
+plan_request(settings, PoseRequest('', (-0.3, 0.1, -0.85), (0, 0, 0, 1)),
+             PoseRequest('', (0.3, -0.1, -0.8), (0, 0, 0.3826834, 0.9238795)))
+after = [len(kernel.signatures) for kernel in kernels]
+print(sum(before), [k.__name__ for k, b, a in zip(kernels, before, after) if a != b])
+"""
+
+
+def test_warm_up_compiles_every_kernel_a_request_uses():
+    run = subprocess.run([sys.executable, '-c', WARM_UP_CHECK], capture_output=True, text=True,
+                         timeout=600, check=True)
+    count, missing = run.stdout.split(' ', 1)
+    assert int(count) >= 5 and missing.strip() == '[]', run.stdout

@@ -56,8 +56,8 @@ import math
 from typing import Optional
 
 from bspline_pnp.errors import InvalidRequestError, SingularityError, UnreachableError
-from bspline_pnp.robots.model import CartesianTrajectory, check_branch, JointLimits, \
-    JointMotion, Robot, rotation_z
+from bspline_pnp.robots.model import cartesian_trajectory, CartesianTrajectory, check_branch, \
+    JointLimits, JointMotion, Robot, rotation_z
 import numpy as np
 import pinocchio as pin
 
@@ -295,6 +295,16 @@ class DeltaRobot(Robot):
             0.0 if seed is None else float(seed[3]))
         yaw = yaw + 2.0 * math.pi * round((reference - yaw[0]) / (2.0 * math.pi))
         return np.column_stack([theta, yaw])
+
+    def warm_up(self) -> None:
+        """Run the compiled conversion once on a short move at home, with the planner's types."""
+        from bspline_pnp.planner import plan  # the planner does not depend on the robots
+        home, _ = self.forward_kinematics(self.home[None])
+        start = tuple(float(v) for v in home[0])
+        move = plan(start, (start[0] + 0.01, start[1], start[2]), 0.01, None, T=0.05,
+                    k=(0.3, 0.1))
+        self.motion_and_torques(cartesian_trajectory(move.samples))
+        self.inverse_kinematics(home, rotation_z(np.zeros(1)))
 
     def _compiled_arm_angles(self, position: np.ndarray) -> Optional[np.ndarray]:
         """Arm angles (N, 3) by the compiled kernel, or None if a pose is not fine."""

@@ -251,16 +251,16 @@ def joint_motion(p, tool_offset, threshold, position, velocity, acceleration, je
 
 
 def warm_up() -> None:
-    """Compile (or load from the cache) both kernels once, e.g. at installation."""
+    """Compile (or load from the cache) the simulator's kernels once, e.g. at installation.
+
+    ``joint_motion`` is warmed up by ``DeltaRobot.warm_up``, with the planner's array types.
+    """
     p = np.array([0.35, 0.15, 0.8, 0.25, 3.0, 1.5, 0.001, 9.81, 1.0, -0.5, -0.5, 0.0,
                   0.866, -0.866])
     q = np.array([0.5, 0.5, 0.5, 0.0])
     qd = np.zeros(4)
     dynamics(p, q, qd, np.zeros(4), np.empty(4), np.empty(3))
     rows = np.tile(q, (2, 1))
-    cartesian = np.array([[0.0, 0.0, -0.9], [0.01, 0.0, -0.9]])
-    joint_motion(p, 0.0, 1e-3, cartesian, np.zeros((2, 3)), np.zeros((2, 3)), np.zeros((2, 3)),
-                 *(np.empty((2, 3)) for _ in range(6)))
     simulate(p, 1e-3, q.copy(), qd.copy(), rows, np.zeros((2, 4)), np.zeros((2, 4)),
              np.ones(4), np.ones(4), np.full(4, 100.0), np.empty((2, 4)), np.empty((2, 4)),
              np.empty((2, 4)), np.empty((2, 3)), np.zeros(2, dtype=np.bool_))

@@ -302,6 +302,9 @@ class Robot(abc.ABC):
         qdd = self.forward_dynamics(q, qd, tau)
         return qdd, self.tip_acceleration(q, qd, qdd)
 
+    def warm_up(self) -> None:
+        """Compile, or load from the cache, any compiled code this robot uses (default: none)."""
+
     @abc.abstractmethod
     def energy(self, q: np.ndarray, qd: np.ndarray) -> float:
         """Kinetic plus potential energy [J] of one state q, qd (n,)."""
