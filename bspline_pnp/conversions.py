@@ -33,6 +33,8 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 DIAGNOSTIC_NAME = 'bspline_pnp: plan_pick_place'
 SIMULATOR_DIAGNOSTIC = 'bspline_pnp: simulator'
 NANO = 1_000_000_000
+#: Makes a message object without its generated constructor (see ``_trajectory_point``).
+_new = object.__new__
 
 
 def pose_request(message: PoseStamped) -> PoseRequest:
@@ -133,9 +135,6 @@ def _trajectory_point(q: list, qd: list, qdd: list, tau: list, sec: int,
     duration._sec = sec
     duration._nanosec = nanosec
     return point
-
-
-_new = object.__new__
 
 
 def _status(level: bytes, message: str, hardware_id: str,

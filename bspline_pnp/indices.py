@@ -68,10 +68,6 @@ class PolynomialMotion:
         """Evaluate derivatives 0..max_order at sorted tau, shape (N, max_order + 1, 2)."""
         return self.curve.sample(tau, max_order)
 
-    def scaled(self, scale: tuple[float, float]) -> PiecewisePolynomial:
-        """Return the curve with its two axes multiplied by scale."""
-        return PiecewisePolynomial(self.curve.breaks, self.curve.coeffs * np.asarray(scale))
-
     def peaks(self, scale: tuple[float, float], orders: tuple[int, ...]) -> np.ndarray:
         """Exact peaks of the scaled derivative norms (see PiecewisePolynomial.norm_peaks)."""
         return self.curve.norm_stats(orders, scale)[0]

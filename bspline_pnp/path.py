@@ -83,12 +83,17 @@ class LocalFrame:
         """True when the move has no horizontal width (b = 0)."""
         return self.b == 0.0
 
+    @property
+    def u_axis(self) -> np.ndarray:
+        """Unit horizontal direction of the move in the base frame, shape (3,)."""
+        return np.array([math.cos(self.gamma), math.sin(self.gamma), 0.0])
+
     def via_points(self) -> np.ndarray:
         """P1..P5 in the base frame [m], shape (5, 3)."""
         bx, by = self.b * math.cos(self.gamma), self.b * math.sin(self.gamma)
         x, y, z = self.origin.tolist()
         return np.array([[x + bx * u, y + by * u, z + v]
-                         for u, v in zip((0.0, 0.0, 0.5, 1.0, 1.0), self.v_via.tolist())])
+                         for u, v in zip(U_VIA.tolist(), self.v_via.tolist())])
 
     def to_base(self, local: np.ndarray, derivative: bool = False) -> np.ndarray:
         """Map local (s_u, v) to base-frame (x, y, z) by Eq. 1.
@@ -120,10 +125,20 @@ def local_frame(start: np.ndarray, goal: np.ndarray, height: float, eta: float) 
     Raises:
         InvalidRequestError: A value is not finite, height <= 0, or eta outside (0, 1).
     """
-    start = _point('start', start)
-    goal = _point('goal', goal)
-    height = require_positive('height', height)
-    eta = require_open_unit('eta', eta)
+    return checked_frame(_point('start', start), _point('goal', goal),
+                         require_positive('height', height), require_open_unit('eta', eta))
+
+
+def checked_frame(start: np.ndarray, goal: np.ndarray, height: float,
+                  eta: float) -> LocalFrame:
+    """Build the local frame of values already checked (see :func:`local_frame`).
+
+    Args:
+        start: Pick point, finite, a fresh float array of shape (3,) the frame keeps.
+        goal: Place point, finite, shape (3,).
+        height: Clearance, > 0.
+        eta: Lift-off ratio, in (0, 1).
+    """
     x0, y0, z0 = start.tolist()
     x1, y1, z1 = goal.tolist()
     b = math.hypot(x1 - x0, y1 - y0)

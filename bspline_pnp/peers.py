@@ -43,7 +43,7 @@ from dataclasses import dataclass
 import math
 from typing import Optional
 
-from bspline_pnp.planner import Plan, plan, Samples
+from bspline_pnp.planner import Plan, plan, sample_times, Samples
 from bspline_pnp.timing import CartesianLimits
 import numpy as np
 import ruckig
@@ -103,26 +103,16 @@ class Move:
 def from_plan(result: Plan, name: Optional[str] = None) -> Move:
     """Wrap a ``planner`` plan as a Move."""
     frame = result.frame
-    axis = np.array([math.cos(frame.gamma), math.sin(frame.gamma), 0.0])
     s = result.samples
     return Move(name or result.method, result.T, np.asarray(s.t), np.asarray(s.position),
                 np.asarray(s.velocity), np.asarray(s.acceleration), np.asarray(s.jerk),
-                np.asarray(frame.origin), axis, frame.b)
-
-
-def _times(duration: float, period: float) -> np.ndarray:
-    count = int(math.floor(duration / period + 1e-9)) + 1
-    t = np.arange(count) * period
-    if duration - t[-1] > 1e-9 * max(period, duration):
-        t = np.append(t, duration)
-    t[-1] = duration
-    return t
+                np.asarray(frame.origin), frame.u_axis, frame.b)
 
 
 def _local_to_move(name: str, reference: Plan, t: np.ndarray, local: np.ndarray) -> Move:
     """Map (N, 4, 2) local (u [m], v [m]) derivatives 0..3 into the base frame."""
     frame = reference.frame
-    axis = np.array([math.cos(frame.gamma), math.sin(frame.gamma), 0.0])
+    axis = frame.u_axis
     base = local[:, :, :1] * axis + local[:, :, 1:] * np.array([0.0, 0.0, 1.0])
     base[:, 0] += frame.origin
     return Move(name, float(t[-1]), t, base[:, 0], base[:, 1], base[:, 2], base[:, 3],
@@ -182,7 +172,7 @@ def toppra_move(reference: Plan, limits: CartesianLimits, period: float,
     if trajectory is None:
         raise PeerError(f'TOPP-RA found no parametrization (T = {T})')
     duration = float(trajectory.duration)
-    t = _times(duration, period)
+    t = sample_times(duration, period)
     # The parametrization is a cubic spline in time (scipy); its jerk is piecewise constant.
     local = np.stack([trajectory.cspl(t, r) for r in range(4)], axis=1)
     return _local_to_move('toppra', reference, t, local)
@@ -258,7 +248,7 @@ def _fitted_segments(reference: Plan, limits: CartesianLimits, T: float) -> list
 
 def _sample_segments(reference: Plan, segments: list, period: float) -> Move:
     ends = np.cumsum([0.0] + [s.duration for s in segments])
-    t = _times(float(ends[-1]), period)
+    t = sample_times(float(ends[-1]), period)
     local = np.empty((t.size, 4, 2))
     for i, time in enumerate(t):
         k = min(int(np.searchsorted(ends, time, side='right')) - 1, len(segments) - 1)

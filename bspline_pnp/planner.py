@@ -35,7 +35,7 @@ from bspline_pnp.errors import InvalidRequestError, require_finite, require_open
     require_positive
 from bspline_pnp.indices import Indices, MotionProfile, PolynomialMotion
 from bspline_pnp.lookup import LookupTable, paper_table
-from bspline_pnp.path import local_frame, LocalFrame, shortest_yaw_change, U_VIA
+from bspline_pnp.path import checked_frame, LocalFrame, shortest_yaw_change, U_VIA
 from bspline_pnp.ppoly import _readonly
 from bspline_pnp.timing import CartesianLimits, cycle_time, CycleTime
 import numpy as np
@@ -256,7 +256,8 @@ def plan(start: Sequence[float], goal: Sequence[float], height: float,
         k = (require_open_unit('k1', k[0]), require_open_unit('k2', k[1]))
     if T is not None:
         T = require_positive('T', T)
-    frame = local_frame(start_xyz, goal_xyz, height, eta)
+    frame = checked_frame(start_xyz, goal_xyz, require_positive('height', height),
+                          require_open_unit('eta', eta))
     yaw_change = shortest_yaw_change(yaw_start, yaw_goal)
     table = paper_table() if table is None else table
     if (max(abs(g - s) for g, s in zip(goal_xyz.tolist(), start_xyz.tolist()))
@@ -282,15 +283,7 @@ def plan(start: Sequence[float], goal: Sequence[float], height: float,
                                       f'the {timing.binding_limit} limit needs at least that')
         timing = CycleTime(T, 'given', timing.bounds)
     duration = timing.T
-    count = int(math.floor(duration / period + 1e-9)) + 1
-    if count + 1 > MAX_SAMPLES:
-        raise InvalidRequestError('samples (T / period)', count + 1, f'[1, {MAX_SAMPLES}]',
-                                  'increase the period')
-    last = (count - 1) * period
-    extra = duration - last > 1e-9 * max(period, duration)
-    t = np.arange(count + extra, dtype=float)
-    t *= period
-    t[-1] = duration
+    t = sample_times(duration, period)
     samples = _sample(profile, frame, duration, t, yaw_start, yaw_change, copy=False)
     length = frame.b if frame.b > 0.0 else frame.mean_rise
     indices = Indices.from_stats(peaks_tau, rms_tau, length)
@@ -298,6 +291,23 @@ def plan(start: Sequence[float], goal: Sequence[float], height: float,
     return Plan(method, frame, frame.lam, frame.eta, k1, k2, k_source, timing, indices, peaks,
                 yaw_start, yaw_change, _readonly(profile.via_times * duration),
                 _readonly(_via_points(profile, frame)), samples, profile)
+
+
+def sample_times(duration: float, period: float) -> np.ndarray:
+    """Return the times 0, period, 2 period, ... and exactly ``duration`` last [s], fresh.
+
+    Raises:
+        InvalidRequestError: More than MAX_SAMPLES samples.
+    """
+    count = int(math.floor(duration / period + 1e-9)) + 1
+    if count + 1 > MAX_SAMPLES:
+        raise InvalidRequestError('samples (T / period)', count + 1, f'[1, {MAX_SAMPLES}]',
+                                  'increase the period')
+    extra = duration - (count - 1) * period > 1e-9 * max(period, duration)
+    t = np.arange(count + extra, dtype=float)
+    t *= period
+    t[-1] = duration
+    return t
 
 
 def _via_points(profile: MotionProfile, frame: LocalFrame) -> np.ndarray:
@@ -312,8 +322,7 @@ def _sample(profile: MotionProfile, frame: LocalFrame, duration: float, t: np.nd
     """Sample at times t; copy=False takes t over (a fresh float array of the caller's)."""
     t = np.array(t, dtype=float) if copy else t
     if isinstance(profile, PolynomialMotion):
-        c, s = math.cos(frame.gamma), math.sin(frame.gamma)
-        axes = np.array([[frame.b * c, frame.b * s, 0.0], [0.0, 0.0, 1.0]])
+        axes = np.array([frame.b * frame.u_axis, (0.0, 0.0, 1.0)])
         cartesian, yaw = np.empty((4, t.size, 3)), np.empty((4, t.size))
         phase = np.empty((t.size, 4))
         kernels.sample_move(profile.curve.breaks, profile.curve.coeffs, t, duration, axes,

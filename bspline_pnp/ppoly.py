@@ -37,9 +37,6 @@ from bspline_pnp import profile_kernels as kernels
 import numpy as np
 
 
-GRID = kernels.GRID
-
-
 def _readonly(array: np.ndarray) -> np.ndarray:
     array.setflags(write=False)
     return array
@@ -136,13 +133,13 @@ class PiecewisePolynomial:
         """Peak, where the peak is, and RMS of ||scale * p^(r)|| for every r in orders.
 
         The squared norm, a polynomial on each span, is evaluated on a grid of
-        GRID points per span; every grid maximum is then polished by Newton's method on
-        the derivative of the squared norm, staying within one grid step. A peak at a
-        span end is taken as it is. The result is the exact peak up to about 1e-12
-        relative whenever the local maxima of a span are more than one grid step
-        (1/255 of the span) apart, which the tests check against the companion-matrix
-        roots in :func:`norm_peaks_by_roots`; it is never below the grid maximum.
-        The RMS is closed-form. Compiled: see ``profile_kernels.norm_stats``.
+        ``profile_kernels.GRID`` points per span; every grid maximum near the best is then
+        polished by safeguarded Newton on the derivative of the squared norm, within one
+        grid step either side. The result is the exact peak up to about 1e-12 relative
+        whenever the local maxima of a span are more than one grid step (1/63 of the
+        span) apart, which the tests check against the companion-matrix roots in
+        :func:`norm_peaks_by_roots`; it is never below the grid maximum. The RMS is
+        closed-form. Compiled: see ``profile_kernels.norm_stats``.
 
         Args:
             orders: Derivative orders.

@@ -283,17 +283,21 @@ def _polish(q1, q2, count, y, lo, hi):
 
 
 @numba.njit(cache=True, error_model='numpy')
-def _derivative_table(coeffs, orders):
-    """Coefficients of derivatives 0..orders-1, contiguous per polynomial, (m, R, d, n)."""
+def _stacked_table(coeffs, orders):
+    """Tabulate derivatives 0..orders-1 side by side per power, zero-padded, (m, n, R * d).
+
+    With the chains of all orders and axes in the last axis, Horner's rule runs them
+    together (one vector operation per power) instead of one latency-bound chain each.
+    """
     m, n, d = coeffs.shape
-    table = np.zeros((m, orders, d, n))
+    table = np.zeros((m, n, orders * d))
     for j in range(m):
         for c in range(d):
             for i in range(n):
-                table[j, 0, c, i] = coeffs[j, i, c]
+                table[j, i, c] = coeffs[j, i, c]
             for r in range(1, orders):
                 for i in range(n - r):
-                    table[j, r, c, i] = table[j, r - 1, c, i + 1] * (i + 1)
+                    table[j, i, r * d + c] = table[j, i + 1, (r - 1) * d + c] * (i + 1)
     return table
 
 
@@ -314,7 +318,7 @@ def norm_stats(breaks, coeffs, scale, orders, peaks, where, rms):
     top = 0
     for o in range(orders.shape[0]):
         top = max(top, orders[o])
-    table = _derivative_table(coeffs, min(top, n - 1) + 1)
+    table = _stacked_table(coeffs, min(top, n - 1) + 1)
     step = 1.0 / (GRID - 1.0)
     nodes = np.empty(GRID)
     for g in range(GRID):
@@ -336,7 +340,7 @@ def norm_stats(breaks, coeffs, scale, orders, peaks, where, rms):
             for c in range(d):
                 power = scale[c]
                 for i in range(count):
-                    a[i] = table[j, r, c, i] * power
+                    a[i] = table[j, i, r * d + c] * power
                     power *= width
                 for i in range(count):
                     for k in range(count):
@@ -392,25 +396,6 @@ def _span(breaks, x):
     while j < last and x >= breaks[j + 1]:
         j += 1
     return j
-
-
-@numba.njit(cache=True, error_model='numpy')
-def _stacked_table(coeffs, orders):
-    """Tabulate derivatives 0..orders-1 side by side per power, zero-padded, (m, n, R * d).
-
-    With the chains of all orders and axes in the last axis, Horner's rule runs them
-    together (one vector operation per power) instead of one latency-bound chain each.
-    """
-    m, n, d = coeffs.shape
-    table = np.zeros((m, n, orders * d))
-    for j in range(m):
-        for c in range(d):
-            for i in range(n):
-                table[j, i, c] = coeffs[j, i, c]
-            for r in range(1, orders):
-                for i in range(n - r):
-                    table[j, i, r * d + c] = table[j, i + 1, (r - 1) * d + c] * (i + 1)
-    return table
 
 
 @numba.njit(cache=True, error_model='numpy', fastmath={'contract'})

@@ -308,14 +308,26 @@ class DeltaRobot(Robot):
 
     def _compiled_arm_angles(self, position: np.ndarray) -> Optional[np.ndarray]:
         """Arm angles (N, 3) by the compiled kernel, or None if a pose is not fine."""
-        from bspline_pnp.robots import delta_kernels as kernels  # numba: only where needed
-        position = np.ascontiguousarray(position, dtype=float)
         zeros = np.zeros_like(position)
-        out = [np.empty_like(position) for _ in range(6)]
+        out = self._compiled_motion(position, zeros, zeros, zeros)
+        return None if out is None else out[0]
+
+    def _compiled_motion(self, *motion: np.ndarray) -> Optional[tuple[np.ndarray, ...]]:
+        """Arm q, qd, qdd, qddd, torque and holding torque by the compiled kernel.
+
+        Args:
+            *motion: Tool position, velocity, acceleration and jerk, (N, 3) each.
+
+        Returns:
+            Six (N, 3) arrays, or None if a sample is unreachable or too close to a
+            singularity.
+        """
+        from bspline_pnp.robots import delta_kernels as kernels  # numba: only where needed
+        out = tuple(np.empty((len(motion[0]), 3)) for _ in range(6))
         bad = kernels.joint_motion(self.kernel_parameters, self.geometry.tool_offset,
-                                   self.singularity_threshold, position, zeros, zeros, zeros,
-                                   *out)
-        return out[0] if bad < 0 else None
+                                   self.singularity_threshold,
+                                   *(np.ascontiguousarray(a, dtype=float) for a in motion), *out)
+        return out if bad < 0 else None
 
     def _forearms(self, platform: np.ndarray, theta: np.ndarray) -> np.ndarray:
         elbow, _, _ = self._arms(theta)
@@ -369,11 +381,7 @@ class DeltaRobot(Robot):
         s'' = a - E'' qd^2 - E' qdd.
         """
         t = trajectory.t
-        if not self.yaw_axis and np.any(np.abs(trajectory.yaw[:, 0] - trajectory.yaw[0, 0])
-                                        > 1e-12):
-            raise InvalidRequestError('yaw change', float(trajectory.yaw[-1, 0]
-                                                          - trajectory.yaw[0, 0]),
-                                      '0 (this Delta has no rotation axis)')
+        self._check_fixed_yaw(trajectory)
         platform = self._platform(trajectory.position)
         theta = self._arm_angles(platform, t)
         forearm = self._forearms(platform, theta)
@@ -397,6 +405,13 @@ class DeltaRobot(Robot):
         check_branch(self.joint_names, t, *parts[:3])
         return JointMotion(t, *parts)
 
+    def _check_fixed_yaw(self, trajectory: CartesianTrajectory) -> None:
+        """Refuse a yaw change when this Delta has no rotation axis."""
+        yaw = trajectory.yaw[:, 0]
+        if not self.yaw_axis and np.any(np.abs(yaw - yaw[0]) > 1e-12):
+            raise InvalidRequestError('yaw change', float(yaw[-1] - yaw[0]),
+                                      '0 (this Delta has no rotation axis)')
+
     def motion_and_torques(self, trajectory: CartesianTrajectory
                            ) -> tuple[JointMotion, np.ndarray, np.ndarray]:
         """Joint motion and torques by the compiled form of joint_motion and motion_torques.
@@ -404,19 +419,13 @@ class DeltaRobot(Robot):
         Any sample the kernel finds unreachable or too close to a singularity is handed to
         the NumPy form, which raises the typed error naming it.
         """
-        from bspline_pnp.robots import delta_kernels as kernels  # numba: only where needed
-        yaw = trajectory.yaw
-        if not self.yaw_axis and np.any(np.abs(yaw[:, 0] - yaw[0, 0]) > 1e-12):
+        self._check_fixed_yaw(trajectory)
+        out = self._compiled_motion(trajectory.position, trajectory.velocity,
+                                    trajectory.acceleration, trajectory.jerk)
+        if out is None:
             return super().motion_and_torques(trajectory)
-        n = len(trajectory.t)
-        q, qd, qdd, qddd, tau, gravity = (np.empty((n, 3)) for _ in range(6))
-        bad = kernels.joint_motion(
-            self.kernel_parameters, self.geometry.tool_offset, self.singularity_threshold,
-            *(np.ascontiguousarray(a, dtype=float) for a in (
-                trajectory.position, trajectory.velocity, trajectory.acceleration,
-                trajectory.jerk)), q, qd, qdd, qddd, tau, gravity)
-        if bad >= 0:
-            return super().motion_and_torques(trajectory)
+        q, qd, qdd, qddd, tau, gravity = out
+        yaw, n = trajectory.yaw, len(trajectory.t)
         parts = [q, qd, qdd, qddd]
         if self.yaw_axis:
             parts = [np.column_stack([p, yaw[:, r]]) for r, p in enumerate(parts)]
