@@ -19,7 +19,7 @@ $(STAMP): requirements.txt setup.py setup.cfg package.xml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(PIP) install -q -r requirements.txt
 	$(PIP) install -q --no-deps --no-build-isolation -e .
-	$(BIN)/python -c 'from bspline_pnp import profile_kernels; profile_kernels.warm_up()'
+	$(BIN)/python -c 'from bspline_pnp.motion import planner; planner.warm_up()'
 	$(BIN)/python -c 'from bspline_pnp.robots import delta_kernels; delta_kernels.warm_up()'
 	$(BIN)/python -c 'from bspline_pnp.robots.config import load_robot; load_robot().warm_up()'
 	touch $@
@@ -28,11 +28,11 @@ test: $(STAMP)
 	$(ISOLATED) $(BIN)/python -m pytest -q -p no:cacheprovider test
 
 demo: $(STAMP)
-	$(ISOLATED) $(BIN)/python -m bspline_pnp.cli reproduce
-	$(ISOLATED) $(BIN)/python -m bspline_pnp.cli plan --start 0 0 0 --goal 0.7 0 0 --height 0.025 \
+	$(ISOLATED) $(BIN)/python -m bspline_pnp.tools.cli reproduce
+	$(ISOLATED) $(BIN)/python -m bspline_pnp.tools.cli plan --start 0 0 0 --goal 0.7 0 0 --height 0.025 \
 		--csv demo_eac.csv
 	@echo "demo: samples of the EAC move written to demo_eac.csv"
-	$(ISOLATED) $(BIN)/python -m bspline_pnp.demo
+	$(ISOLATED) $(BIN)/python -m bspline_pnp.tools.demo
 
 peers: $(STAMP)
 	$(ISOLATED) $(BIN)/python bench/bench_peers.py

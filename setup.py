@@ -41,10 +41,10 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'bspline-pnp = bspline_pnp.cli:main',
-            'planner_node = bspline_pnp.planner_node:main',
-            'simulator_node = bspline_pnp.simulator_node:main',
-            'recorder_node = bspline_pnp.recorder_node:main',
+            'bspline-pnp = bspline_pnp.tools.cli:main',
+            'planner_node = bspline_pnp.ros.planner_node:main',
+            'simulator_node = bspline_pnp.ros.simulator_node:main',
+            'recorder_node = bspline_pnp.ros.recorder_node:main',
         ],
     },
 )

@@ -22,7 +22,7 @@ lambdas on one core, and prints both with the speed-up. Asserts nothing.
 import os
 import time
 
-from bspline_pnp.optimizer import generate_table, optimize_many
+from bspline_pnp.motion.optimizer import generate_table, optimize_many
 import numpy as np
 
 

@@ -15,7 +15,7 @@
 
 """Side by side with the peers on the same moves and limits; regenerates the README section.
 
-Methods (see ``bspline_pnp.peers`` for exactly how each peer is set up): our B-spline with
+Methods (see ``bspline_pnp.tools.peers`` for exactly how each peer is set up): our B-spline with
 the paper's T (Eq. 26) and with the joint-limit T of the default Delta, the paper's
 Piecewise-poly and Lame-curve baselines, TOPP-RA (time-optimal on our path) and Ruckig
 (chained through our via states). Every move is run twice: each method with its own
@@ -38,13 +38,13 @@ import subprocess
 import sys
 
 from benchtools import timed
-from bspline_pnp import peers
-from bspline_pnp.planner import plan
-from bspline_pnp.robot_plan import plan_for_robot
+from bspline_pnp.motion.planner import plan
+from bspline_pnp.motion.timing import PAPER_LIMITS
 from bspline_pnp.robots.model import cartesian_trajectory
-from bspline_pnp.simulation import Reference, Simulator, summarize
-from bspline_pnp.simulator_settings import build_config, load_values
-from bspline_pnp.timing import PAPER_LIMITS
+from bspline_pnp.robots.plan import plan_for_robot
+from bspline_pnp.simulation.closed_loop import Reference, Simulator, summarize
+from bspline_pnp.simulation.settings import build_config, load_values
+from bspline_pnp.tools import peers
 import numpy as np
 import ruckig
 

@@ -23,8 +23,8 @@ growth of the plan time from 100 to 100,000 samples. Prints ratios; asserts noth
 """
 
 from benchtools import timed
-from bspline_pnp.planner import plan
-from bspline_pnp.timing import PAPER_LIMITS
+from bspline_pnp.motion.planner import plan
+from bspline_pnp.motion.timing import PAPER_LIMITS
 import numpy as np
 import ruckig
 from scipy.interpolate import make_interp_spline

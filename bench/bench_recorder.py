@@ -69,7 +69,7 @@ def main():
     """Run the benchmark and print the figures."""
     folder = pathlib.Path(tempfile.mkdtemp(prefix='bspline_pnp_bench_'))
     bag = folder / 'bag'
-    recorder = subprocess.Popen([sys.executable, '-m', 'bspline_pnp.recorder_node', '--out',
+    recorder = subprocess.Popen([sys.executable, '-m', 'bspline_pnp.ros.recorder_node', '--out',
                                  str(bag), '--topics', '/joint_states'],
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     publisher = subprocess.Popen([sys.executable, '-c', PUBLISHER, str(SECONDS)],

@@ -22,11 +22,11 @@ at exactly 250 samples. Prints medians, p99s and ratios; asserts nothing.
 """
 
 from benchtools import timed
-from bspline_pnp.planner import plan
-from bspline_pnp.robot_plan import plan_for_robot
+from bspline_pnp.motion.planner import plan
+from bspline_pnp.motion.timing import CartesianLimits, PAPER_LIMITS
 from bspline_pnp.robots.config import load_robot
 from bspline_pnp.robots.model import cartesian_trajectory
-from bspline_pnp.timing import CartesianLimits, PAPER_LIMITS
+from bspline_pnp.robots.plan import plan_for_robot
 
 REPEATS = 200
 LIMITS = {'delta': PAPER_LIMITS, 'scara': CartesianLimits(3.0, 30.0)}

@@ -28,10 +28,10 @@ import subprocess
 import sys
 import time
 
-from bspline_pnp import conversions
-from bspline_pnp.client import pose_message
-from bspline_pnp.pick_place import plan_request, PoseRequest
-from bspline_pnp.planner_settings import build_settings, load_values
+from bspline_pnp.ros import conversions
+from bspline_pnp.ros.client import pose_message
+from bspline_pnp.ros.pick_place import plan_request, PoseRequest
+from bspline_pnp.ros.planner_settings import build_settings, load_values
 from nav_msgs.srv import GetPlan
 import rclpy
 from std_srvs.srv import Trigger
@@ -74,7 +74,7 @@ def main():
     settings = build_settings(load_values(), 'bench')
     start, goal = PoseRequest('', START, (0, 0, 0, 1)), PoseRequest('', GOAL, (0, 0, 0, 1))
     outcome = plan_request(settings, start, goal)
-    children = [subprocess.Popen([sys.executable, '-m', 'bspline_pnp.planner_node']),
+    children = [subprocess.Popen([sys.executable, '-m', 'bspline_pnp.ros.planner_node']),
                 subprocess.Popen([sys.executable, '-c', TRIGGER_SERVER])]
     rclpy.init()
     node = rclpy.create_node('bench_service_client')

@@ -20,10 +20,10 @@ Target: at least 20x real time. Prints; asserts nothing.
 """
 
 from benchtools import timed
-from bspline_pnp.robot_plan import plan_for_robot
-from bspline_pnp.simulation import Reference, Session, SimulationSettings, Simulator
-from bspline_pnp.simulator_settings import build_config, load_values
-from bspline_pnp.timing import PAPER_LIMITS
+from bspline_pnp.motion.timing import PAPER_LIMITS
+from bspline_pnp.robots.plan import plan_for_robot
+from bspline_pnp.simulation.closed_loop import Reference, Session, SimulationSettings, Simulator
+from bspline_pnp.simulation.settings import build_config, load_values
 
 
 def _rate(function, simulated, repeats):

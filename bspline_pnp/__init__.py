@@ -14,7 +14,10 @@
 
 """Smooth pick-and-place trajectories with quintic B-splines (Li, Huang and Chetwynd 2018).
 
-The core (this package's modules other than the ROS nodes) imports no ROS package.
+Layers, lowest first (each imports only those below it): ``common`` (errors, parameter
+specifications, data files), ``motion`` (the paper's method), ``robots`` (models and joint
+timing), ``simulation`` (closed loop), ``ros`` (nodes), ``tools`` (command line). Only ``ros``
+and ``tools`` import ROS.
 """
 
 __version__ = '0.1.0'

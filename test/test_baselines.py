@@ -15,11 +15,11 @@
 
 """The paper's comparison profiles: continuity, via points and exact derivatives."""
 
-from bspline_pnp.baselines import LameProfile, PiecewisePolyProfile
-from bspline_pnp.errors import InvalidRequestError
-from bspline_pnp.path import local_frame
-from bspline_pnp.planner import plan
-from bspline_pnp.timing import PAPER_LIMITS
+from bspline_pnp.common.errors import InvalidRequestError
+from bspline_pnp.motion.baselines import LameProfile, PiecewisePolyProfile
+from bspline_pnp.motion.path import local_frame
+from bspline_pnp.motion.planner import plan
+from bspline_pnp.motion.timing import PAPER_LIMITS
 from helpers import continuity_gaps
 import numpy as np
 import pytest

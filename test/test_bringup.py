@@ -20,8 +20,8 @@ import subprocess
 import sys
 import time
 
-from bspline_pnp.pick_place import plan_request, PoseRequest
-from bspline_pnp.planner_settings import build_settings, load_values
+from bspline_pnp.ros.pick_place import plan_request, PoseRequest
+from bspline_pnp.ros.planner_settings import build_settings, load_values
 import pytest
 from ros_helpers import ROOT, start_process, stop_node
 
@@ -29,12 +29,12 @@ pytestmark = pytest.mark.ros
 
 
 def _cli(*args, timeout=60):
-    return subprocess.run([sys.executable, '-m', 'bspline_pnp.cli', *args], cwd=ROOT,
+    return subprocess.run([sys.executable, '-m', 'bspline_pnp.tools.cli', *args], cwd=ROOT,
                           capture_output=True, text=True, timeout=timeout)
 
 
 def _bringup():
-    return start_process([sys.executable, '-m', 'bspline_pnp.cli', 'bringup'])
+    return start_process([sys.executable, '-m', 'bspline_pnp.tools.cli', 'bringup'])
 
 
 def _call_when_up(*args):

@@ -29,8 +29,8 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
 def run(*args):
-    return subprocess.run([sys.executable, '-m', 'bspline_pnp.cli', *args], capture_output=True,
-                          text=True, cwd=ROOT, timeout=300)
+    return subprocess.run([sys.executable, '-m', 'bspline_pnp.tools.cli', *args],
+                          capture_output=True, text=True, cwd=ROOT, timeout=300)
 
 
 def test_profile_json():

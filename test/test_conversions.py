@@ -15,9 +15,9 @@
 
 """Message conversions: the fast JointTrajectory builder against the generated constructors."""
 
-from bspline_pnp import conversions
-from bspline_pnp.pick_place import plan_request, PoseRequest
-from bspline_pnp.planner_settings import build_settings, load_values
+from bspline_pnp.ros import conversions
+from bspline_pnp.ros.pick_place import plan_request, PoseRequest
+from bspline_pnp.ros.planner_settings import build_settings, load_values
 from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path

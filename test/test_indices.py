@@ -15,8 +15,8 @@
 
 """Exact indices of piecewise polynomials against slow references (Eqs. 18-19)."""
 
-from bspline_pnp.optimizer import shape_profile
-from bspline_pnp.ppoly import norm_peaks_by_roots, PiecewisePolynomial
+from bspline_pnp.motion.optimizer import shape_profile
+from bspline_pnp.motion.ppoly import norm_peaks_by_roots, PiecewisePolynomial
 import numpy as np
 import pytest
 

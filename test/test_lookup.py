@@ -17,9 +17,9 @@
 
 import os
 
-from bspline_pnp.errors import ConfigurationError, DomainError, InvalidRequestError
-from bspline_pnp.lookup import load_table, LookupTable, paper_table, write_table
-from bspline_pnp.optimizer import generate_table, optimize
+from bspline_pnp.common.errors import ConfigurationError, DomainError, InvalidRequestError
+from bspline_pnp.motion.lookup import load_table, LookupTable, paper_table, write_table
+from bspline_pnp.motion.optimizer import generate_table, optimize
 import pytest
 import yaml
 

@@ -23,11 +23,10 @@ import sys
 
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-#: Modules of the ROS layer (besides the nodes); everything else must not import ROS.
-ROS_LAYER = ('conversions', 'client', 'demo', 'node_parameters')
-CORE = ['bspline_pnp.' + p.stem for p in (ROOT / 'bspline_pnp').glob('*.py')
-        if p.stem not in ('__init__',) + ROS_LAYER and not p.stem.endswith('_node')]
-CORE += ['bspline_pnp.robots.' + p.stem for p in (ROOT / 'bspline_pnp' / 'robots').glob('*.py')]
+#: The layers that must run without ROS; every module of them is imported in the check.
+CORE = ['bspline_pnp.' + '.'.join(p.relative_to(ROOT / 'bspline_pnp').with_suffix('').parts)
+        for layer in ('common', 'motion', 'robots', 'simulation')
+        for p in sorted((ROOT / 'bspline_pnp' / layer).glob('*.py'))]
 
 
 def test_core_modules_import_no_ros():
@@ -35,12 +34,13 @@ def test_core_modules_import_no_ros():
             f'for name in {CORE!r}: __import__(name)\n'
             'bad = sorted(m for m in sys.modules if m.split(".")[0] in {"rclpy", "std_msgs", '
             '"geometry_msgs", "nav_msgs", "sensor_msgs", "trajectory_msgs", "diagnostic_msgs", '
-            '"rosidl_runtime_py", "builtin_interfaces"})\n'
+            '"rosidl_runtime_py", "builtin_interfaces", "std_srvs", "rcl_interfaces"} '
+            'or m.startswith(("bspline_pnp.ros", "bspline_pnp.tools")))\n'
             'print(",".join(bad))\n')
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, cwd=ROOT,
                          timeout=120)
     assert out.returncode == 0, out.stderr
-    assert len(CORE) >= 18
+    assert len(CORE) >= 25
     assert out.stdout.strip() == ''
 
 
@@ -79,6 +79,6 @@ def test_launch_file_starts_installed_executables_with_their_configuration():
                    for k in n.keywords if k.arg == 'executable']
     setup = (ROOT / 'setup.py').read_text()
     assert executables and all(f"'{e} = bspline_pnp." in setup for e in executables)
-    from bspline_pnp.bringup import NODES
+    from bspline_pnp.ros.bringup import NODES
     assert sorted(executables) == sorted([name for name, _ in NODES] + ['recorder_node'])
     assert 'config_file' in (ROOT / 'launch' / 'pick_place.launch.py').read_text()

@@ -15,10 +15,10 @@
 
 """The paper's published figures as regression values (EAC: lambda = 28, eta = 0.5)."""
 
-from bspline_pnp.lookup import paper_table
-from bspline_pnp.optimizer import optimize, optimize_many
-from bspline_pnp.planner import plan
-from bspline_pnp.timing import PAPER_LIMITS
+from bspline_pnp.motion.lookup import paper_table
+from bspline_pnp.motion.optimizer import optimize, optimize_many
+from bspline_pnp.motion.planner import plan
+from bspline_pnp.motion.timing import PAPER_LIMITS
 import numpy as np
 import pytest
 

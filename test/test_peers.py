@@ -20,9 +20,9 @@ import os
 import subprocess
 import sys
 
-from bspline_pnp import peers
-from bspline_pnp.planner import plan
-from bspline_pnp.timing import PAPER_LIMITS
+from bspline_pnp.motion.planner import plan
+from bspline_pnp.motion.timing import PAPER_LIMITS
+from bspline_pnp.tools import peers
 import numpy as np
 import pytest
 

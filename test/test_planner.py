@@ -17,9 +17,9 @@
 
 import math
 
-from bspline_pnp.errors import BsplinePnpError, DomainError, InvalidRequestError
-from bspline_pnp.planner import plan
-from bspline_pnp.timing import CartesianLimits, PAPER_LIMITS
+from bspline_pnp.common.errors import BsplinePnpError, DomainError, InvalidRequestError
+from bspline_pnp.motion.planner import plan
+from bspline_pnp.motion.timing import CartesianLimits, PAPER_LIMITS
 import numpy as np
 import pytest
 

@@ -17,9 +17,9 @@
 import math
 import time
 
-from bspline_pnp.client import pose_message
-from bspline_pnp.pick_place import plan_request, PoseRequest
-from bspline_pnp.planner_settings import build_settings, load_values
+from bspline_pnp.ros.client import pose_message
+from bspline_pnp.ros.pick_place import plan_request, PoseRequest
+from bspline_pnp.ros.planner_settings import build_settings, load_values
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Path
 from nav_msgs.srv import GetPlan
@@ -78,7 +78,7 @@ class Harness:
 @pytest.fixture(scope='module')
 def planner():
     rclpy.init()
-    process = start_node('bspline_pnp.planner_node')
+    process = start_node('bspline_pnp.ros.planner_node')
     harness = Harness()
     try:
         harness.wait_ready()

@@ -56,7 +56,7 @@ def test_node_refuses_to_start_naming_the_file_and_key(tmp_path, label, robot_te
     if robot_text is not None:
         assert robot_text != DELTA, label
     planner_file, robot_file = _planner_file(tmp_path, robot_text, extra)
-    process = start_node('bspline_pnp.planner_node', '-p', f'config_file:={planner_file}')
+    process = start_node('bspline_pnp.ros.planner_node', '-p', f'config_file:={planner_file}')
     try:
         process.wait(timeout=60)
     finally:
@@ -67,7 +67,7 @@ def test_node_refuses_to_start_naming_the_file_and_key(tmp_path, label, robot_te
 
 
 def test_a_command_line_override_out_of_range_is_refused(tmp_path):
-    process = start_node('bspline_pnp.planner_node', '-p', 'eta:=1.5')
+    process = start_node('bspline_pnp.ros.planner_node', '-p', 'eta:=1.5')
     try:
         process.wait(timeout=60)
     finally:
@@ -77,7 +77,7 @@ def test_a_command_line_override_out_of_range_is_refused(tmp_path):
 
 def test_transient_local_needs_absolute_stamps(tmp_path):
     planner_file, _ = _planner_file(tmp_path, extra='    durability: transient_local\n')
-    process = start_node('bspline_pnp.planner_node', '-p', f'config_file:={planner_file}')
+    process = start_node('bspline_pnp.ros.planner_node', '-p', f'config_file:={planner_file}')
     try:
         process.wait(timeout=60)
     finally:

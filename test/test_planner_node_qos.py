@@ -14,7 +14,7 @@
 
 """The planner node with transient-local durability: late bridges see a stamped plan."""
 
-from bspline_pnp.client import pose_message
+from bspline_pnp.ros.client import pose_message
 from nav_msgs.srv import GetPlan
 import pytest
 import rclpy
@@ -37,7 +37,7 @@ def test_transient_local_keeps_the_last_plan_for_late_bridges_with_its_stamp(tmp
     config.write_text('planner_node:\n  ros__parameters:\n    durability: transient_local\n'
                       '    stamp_policy: now\n    start_delay: 0.1\n')
     rclpy.init()
-    process = start_node('bspline_pnp.planner_node', '-p', f'config_file:={config}')
+    process = start_node('bspline_pnp.ros.planner_node', '-p', f'config_file:={config}')
     node = rclpy.create_node('late_bridge_test')
     try:
         client = node.create_client(GetPlan, 'plan_pick_place')

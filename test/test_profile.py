@@ -15,9 +15,9 @@
 
 """The quintic B-spline profile against independent references (Eqs. 3-16)."""
 
-from bspline_pnp.bspline_profile import BSplineProfile, knot_vector
-from bspline_pnp.errors import InvalidRequestError
-from bspline_pnp.path import U_VIA
+from bspline_pnp.common.errors import InvalidRequestError
+from bspline_pnp.motion.bspline_profile import BSplineProfile, knot_vector
+from bspline_pnp.motion.path import U_VIA
 from exact_bspline import ExactSpline
 from helpers import continuity_gaps
 import numpy as np

@@ -17,9 +17,9 @@
 
 import math
 
-from bspline_pnp.errors import BsplinePnpError
-from bspline_pnp.planner import plan
-from bspline_pnp.timing import CartesianLimits
+from bspline_pnp.common.errors import BsplinePnpError
+from bspline_pnp.motion.planner import plan
+from bspline_pnp.motion.timing import CartesianLimits
 from hypothesis import given, HealthCheck, settings, strategies as st
 import numpy as np
 

@@ -68,8 +68,8 @@ def _recorder_subscribed(node, topic):
 def test_every_message_of_a_run_is_in_the_bag(tmp_path):
     bag = tmp_path / 'bag'
     recorder = _start_recorder(bag)
-    nodes = [start_node('bspline_pnp.planner_node'),
-             start_node('bspline_pnp.simulator_node', '-p',
+    nodes = [start_node('bspline_pnp.ros.planner_node'),
+             start_node('bspline_pnp.ros.simulator_node', '-p',
                         f'config_file:={_simulator_config(tmp_path)}')]
     rclpy.init()
     node = rclpy.create_node('recorder_test')
@@ -86,7 +86,7 @@ def test_every_message_of_a_run_is_in_the_bag(tmp_path):
                      and received['/joint_states'])  # the simulator is stepping
         _spin(node, 1.0)  # let every subscription match
         began = time.monotonic()
-        from bspline_pnp.client import pose_message
+        from bspline_pnp.ros.client import pose_message
         from bspline_pnp.robots.config import load_robot
         from nav_msgs.srv import GetPlan
         robot = load_robot('delta')
@@ -134,7 +134,7 @@ def test_every_message_of_a_run_is_in_the_bag(tmp_path):
     trajectory = decoded['/joint_trajectory'][0][1]
     assert list(trajectory.joint_names) == list(robot.joint_names)
     assert 'recorder_node: wrote' in out
-    from bspline_pnp.figures import bag_figures
+    from bspline_pnp.tools.figures import bag_figures
     paths = bag_figures(str(bag), str(tmp_path / 'figures'))
     assert sorted(pathlib.Path(p).name for p in paths) == [
         'fig05_bag_acceleration_jerk.png', 'fig09_bag_joint_acceleration.png',
@@ -146,7 +146,7 @@ def test_every_message_of_a_run_is_in_the_bag(tmp_path):
 def _start_recorder(bag, *extra):
     import sys
     from ros_helpers import start_process
-    return start_process([sys.executable, '-m', 'bspline_pnp.recorder_node', '--out', str(bag),
+    return start_process([sys.executable, '-m', 'bspline_pnp.ros.recorder_node', '--out', str(bag),
                           *extra])
 
 
@@ -165,7 +165,7 @@ def _count_readable(mcap_file: pathlib.Path):
 @pytest.mark.parametrize('kill', [signal.SIGKILL, signal.SIGTERM])
 def test_a_killed_recording_stays_readable(tmp_path, kill):
     bag = tmp_path / 'bag'
-    simulator = start_node('bspline_pnp.simulator_node', '-p',
+    simulator = start_node('bspline_pnp.ros.simulator_node', '-p',
                            f'config_file:={_simulator_config(tmp_path)}')
     recorder = _start_recorder(bag, '--topics', '/joint_states')
     try:

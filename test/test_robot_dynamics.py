@@ -14,12 +14,12 @@
 
 """Dynamics of the built-in robots: consistency with Pinocchio, energy, gravity by hand."""
 
-from bspline_pnp.planner import plan
+from bspline_pnp.motion.planner import plan
+from bspline_pnp.motion.timing import CartesianLimits, PAPER_LIMITS
 from bspline_pnp.robots.config import load_robot
 from bspline_pnp.robots.delta import GRAVITY
 from bspline_pnp.robots.integrator import rk4_step
 from bspline_pnp.robots.model import cartesian_trajectory
-from bspline_pnp.timing import CartesianLimits, PAPER_LIMITS
 import numpy as np
 import pinocchio as pin
 import pytest

@@ -14,12 +14,12 @@
 
 """Kinematics of the built-in robots: round trips, Jacobians, joint derivatives, failures."""
 
-from bspline_pnp.errors import BranchFlipError, IKConvergenceError, SingularityError, \
+from bspline_pnp.common.errors import BranchFlipError, IKConvergenceError, SingularityError, \
     UnreachableError
-from bspline_pnp.planner import plan
+from bspline_pnp.motion.planner import plan
+from bspline_pnp.motion.timing import CartesianLimits, PAPER_LIMITS
 from bspline_pnp.robots.config import load_robot
 from bspline_pnp.robots.model import cartesian_trajectory, check_branch, rotation_z
-from bspline_pnp.timing import CartesianLimits, PAPER_LIMITS
 import numpy as np
 import pytest
 

@@ -17,12 +17,12 @@
 import subprocess
 import sys
 
-from bspline_pnp.errors import ConfigurationError, InvalidRequestError, JointLimitError, \
+from bspline_pnp.common.errors import ConfigurationError, InvalidRequestError, JointLimitError, \
     SingularityError, UnreachableError
-from bspline_pnp.robot_plan import plan_for_robot
+from bspline_pnp.motion.timing import CartesianLimits, PAPER_LIMITS
 from bspline_pnp.robots.config import load_robot
 from bspline_pnp.robots.model import cartesian_trajectory, check_limits
-from bspline_pnp.timing import CartesianLimits, PAPER_LIMITS
+from bspline_pnp.robots.plan import plan_for_robot
 from hypothesis import assume, given, HealthCheck, settings, strategies as st
 import numpy as np
 import pytest
@@ -179,12 +179,12 @@ def test_a_chain_joint_missing_from_the_limits_is_named(tmp_path):
 
 
 WARM_UP_CHECK = """
-from bspline_pnp import profile_kernels
-from bspline_pnp.pick_place import plan_request, PoseRequest
-from bspline_pnp.planner_settings import build_settings, load_values
+from bspline_pnp.motion import planner, profile_kernels
 from bspline_pnp.robots import delta_kernels
+from bspline_pnp.ros.pick_place import plan_request, PoseRequest
+from bspline_pnp.ros.planner_settings import build_settings, load_values
 settings = build_settings(load_values(), 'test')
-profile_kernels.warm_up()
+planner.warm_up()
 settings.robot.warm_up()
 kernels = [getattr(module, name) for module in (profile_kernels, delta_kernels)
            for name in dir(module) if hasattr(getattr(module, name), 'signatures')]

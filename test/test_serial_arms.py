@@ -14,11 +14,11 @@
 
 """Serial arms with six and seven joints: the pose task, orientation along the u-profile."""
 
-from bspline_pnp.errors import InvalidRequestError
-from bspline_pnp.robot_plan import plan_for_robot
+from bspline_pnp.common.errors import InvalidRequestError
+from bspline_pnp.motion.timing import CartesianLimits
 from bspline_pnp.robots.model import JointLimit, JointLimits
+from bspline_pnp.robots.plan import plan_for_robot
 from bspline_pnp.robots.serial import default_task, SerialRobot
-from bspline_pnp.timing import CartesianLimits
 import numpy as np
 import pinocchio as pin
 import pytest

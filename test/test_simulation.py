@@ -19,12 +19,12 @@ import math
 import subprocess
 import sys
 
-from bspline_pnp.robot_plan import plan_for_robot
+from bspline_pnp.motion.timing import CartesianLimits, PAPER_LIMITS
 from bspline_pnp.robots.config import load_robot
-from bspline_pnp.simulation import Compliance, Reference, Session, SimulationSettings, \
-    Simulator, summarize, TrajectoryRejected
-from bspline_pnp.simulator_settings import build_config, load_values
-from bspline_pnp.timing import CartesianLimits, PAPER_LIMITS
+from bspline_pnp.robots.plan import plan_for_robot
+from bspline_pnp.simulation.closed_loop import Compliance, Reference, Session, \
+    SimulationSettings, Simulator, summarize, TrajectoryRejected
+from bspline_pnp.simulation.settings import build_config, load_values
 import numpy as np
 import pytest
 from ros_helpers import ROOT
@@ -148,14 +148,14 @@ def test_torque_saturation_is_counted(config):
 
 
 def test_simulate_command_gives_the_documented_keys():
-    out = subprocess.run([sys.executable, '-m', 'bspline_pnp.cli', 'simulate', '--trajectory',
-                          'lame', '--T', '0.25', '--json'], capture_output=True, text=True,
-                         cwd=ROOT, timeout=300)
+    out = subprocess.run([sys.executable, '-m', 'bspline_pnp.tools.cli', 'simulate',
+                          '--trajectory', 'lame', '--T', '0.25', '--json'],
+                         capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert out.returncode == 0, out.stderr
     data = json.loads(out.stdout)
     assert set(data) >= {'peak_torque', 'residual_u', 'residual_v', 'tracking_error_max'}
     assert set(data['peak_torque']) == {'arm_1', 'arm_2', 'arm_3', 'tool_rotation'}
     assert data['T'] == 0.25 and data['method'] == 'lame'
-    bad = subprocess.run([sys.executable, '-m', 'bspline_pnp.cli', 'simulate', '--T', '-1'],
+    bad = subprocess.run([sys.executable, '-m', 'bspline_pnp.tools.cli', 'simulate', '--T', '-1'],
                          capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert bad.returncode == 2 and 'T = ' in bad.stderr

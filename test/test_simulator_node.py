@@ -16,9 +16,9 @@
 
 import time
 
-from bspline_pnp.client import PlanClient, pose_message
-from bspline_pnp.conversions import SIMULATOR_DIAGNOSTIC
 from bspline_pnp.robots.config import load_robot
+from bspline_pnp.ros.client import PlanClient, pose_message
+from bspline_pnp.ros.conversions import SIMULATOR_DIAGNOSTIC
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import pytest
 import rclpy
@@ -37,8 +37,8 @@ def test_a_plan_request_is_executed_and_reported(tmp_path):
     config = tmp_path / 'simulator.yaml'
     config.write_text('simulator_node:\n  ros__parameters:\n    real_time_factor: 0.0\n'
                       '    residual_window: 0.5\n')
-    processes = [start_node('bspline_pnp.planner_node'),
-                 start_node('bspline_pnp.simulator_node', '-p', f'config_file:={config}')]
+    processes = [start_node('bspline_pnp.ros.planner_node'),
+                 start_node('bspline_pnp.ros.simulator_node', '-p', f'config_file:={config}')]
     rclpy.init()
     client = PlanClient()
     states, reports, trajectories = [], [], []

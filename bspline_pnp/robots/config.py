@@ -28,8 +28,8 @@ import math
 import os
 from typing import Any, Optional
 
-from bspline_pnp.errors import ConfigurationError
-from bspline_pnp.lookup import config_dir
+from bspline_pnp.common.data_files import config_dir
+from bspline_pnp.common.errors import ConfigurationError
 from bspline_pnp.robots.delta import DeltaGeometry, DeltaInertia, DeltaRobot
 from bspline_pnp.robots.model import JointLimit, JointLimits, Robot
 from bspline_pnp.robots.serial import IKSettings, SerialRobot, TASKS

@@ -55,7 +55,7 @@ from dataclasses import dataclass
 import math
 from typing import Optional
 
-from bspline_pnp.errors import InvalidRequestError, SingularityError, UnreachableError
+from bspline_pnp.common.errors import InvalidRequestError, SingularityError, UnreachableError
 from bspline_pnp.robots.model import cartesian_trajectory, CartesianTrajectory, check_branch, \
     JointLimits, JointMotion, Robot, rotation_z
 import numpy as np
@@ -298,7 +298,7 @@ class DeltaRobot(Robot):
 
     def warm_up(self) -> None:
         """Run the compiled conversion once on a short move at home, with the planner's types."""
-        from bspline_pnp.planner import plan  # the planner does not depend on the robots
+        from bspline_pnp.motion.planner import plan  # the planner does not depend on the robots
         home, _ = self.forward_kinematics(self.home[None])
         start = tuple(float(v) for v in home[0])
         move = plan(start, (start[0] + 0.01, start[1], start[2]), 0.01, None, T=0.05,

@@ -34,9 +34,9 @@ stretched by a small margin so that a denser re-sampling finds no violation.
 
 from __future__ import annotations
 
-from bspline_pnp.errors import JointLimitError
+from bspline_pnp.common.errors import JointLimitError
+from bspline_pnp.motion.timing import CycleTime
 from bspline_pnp.robots.model import JointLimits, JointMotion
-from bspline_pnp.timing import CycleTime
 import numpy as np
 
 

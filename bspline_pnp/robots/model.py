@@ -28,8 +28,8 @@ from dataclasses import dataclass, replace
 import math
 from typing import Optional, Sequence
 
-from bspline_pnp.errors import BranchFlipError, InvalidRequestError, JointLimitError
-from bspline_pnp.ppoly import _readonly
+from bspline_pnp.common.errors import BranchFlipError, InvalidRequestError, JointLimitError
+from bspline_pnp.motion.ppoly import readonly
 import numpy as np
 import pinocchio as pin
 
@@ -340,7 +340,7 @@ class Robot(abc.ABC):
             RobotError: From the kinematics (unreachable, singular, branch flip).
         """
         motion, effort, _ = self.motion_and_torques(trajectory)
-        samples = JointSamples(self.joint_names, *(_readonly(np.ascontiguousarray(a)) for a in (
+        samples = JointSamples(self.joint_names, *(readonly(np.ascontiguousarray(a)) for a in (
             motion.t, motion.position, motion.velocity, motion.acceleration, motion.jerk,
             effort)))
         check_limits(samples, self.limits if limits is None else limits,

@@ -42,10 +42,10 @@ from dataclasses import dataclass
 import math
 from typing import Optional, Sequence
 
-from bspline_pnp.errors import ConfigurationError, IKConvergenceError, InvalidRequestError, \
-    SingularityError
-from bspline_pnp.robots.model import CartesianTrajectory, check_branch, JointLimits, \
-    JointMotion, Robot
+from bspline_pnp.common.errors import ConfigurationError, IKConvergenceError, \
+    InvalidRequestError, SingularityError
+from bspline_pnp.robots.model import CartesianTrajectory, check_branch, JointLimits, JointMotion, \
+    Robot
 import numpy as np
 import pinocchio as pin
 

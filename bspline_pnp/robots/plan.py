@@ -1,0 +1,148 @@
+# Copyright 2026 The bspline_pnp Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The plan facade for a robot: a Cartesian plan, its joint trajectory and the cycle time.
+
+``plan_for_robot`` plans the Cartesian move (``planner.plan``), turns it into joint
+samples with feed-forward torque (``robots``), and sets T by the timing policy:
+
+* ``paper``: T from the Cartesian limits (Eq. 26); joint limits are only checked;
+* ``joint``: T from the joint limits alone (velocity, acceleration, jerk, torque);
+* ``both`` (default): the larger of the two.
+
+Every sample of the result is checked against every joint limit; a violation is a
+JointLimitError and nothing is returned.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import Optional, Sequence
+
+from bspline_pnp.common.errors import InvalidRequestError, require_finite
+from bspline_pnp.motion.planner import Plan, plan
+from bspline_pnp.motion.timing import CartesianLimits, CycleTime
+from bspline_pnp.robots.joint_timing import joint_cycle_time
+from bspline_pnp.robots.model import cartesian_trajectory, check_orientations, JointSamples, Robot
+import numpy as np
+
+
+POLICIES = ('paper', 'joint', 'both')
+#: Samples of the uniform grid on which the joint-limit T is found.
+TIMING_GRID = 401
+
+
+@dataclass(frozen=True)
+class RobotPlan:
+    """A planned move for one robot.
+
+    Attributes:
+        robot: Robot name.
+        policy: Timing policy ('paper', 'joint' or 'both').
+        cartesian: The Cartesian plan, with the final T and binding limit.
+        joints: Joint samples at the plan's sample times, with feed-forward torque.
+    """
+
+    robot: str
+    policy: str
+    cartesian: Plan
+    joints: JointSamples
+
+    @property
+    def T(self) -> float:  # noqa: N802 - the paper's symbol
+        """Cycle time [s]."""
+        return self.cartesian.T
+
+    @property
+    def binding_limit(self) -> str:
+        """The limit that set T: a Cartesian one, '<joint>.<quantity>', 'given' or 'none'."""
+        return self.cartesian.binding_limit
+
+    def summary(self) -> dict:
+        """Return the Cartesian summary, plus the robot, the policy and the joint peaks."""
+        out = self.cartesian.summary()
+        out['robot'] = self.robot
+        out['policy'] = self.policy
+        out['joints'] = self.joints.peaks()
+        return out
+
+
+def plan_for_robot(robot: Robot, start: Sequence[float], goal: Sequence[float], height: float,
+                   limits: Optional[CartesianLimits] = None, policy: str = 'both',
+                   rotation_start: Optional[np.ndarray] = None,
+                   rotation_goal: Optional[np.ndarray] = None,
+                   T: Optional[float] = None,  # noqa: N803
+                   enforce_limits: bool = True, torque_headroom: float = 0.0,
+                   **options) -> RobotPlan:
+    """Plan a pick-and-place move for a robot, timed by its joint limits and/or Eq. 26.
+
+    Args:
+        robot: The robot.
+        start: Pick pose (x, y, z[, yaw]) in the robot's base frame [m, rad].
+        goal: Place pose (x, y, z[, yaw]) [m, rad].
+        height: Clearance of the middle via point above the higher end [m].
+        limits: Cartesian limits; needed by the 'paper' and 'both' policies.
+        policy: 'paper', 'joint' or 'both' (see the module docs).
+        rotation_start: Full pick orientation (3, 3) for arms with a 'pose' task.
+        rotation_goal: Full place orientation (3, 3).
+        T: Cycle time to use [s]; it must keep every limit.
+        enforce_limits: Whether joint velocity, acceleration, jerk and torque limits are
+            checked (positions always are); off for studies that run a given T anyway.
+        torque_headroom: Fraction of each torque limit kept free for the feedback of the
+            drive, in [0, 0.9]: the feed-forward torque stays within (1 - headroom) times
+            the limit.
+        **options: Passed to ``planner.plan`` (eta, period, method, table, k,
+            out_of_domain, w_a).
+
+    Raises:
+        InvalidRequestError: A bad argument (named, with its range).
+        RobotError: Unreachable, singular, branch flip, IK failure or a joint limit.
+    """
+    if policy not in POLICIES:
+        raise InvalidRequestError('policy', policy, ', '.join(POLICIES))
+    headroom = require_finite('torque_headroom', torque_headroom, '[0, 0.9]')
+    if not 0.0 <= headroom <= 0.9:
+        raise InvalidRequestError('torque_headroom', headroom, '[0, 0.9]')
+    limits_of_joints = robot.limits.with_torque_headroom(headroom)
+    cartesian_limits = None if policy == 'joint' else limits
+    if cartesian_limits is None and policy != 'joint':
+        raise InvalidRequestError('limits', None, f'CartesianLimits for the {policy} policy')
+    check_orientations(rotation_start, rotation_goal)
+    orientation = (rotation_start, rotation_goal)
+
+    def joints_of(move: Plan) -> JointSamples:
+        return robot.joint_samples(cartesian_trajectory(move.samples, *orientation),
+                                   enforce_limits, limits_of_joints)
+
+    if T is not None:
+        final = plan(start, goal, height, cartesian_limits, T=T, **options)
+        return RobotPlan(robot.name, policy, final, joints_of(final))
+    reference = plan(start, goal, height, cartesian_limits,
+                     T=None if cartesian_limits is not None else 1.0, **options)
+    if reference.profile is None or policy == 'paper':
+        return RobotPlan(robot.name, policy, reference, joints_of(reference))
+    grid = reference.evaluate(np.linspace(0.0, reference.T, TIMING_GRID))
+    trajectory = cartesian_trajectory(grid, *orientation)
+    motion, torque, gravity = robot.motion_and_torques(trajectory)
+    joint = joint_cycle_time(motion, torque - gravity, gravity, reference.T, limits_of_joints)
+    bounds = dict(reference.timing.bounds) if cartesian_limits is not None else {}
+    bounds.update(joint.bounds)
+    if policy == 'both' and joint.T <= reference.T:
+        timing = CycleTime(reference.T, reference.binding_limit, bounds)
+        final = reference
+    else:
+        timing = CycleTime(joint.T, joint.binding_limit, bounds)
+        final = plan(start, goal, height, cartesian_limits, T=joint.T, **options)
+    final = replace(final, timing=timing)
+    return RobotPlan(robot.name, policy, final, joints_of(final))

@@ -1,0 +1,255 @@
+# Copyright 2026 The bspline_pnp Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Message conversions of the ROS layer, in one place: requests in, plans and reports out."""
+
+from __future__ import annotations
+
+import array
+from typing import Sequence
+
+from bspline_pnp.ros.pick_place import PlanOutcome, PoseRequest
+from builtin_interfaces.msg import Duration, Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import AccelStamped, Point, Pose, PoseStamped, Quaternion
+from nav_msgs.msg import Path
+import numpy as np
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Header
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+DIAGNOSTIC_NAME = 'bspline_pnp: plan_pick_place'
+SIMULATOR_DIAGNOSTIC = 'bspline_pnp: simulator'
+NANO = 1_000_000_000
+#: Makes a message object without its generated constructor (see ``_trajectory_point``).
+_new = object.__new__
+
+
+def pose_request(message: PoseStamped) -> PoseRequest:
+    """Frame, position and quaternion of a PoseStamped."""
+    p, q = message.pose.position, message.pose.orientation
+    return PoseRequest(message.header.frame_id, (p.x, p.y, p.z), (q.x, q.y, q.z, q.w))
+
+
+def pose_text(message: PoseStamped) -> str:
+    """Write a compact, exact text of a request pose (for diagnostics and their matching)."""
+    p, q = message.pose.position, message.pose.orientation
+    return (f"frame '{message.header.frame_id}' position ({p.x!r}, {p.y!r}, {p.z!r}) "
+            f'orientation ({q.x!r}, {q.y!r}, {q.z!r}, {q.w!r})')
+
+
+def time_msg(nanoseconds: int) -> Time:
+    """builtin_interfaces/Time of an integer number of nanoseconds."""
+    return Time(sec=int(nanoseconds // NANO), nanosec=int(nanoseconds % NANO))
+
+
+def duration_msg(seconds: float) -> Duration:
+    """builtin_interfaces/Duration of seconds, rounded to the nanosecond."""
+    total = int(round(seconds * NANO))
+    return Duration(sec=total // NANO, nanosec=total % NANO)
+
+
+def _poses(frame: str, start_ns: int, times: np.ndarray, positions: np.ndarray,
+           quaternions: np.ndarray) -> list:
+    stamps = start_ns + np.rint(np.asarray(times) * NANO).astype(np.int64)
+    seconds, rest = np.divmod(stamps, NANO)
+    rows = zip(seconds.tolist(), rest.tolist(), np.asarray(positions).tolist(),
+               np.asarray(quaternions).tolist())
+    return [_pose_stamped(frame, sec, nanosec, p, q) for sec, nanosec, p, q in rows]
+
+
+def _pose_stamped(frame: str, sec: int, nanosec: int, p: list, q: list) -> PoseStamped:
+    """Write a PoseStamped's fields directly (see ``_trajectory_point``)."""
+    stamp, header, position, orientation, pose, message = (
+        _new(t) for t in (Time, Header, Point, Quaternion, Pose, PoseStamped))
+    for part in (stamp, header, position, orientation, pose, message):
+        part._check_fields = False
+    stamp._sec, stamp._nanosec = sec, nanosec
+    header._stamp, header._frame_id = stamp, frame
+    position._x, position._y, position._z = p
+    orientation._x, orientation._y, orientation._z, orientation._w = q
+    pose._position, pose._orientation = position, orientation
+    message._header, message._pose = header, pose
+    return message
+
+
+def via_path(outcome: PlanOutcome, frame: str, start_ns: int) -> Path:
+    """Build the response: P1..P5 stamped with the planned start plus their times."""
+    plan = outcome.result.cartesian
+    return Path(header=Header(frame_id=frame, stamp=time_msg(start_ns)),
+                poses=_poses(frame, start_ns, plan.via_times, plan.via_points,
+                             outcome.via_orientation))
+
+
+def dense_path(outcome: PlanOutcome, frame: str, start_ns: int) -> Path:
+    """Build the planned Cartesian path at every sample, for RViz."""
+    samples = outcome.result.cartesian.samples
+    return Path(header=Header(frame_id=frame, stamp=time_msg(start_ns)),
+                poses=_poses(frame, start_ns, samples.t, samples.position,
+                             outcome.orientation))
+
+
+def joint_trajectory(outcome: PlanOutcome, frame: str, stamp_ns: int) -> JointTrajectory:
+    """Build the JointTrajectory of a plan: every sample, the last one exactly at rest."""
+    joints = outcome.result.joints
+    nanoseconds = np.rint(np.asarray(joints.t) * NANO).astype(np.int64)
+    seconds, rest = np.divmod(nanoseconds, NANO)
+    velocity, acceleration = np.array(joints.velocity), np.array(joints.acceleration)
+    velocity[-1] = acceleration[-1] = 0.0
+    rows = zip(joints.position.tolist(), velocity.tolist(), acceleration.tolist(),
+               joints.effort.tolist(), seconds.tolist(), rest.tolist())
+    points = [_trajectory_point(*row) for row in rows]
+    return JointTrajectory(header=Header(frame_id=frame, stamp=time_msg(stamp_ns)),
+                           joint_names=list(joints.names), points=points)
+
+
+def _trajectory_point(q: list, qd: list, qdd: list, tau: list, sec: int,
+                      nanosec: int) -> JointTrajectoryPoint:
+    """Write a JointTrajectoryPoint's fields directly, with values already of their types.
+
+    The generated constructor costs about 10 us a point (it makes four empty arrays and a
+    Duration, then replaces them); writing the same slots costs a quarter of that, which
+    matters because the trajectory is built before the service answers. A test checks the
+    result against the constructor's and through serialization.
+    """
+    point = _new(JointTrajectoryPoint)
+    point._check_fields = False
+    point._positions = array.array('d', q)
+    point._velocities = array.array('d', qd)
+    point._accelerations = array.array('d', qdd)
+    point._effort = array.array('d', tau)
+    duration = point._time_from_start = _new(Duration)
+    duration._check_fields = False
+    duration._sec = sec
+    duration._nanosec = nanosec
+    return point
+
+
+def _status(level: bytes, message: str, hardware_id: str,
+            values: Sequence[tuple[str, str]]) -> DiagnosticStatus:
+    return DiagnosticStatus(level=level, name=DIAGNOSTIC_NAME, message=message,
+                            hardware_id=hardware_id,
+                            values=[KeyValue(key=k, value=v) for k, v in values])
+
+
+def success_report(outcome: PlanOutcome, robot: str, stamp_ns: int, start: str,
+                   goal: str) -> DiagnosticArray:
+    """Build the per-plan report: lambda, k1, k2, T, binding limit, peaks, plan time."""
+    result = outcome.result
+    plan = result.cartesian
+    values = [('start', start), ('goal', goal), ('lambda', f'{plan.lam:.6g}'),
+              ('k1', f'{plan.k1:.6g}'), ('k2', f'{plan.k2:.6g}'), ('T', f'{result.T:.6g}'),
+              ('binding_limit', result.binding_limit),
+              ('peak_acceleration', f'{plan.peaks[1]:.6g}'),
+              ('peak_jerk', f'{plan.peaks[2]:.6g}'),
+              ('plan_time', f'{outcome.plan_time:.6g}'),
+              ('samples', str(len(result.joints.t)))]
+    for name, peaks in result.joints.peaks().items():
+        values.append((f'peak_torque.{name}', f'{peaks["torque"]:.6g}'))
+    message = f'planned: T = {result.T:.4g} s set by {result.binding_limit}'
+    if outcome.warnings:
+        message += '; ' + '; '.join(outcome.warnings)
+    level = DiagnosticStatus.WARN if outcome.warnings else DiagnosticStatus.OK
+    return DiagnosticArray(header=Header(stamp=time_msg(stamp_ns)),
+                           status=[_status(level, message, robot, values)])
+
+
+def failure_report(error: Exception, robot: str, stamp_ns: int, start: str,
+                   goal: str) -> DiagnosticArray:
+    """Build an ERROR report naming the failure and the request."""
+    values = [('start', start), ('goal', goal), ('error', type(error).__name__),
+              ('reason', str(error))]
+    return DiagnosticArray(header=Header(stamp=time_msg(stamp_ns)), status=[_status(
+        DiagnosticStatus.ERROR, f'planning failed: {error}', robot, values)])
+
+
+def parameter_descriptor(spec) -> ParameterDescriptor:
+    """Build the ROS descriptor of a parameter: description, unit, range, read-only."""
+    text = spec.description + (f' [{spec.unit}]' if spec.unit else '') + f'; {spec.allowed}'
+    descriptor = ParameterDescriptor(description=text, read_only=spec.read_only)
+    if spec.kind in ('double', 'double_array'):
+        descriptor.floating_point_range = [FloatingPointRange(
+            from_value=float(spec.low), to_value=float(spec.high), step=0.0)]
+    elif spec.kind == 'integer':
+        descriptor.integer_range = [IntegerRange(from_value=int(spec.low),
+                                                 to_value=int(spec.high), step=1)]
+    return descriptor
+
+
+def reference_from_message(message: JointTrajectory):
+    """Build the simulator's Reference of a JointTrajectory (missing fields: zeros)."""
+    from bspline_pnp.simulation.closed_loop import Reference
+    points = message.points
+    n = len(message.joint_names)
+
+    def column(field, default_zero=True):
+        rows = [list(getattr(p, field)) for p in points]
+        if all(len(r) == 0 for r in rows):
+            return np.zeros((len(points), n)) if default_zero else None
+        if any(len(r) != n for r in rows):
+            return np.full((len(points), max(n, 1)), np.nan)
+        return np.array(rows, dtype=float).reshape(len(points), n)
+
+    times = np.array([p.time_from_start.sec + p.time_from_start.nanosec * 1e-9
+                      for p in points])
+    return Reference(tuple(message.joint_names), times, column('positions'),
+                     column('velocities'), column('accelerations'),
+                     column('effort', default_zero=False))
+
+
+def joint_state(names, stamp_ns: int, position, velocity, effort) -> JointState:
+    """Build a JointState: positions, velocities and estimated torques (effort)."""
+    return JointState(header=Header(stamp=time_msg(stamp_ns)), name=list(names),
+                      position=[float(v) for v in position],
+                      velocity=[float(v) for v in velocity],
+                      effort=[float(v) for v in effort])
+
+
+def acceleration_message(frame: str, stamp_ns: int, linear) -> AccelStamped:
+    """Build the end-effector acceleration message (linear part, base frame) [m/s^2]."""
+    message = AccelStamped(header=Header(frame_id=frame, stamp=time_msg(stamp_ns)))
+    message.accel.linear.x, message.accel.linear.y, message.accel.linear.z = (
+        float(v) for v in linear)
+    return message
+
+
+def move_report(summary: dict, robot: str, stamp_ns: int) -> DiagnosticArray:
+    """Build the per-move simulator report (torques, tracking, residual vibration)."""
+    values = [(f'peak_torque.{k}', f'{v:.6g}') for k, v in summary['peak_torque'].items()]
+    values += [(f'rms_torque.{k}', f'{v:.6g}') for k, v in summary['rms_torque'].items()]
+    for key in ('tracking_error_max', 'feed_forward_error_max', 'residual_u', 'residual_v',
+                'T', 'window', 'saturated_steps'):
+        values.append((key, f'{summary[key]:.6g}'))
+    settle = summary['settle_time']
+    values.append(('settle_time', 'not settled in the window' if settle is None
+                   else f'{settle:.6g}'))
+    saturated = summary['saturated_steps'] > 0
+    message = (f'move done: residual vibration u {summary["residual_u"]:.3g} m/s^2, '
+               f'v {summary["residual_v"]:.3g} m/s^2')
+    if saturated:
+        message += f'; torque clipped at its limit in {summary["saturated_steps"]} steps'
+    status = DiagnosticStatus(level=DiagnosticStatus.WARN if saturated else DiagnosticStatus.OK,
+                              name=SIMULATOR_DIAGNOSTIC, message=message, hardware_id=robot,
+                              values=[KeyValue(key=k, value=v) for k, v in values])
+    return DiagnosticArray(header=Header(stamp=time_msg(stamp_ns)), status=[status])
+
+
+def rejection_report(error: Exception, robot: str, stamp_ns: int) -> DiagnosticArray:
+    """Build an ERROR report for a trajectory the simulator refused."""
+    status = DiagnosticStatus(level=DiagnosticStatus.ERROR, name=SIMULATOR_DIAGNOSTIC,
+                              message=f'trajectory rejected: {error}', hardware_id=robot,
+                              values=[KeyValue(key='error', value=type(error).__name__),
+                                      KeyValue(key='reason', value=str(error))])
+    return DiagnosticArray(header=Header(stamp=time_msg(stamp_ns)), status=[status])

@@ -1,0 +1,190 @@
+# Copyright 2026 The bspline_pnp Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""One pick-and-place request, ROS-free: pose checks, then the robot plan.
+
+The planner node converts messages to :class:`PoseRequest` and back; everything that can
+go wrong with a request is decided here and raised as a typed error:
+
+* ``frame_id`` must be empty or the configured base frame (there is no TF look-up);
+* positions and quaternions must be finite; a quaternion whose norm is 0 or further than
+  ``quaternion_tolerance`` from 1 is refused, one closer is normalized with a warning
+  (above 1e-6);
+* both poses must be reachable (checked before planning, so that the error is about
+  the pose and not about the path);
+* robots with a yaw task (the Delta, the SCARA) take the rotation about z only: a pose
+  tilted by more than :data:`TILT_TOLERANCE` is refused; arms with a pose task take the
+  full orientation, which turns from start to goal with the u-profile.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+import time
+from typing import Sequence
+
+from bspline_pnp.common.errors import InvalidRequestError, require_finite
+from bspline_pnp.robots.model import cartesian_trajectory
+from bspline_pnp.robots.plan import plan_for_robot, RobotPlan
+from bspline_pnp.ros.planner_settings import PlannerSettings
+import numpy as np
+
+
+#: Largest tilt of the tool z axis from the base z axis accepted for a yaw-only robot [rad].
+TILT_TOLERANCE = 1e-3
+#: Quaternions whose norm differs from 1 by more than this are normalized with a warning.
+NORM_WARNING = 1e-6
+
+
+@dataclass(frozen=True)
+class PoseRequest:
+    """A pose as it arrives: frame, position [m] and quaternion (x, y, z, w)."""
+
+    frame_id: str
+    position: Sequence[float]
+    orientation: Sequence[float]
+
+
+@dataclass(frozen=True)
+class PlanOutcome:
+    """A successful plan with what was noticed on the way.
+
+    Attributes:
+        result: The robot plan.
+        orientation: Tool orientation at every sample as quaternions (x, y, z, w),
+            shape (N, 4).
+        via_orientation: Tool orientation at the via points P1..P5, shape (5, 4).
+        warnings: Human-readable warnings (a normalized quaternion, ...).
+        plan_time: Wall time of the planning [s].
+    """
+
+    result: RobotPlan
+    orientation: np.ndarray
+    via_orientation: np.ndarray
+    warnings: tuple[str, ...]
+    plan_time: float
+
+
+def quaternion_to_rotation(q: Sequence[float]) -> np.ndarray:
+    """Rotation matrix (3, 3) of a unit quaternion (x, y, z, w)."""
+    x, y, z, w = q
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+def rotation_to_quaternion(rotation: np.ndarray) -> tuple[float, float, float, float]:
+    """Return the unit quaternion (x, y, z, w), w >= 0, of a rotation matrix (3, 3)."""
+    m = np.asarray(rotation, dtype=float)
+    trace = m[0, 0] + m[1, 1] + m[2, 2]
+    if trace > 0.0:
+        s = 2.0 * math.sqrt(1.0 + trace)
+        q = ((m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, s / 4)
+    else:
+        i = int(np.argmax(np.diag(m)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = 2.0 * math.sqrt(max(1.0 + m[i, i] - m[j, j] - m[k, k], 0.0))
+        v = [0.0, 0.0, 0.0]
+        v[i] = s / 4
+        v[j] = (m[j, i] + m[i, j]) / s
+        v[k] = (m[k, i] + m[i, k]) / s
+        q = (*v, (m[k, j] - m[j, k]) / s)
+    q = np.array(q) / np.linalg.norm(q)
+    return tuple(float(c) for c in (q if q[3] >= 0.0 else -q))
+
+
+def yaw_quaternion(yaw: float) -> tuple[float, float, float, float]:
+    """Quaternion (x, y, z, w) of a rotation by yaw [rad] about z."""
+    return (0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0))
+
+
+def check_pose(name: str, pose: PoseRequest, settings: PlannerSettings,
+               warnings: list) -> tuple[np.ndarray, np.ndarray]:
+    """Position (3,) and rotation (3, 3) of a request pose, or a typed error naming it."""
+    if pose.frame_id not in ('', settings.base_frame):
+        raise InvalidRequestError(f'{name}.header.frame_id', pose.frame_id,
+                                  f"'' or '{settings.base_frame}'",
+                                  'poses must be in the base frame (there is no TF look-up)')
+    position = np.array([require_finite(f'{name}.position.{axis}', value)
+                         for axis, value in zip('xyz', pose.position)])
+    quaternion = np.array([require_finite(f'{name}.orientation.{axis}', value)
+                           for axis, value in zip('xyzw', pose.orientation)])
+    norm = float(np.linalg.norm(quaternion))
+    tolerance = settings.quaternion_tolerance
+    if not abs(norm - 1.0) <= tolerance:
+        raise InvalidRequestError(f'{name}.orientation norm', norm,
+                                  f'[{1 - tolerance:g}, {1 + tolerance:g}]',
+                                  'a unit quaternion (x, y, z, w)')
+    if abs(norm - 1.0) > NORM_WARNING:
+        warnings.append(f'{name}.orientation had norm {norm:.9g}; normalized')
+    return position, quaternion_to_rotation(quaternion / norm)
+
+
+def _pose_task(settings: PlannerSettings) -> bool:
+    return getattr(settings.robot, 'task', None) == 'pose'
+
+
+def plan_request(settings: PlannerSettings, start: PoseRequest,
+                 goal: PoseRequest) -> PlanOutcome:
+    """Check a request and plan it with the settings' robot, limits and policies.
+
+    Raises:
+        InvalidRequestError: A bad pose (frame, non-finite value, quaternion, tilt).
+        BsplinePnpError: Any error of the planner or the robot (typed, with its numbers).
+    """
+    began = time.perf_counter()
+    warnings: list[str] = []
+    (p0, r0), (p1, r1) = (check_pose('start', start, settings, warnings),
+                          check_pose('goal', goal, settings, warnings))
+    for position, rotation in ((p0, r0), (p1, r1)):  # both ends reachable before planning
+        settings.robot.inverse_kinematics(position[None], rotation[None])
+    options = {'eta': settings.eta, 'period': settings.period, 'table': settings.table,
+               'out_of_domain': settings.out_of_domain,
+               'w_a': settings.w_a if settings.w_a > 0.0 else None,
+               'torque_headroom': settings.torque_headroom}
+    if _pose_task(settings):
+        # The orientation turns about one axis; its angle plays the part of the yaw change.
+        angle = math.acos(max(-1.0, min(1.0, (np.trace(r1 @ r0.T) - 1.0) / 2.0)))
+        result = plan_for_robot(settings.robot, (*p0, 0.0), (*p1, angle), settings.height,
+                                settings.limits, settings.policy, rotation_start=r0,
+                                rotation_goal=r1, **options)
+        rotations = (r0, r1)
+    else:
+        yaws = []
+        for name, rotation in (('start', r0), ('goal', r1)):
+            tilt = math.acos(max(-1.0, min(1.0, rotation[2, 2])))
+            if tilt > TILT_TOLERANCE:
+                raise InvalidRequestError(f'{name}.orientation tilt', tilt,
+                                          f'[0, {TILT_TOLERANCE:g}] rad',
+                                          f'{settings.robot.name} turns its tool about z only')
+            yaws.append(math.atan2(rotation[1, 0], rotation[0, 0]))
+        result = plan_for_robot(settings.robot, (*p0, yaws[0]), (*p1, yaws[1]),
+                                settings.height, settings.limits, settings.policy, **options)
+        rotations = (None, None)
+    cartesian = result.cartesian
+    orientation = _quaternions(cartesian.samples, *rotations)
+    via = _quaternions(cartesian.evaluate(cartesian.via_times), *rotations)
+    return PlanOutcome(result, orientation, via, tuple(warnings), time.perf_counter() - began)
+
+
+def _quaternions(samples, rotation_start, rotation_goal) -> np.ndarray:
+    """Tool orientation quaternions (N, 4) of plan samples (yaw, or turning rotations)."""
+    if rotation_start is None:
+        half = np.asarray(samples.yaw) / 2.0
+        zeros = np.zeros_like(half)
+        return np.column_stack([zeros, zeros, np.sin(half), np.cos(half)])
+    rotation = cartesian_trajectory(samples, rotation_start, rotation_goal).rotation
+    return np.array([rotation_to_quaternion(r) for r in rotation])

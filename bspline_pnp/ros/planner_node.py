@@ -1,0 +1,172 @@
+# Copyright 2026 The bspline_pnp Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The planner node: serves /plan_pick_place and streams the JointTrajectory to drive bridges.
+
+Service ``plan_pick_place`` (``nav_msgs/srv/GetPlan``): ``start`` and ``goal`` are the
+pick and place poses in the base frame; ``tolerance`` is ignored. The response holds the
+via points P1..P5, stamped with the planned start plus their times; it is empty on
+failure. On success the node publishes the JointTrajectory on ``joint_trajectory``, the
+dense path on ``planned_path`` and a report on ``/diagnostics``, right after the response
+has gone out (the JointTrajectory message is built before the response, so a success
+always has its trajectory); on failure only an ERROR report and a log line. Requests are
+served one at a time (one mutually exclusive callback group on a single-threaded
+executor); the callback never raises.
+
+Configuration: the parameter ``config_file`` names a planner file (default
+``share/bspline_pnp/config/planner.yaml``), read and checked before anything starts; the
+other parameters take their values from it, and ``--ros-args -p`` or ``--params-file``
+override them (checked the same way). A bad file or value stops the node with exit
+status 1 and a message naming the file, key, value and allowed range. Runtime
+``set_parameters`` is checked as a whole and applies from the next plan.
+"""
+
+from __future__ import annotations
+
+import collections
+import gc
+import sys
+import traceback
+
+from bspline_pnp.common.errors import BsplinePnpError
+from bspline_pnp.motion import planner
+from bspline_pnp.ros import conversions
+from bspline_pnp.ros.node_parameters import configure, run_node
+from bspline_pnp.ros.pick_place import plan_request
+from bspline_pnp.ros.planner_settings import build_settings, load_values, NODE_NAME, PARAMETERS, \
+    PlannerSettings, SPECS
+from diagnostic_msgs.msg import DiagnosticArray
+from nav_msgs.msg import Path
+from nav_msgs.srv import GetPlan
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from trajectory_msgs.msg import JointTrajectory
+
+
+class PlannerNode(Node):
+    """Thin ROS wrapper around ``pick_place.plan_request``."""
+
+    def __init__(self):
+        """Read and check the configuration, declare the parameters, wire up the interfaces.
+
+        Raises:
+            ConfigurationError: A bad planner file, robot file or parameter value.
+        """
+        super().__init__(NODE_NAME)
+        self._settings, source = configure(self, PARAMETERS, load_values, build_settings,
+                                           'planner.yaml')
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        settings = self._settings
+        durability = (DurabilityPolicy.TRANSIENT_LOCAL
+                      if settings.durability == 'transient_local' else DurabilityPolicy.VOLATILE)
+        qos = QoSProfile(depth=settings.queue_depth, history=HistoryPolicy.KEEP_LAST,
+                         reliability=ReliabilityPolicy.RELIABLE, durability=durability)
+        self._trajectory = self.create_publisher(JointTrajectory, 'joint_trajectory', qos)
+        self._path = self.create_publisher(Path, 'planned_path', qos)
+        self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', QoSProfile(
+            depth=settings.queue_depth, reliability=ReliabilityPolicy.RELIABLE))
+        self._outbox = collections.deque()
+        self._flush = self.create_guard_condition(self._publish_pending)
+        # Compiled kernels loaded (or, in a fresh install, compiled) before the first request.
+        planner.warm_up()
+        settings.robot.warm_up()
+        self._service = self.create_service(
+            GetPlan, 'plan_pick_place', self._on_request, qos_profile=QoSProfile(
+                depth=settings.queue_depth, history=HistoryPolicy.KEEP_LAST,
+                reliability=ReliabilityPolicy.RELIABLE))
+        # What exists now lives as long as the node: keep it out of the collector's full
+        # passes, which otherwise stall a request for tens of milliseconds now and then.
+        gc.freeze()
+        self.get_logger().info(
+            f'serving plan_pick_place for {settings.robot.name} in {settings.base_frame} '
+            f'(policy {settings.policy}, {source})')
+
+    @property
+    def settings(self) -> PlannerSettings:
+        """The settings the next plan uses."""
+        return self._settings
+
+    def _on_set_parameters(self, parameters) -> SetParametersResult:
+        values = dict(self._settings.values)
+        for parameter in parameters:
+            if parameter.name not in SPECS:
+                continue
+            values[parameter.name] = parameter.value
+        try:
+            settings = build_settings(values, '<set_parameters>')
+        except BsplinePnpError as error:
+            return SetParametersResult(successful=False, reason=str(error))
+        self._settings = settings  # one reference swap: the next plan sees all or nothing
+        return SetParametersResult(successful=True)
+
+    def _on_request(self, request, response):
+        settings = self._settings
+        now_ns = self.get_clock().now().nanoseconds
+        start_text = conversions.pose_text(request.start)
+        goal_text = conversions.pose_text(request.goal)
+        robot = settings.robot.name
+        try:
+            outcome = plan_request(settings, conversions.pose_request(request.start),
+                                   conversions.pose_request(request.goal))
+            start_ns = now_ns + int(round(settings.start_delay * 1e9))
+            trajectory = conversions.joint_trajectory(
+                outcome, settings.base_frame, start_ns if settings.stamp_policy == 'now' else 0)
+            plan = conversions.via_path(outcome, settings.base_frame, start_ns)
+        except BsplinePnpError as error:
+            self._fail(error, robot, now_ns, start_text, goal_text)
+            return response
+        except Exception as error:  # noqa: B902 - a callback must never raise
+            self.get_logger().error('internal error while planning:\n' + traceback.format_exc())
+            self._fail(error, robot, now_ns, start_text, goal_text)
+            return response
+        for warning in outcome.warnings:
+            self.get_logger().warning(warning)
+        # The response goes out first; the topics follow as soon as this callback returns.
+        self._outbox.append((outcome, trajectory, settings.base_frame, start_ns, robot, now_ns,
+                             start_text, goal_text))
+        self._flush.trigger()
+        response.plan = plan
+        return response
+
+    def _publish_pending(self) -> None:
+        while self._outbox:
+            outcome, trajectory, frame, start_ns, robot, now_ns, start, goal = \
+                self._outbox.popleft()
+            try:
+                path = conversions.dense_path(outcome, frame, start_ns)
+                report = conversions.success_report(outcome, robot, now_ns, start, goal)
+                self._trajectory.publish(trajectory)
+                self._path.publish(path)
+                self._diagnostics.publish(report)
+            except Exception:  # noqa: B902 - a callback must never raise
+                self.get_logger().error('could not publish a plan:\n' + traceback.format_exc())
+
+    def _fail(self, error, robot, now_ns, start_text, goal_text) -> None:
+        self.get_logger().error(f'plan_pick_place failed: {error}')
+        try:
+            self._diagnostics.publish(conversions.failure_report(
+                error, robot, now_ns, start_text, goal_text))
+        except Exception:  # noqa: B902 - reporting must not take the node down
+            self.get_logger().error('could not publish the failure report:\n'
+                                    + traceback.format_exc())
+
+
+def main(args=None) -> int:
+    """Run the planner node until shutdown; exit status 1 on a configuration error."""
+    return run_node(PlannerNode, NODE_NAME, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,171 @@
+# Copyright 2026 The bspline_pnp Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Settings of the planner node: parameters as data, loaded from YAML and validated once.
+
+Each parameter has a type, a default, a unit, a range and a one-line description
+(:data:`PARAMETERS`). A planner file is in the ROS 2 parameter-file layout, so the same
+file serves ``--params-file`` on a full ROS install::
+
+    planner_node:
+      ros__parameters:
+        robot: delta
+        v_max: 10.0
+
+:func:`load_values` reads and checks such a file (an error names the file, the key, the
+value and the allowed range); :func:`build_settings` turns checked values into a frozen
+:class:`PlannerSettings` holding the loaded robot, table and limits. The node uses the
+same two functions for runtime ``set_parameters``, so a change applies whole or not at all.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import os
+from typing import Any, Optional
+
+from bspline_pnp.common.data_files import config_dir
+from bspline_pnp.common.errors import BsplinePnpError, ConfigurationError
+from bspline_pnp.common.parameters import ParameterSpec, read_parameter_file
+from bspline_pnp.motion.lookup import load_table, LookupTable
+from bspline_pnp.motion.timing import CartesianLimits
+from bspline_pnp.robots.model import Robot
+
+
+NODE_NAME = 'planner_node'
+DEFAULT_FILE = 'planner.yaml'
+
+
+PARAMETERS = (
+    ParameterSpec('robot', 'string', 'delta', '',
+                  "robot: a built-in name ('delta', 'scara') or a robot YAML file"),
+    ParameterSpec('policy', 'string', 'both', '',
+                  'cycle time from Eq. 26 (paper), the joint limits (joint) or the larger (both)',
+                  choices=('paper', 'joint', 'both')),
+    ParameterSpec('torque_headroom', 'double', 0.1, '',
+                  'fraction of each torque limit kept free for the drive feedback', 0.0, 0.9),
+    ParameterSpec('base_frame', 'string', '', '',
+                  "frame of the request poses; empty: the robot's base frame"),
+    ParameterSpec('v_max', 'double', 10.0, 'm/s', 'Cartesian speed limit [v]',
+                  0.0, 1e3, True),
+    ParameterSpec('a_max', 'double', 160.0, 'm/s^2', 'Cartesian acceleration limit [a]',
+                  0.0, 1e5, True),
+    ParameterSpec('j_max', 'double', 0.0, 'm/s^3', 'Cartesian jerk limit; 0: none',
+                  0.0, 1e9),
+    ParameterSpec('yaw_rate_max', 'double', 0.0, 'rad/s', 'tool yaw rate limit; 0: none',
+                  0.0, 1e4),
+    ParameterSpec('yaw_acc_max', 'double', 0.0, 'rad/s^2',
+                  'tool yaw acceleration limit; 0: none', 0.0, 1e6),
+    ParameterSpec('height', 'double', 0.025, 'm',
+                  'clearance h of the middle via point above the higher end', 0.0, 5.0, True),
+    ParameterSpec('eta', 'double', 0.5, '', 'lift-off ratio eta of Eq. 11', 0.0, 1.0, True),
+    ParameterSpec('table', 'string', 'paper', '',
+                  "look-up table of k1*, k2*: 'paper', a file name in config/ or a path"),
+    ParameterSpec('out_of_domain', 'string', 'error', '',
+                  'lambda outside the table: refuse (error) or optimize online (optimize)',
+                  choices=('error', 'optimize')),
+    ParameterSpec('w_a', 'double', 0.0, '',
+                  "weight of F_a for online optimization; 0: the table's", 0.0, 1.0),
+    ParameterSpec('period', 'double', 0.001, 's', 'sample period of the joint trajectory',
+                  0.0, 0.1, True),
+    ParameterSpec('stamp_policy', 'string', 'zero', '',
+                  'JointTrajectory header.stamp: zero (start on receipt) or now (plan time + '
+                  'start_delay)', choices=('zero', 'now')),
+    ParameterSpec('start_delay', 'double', 0.0, 's',
+                  "with stamp_policy 'now': delay from planning to the start of the move",
+                  0.0, 60.0),
+    ParameterSpec('durability', 'string', 'volatile', '',
+                  'QoS durability of joint_trajectory and planned_path (transient_local '
+                  "needs stamp_policy 'now')", choices=('volatile', 'transient_local'),
+                  read_only=True),
+    ParameterSpec('queue_depth', 'integer', 10, '',
+                  'queue depth of the service and of the published topics', 1, 1000,
+                  read_only=True),
+    ParameterSpec('quaternion_tolerance', 'double', 0.01, '',
+                  '| |q| - 1 | above this is refused; above 1e-6 q is normalized with a '
+                  'warning', 0.0, 0.5, True),
+)
+SPECS = {spec.name: spec for spec in PARAMETERS}
+
+
+@dataclass(frozen=True)
+class PlannerSettings:
+    """Validated settings with what they load.
+
+    Attributes:
+        values: Every parameter value by name.
+        robot: The loaded robot model.
+        table: The loaded look-up table.
+        limits: Cartesian limits.
+        base_frame: The frame request poses must be in (or empty).
+    """
+
+    values: dict
+    robot: Robot
+    table: LookupTable
+    limits: CartesianLimits
+    base_frame: str
+
+    def __getattr__(self, name: str) -> Any:
+        """Give parameter values as attributes (``settings.eta``)."""
+        values = self.__dict__.get('values', {})
+        if name in values:
+            return values[name]
+        raise AttributeError(name)
+
+
+def default_file() -> str:
+    """Return the path of the package's planner file (``config/planner.yaml``)."""
+    return os.path.join(config_dir(), DEFAULT_FILE)
+
+
+def load_values(path: Optional[str] = None) -> dict:
+    """Read and check a planner file; parameters it does not set keep their defaults.
+
+    Raises:
+        ConfigurationError: Unreadable or malformed YAML, an unknown key, or a value
+            out of range (names the file, key, value and allowed range).
+    """
+    return read_parameter_file(path or default_file(), NODE_NAME, PARAMETERS)
+
+
+def build_settings(values: dict, source: str) -> PlannerSettings:
+    """Check every value, load the robot and the table, and freeze the result.
+
+    Args:
+        values: Parameter values by name (all of them).
+        source: Where the values came from, for error messages (a file, or
+            '<parameters>').
+
+    Raises:
+        ConfigurationError: A value out of range, a robot or table file that does not load,
+            or an inconsistent combination.
+    """
+    from bspline_pnp.robots.config import load_robot
+    checked = {name: SPECS[name].check(values[name], source) for name in SPECS}
+    if checked['durability'] == 'transient_local' and checked['stamp_policy'] != 'now':
+        raise ConfigurationError(source, 'stamp_policy', checked['stamp_policy'],
+                                 "'now' with durability transient_local, so that a late "
+                                 'subscriber can see that a plan is stale')
+    robot = load_robot(checked['robot'])
+    try:
+        table = load_table(checked['table'])
+    except BsplinePnpError as error:
+        raise ConfigurationError(source, 'table', checked['table'],
+                                 f'a loadable look-up table ({error})') from None
+    optional = {name: (checked[name] or None)
+                for name in ('j_max', 'yaw_rate_max', 'yaw_acc_max')}
+    limits = CartesianLimits(checked['v_max'], checked['a_max'], **optional)
+    return PlannerSettings(checked, robot, table, limits,
+                           checked['base_frame'] or robot.base_frame)

@@ -1,0 +1,524 @@
+# Copyright 2026 The bspline_pnp Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+r"""Closed-loop simulation of a robot executing a joint trajectory, with residual vibration.
+
+* **Controller**, at every step of dt (1 ms by default): feed-forward torque (the
+  trajectory's effort, or the robot's inverse dynamics of the reference, or none) plus
+  PD on the joint error, clipped at the torque limits (clipping is counted and reported),
+  held constant over the step as a digital drive does.
+* **Plant**: the robot's forward dynamics, integrated by the classical fourth-order
+  Runge-Kutta method at dt; for the Delta the compiled closed form of its Pinocchio model
+  (``backend: compiled``) or Pinocchio itself (``backend: pinocchio``, about 100x slower).
+* **Compliance** (one-way coupled): the end-effector hangs on the rigid tool point by a
+  lightly damped mass-spring mode along u (horizontal, along the move) and along v
+  (vertical), :math:`\ddot x + 2\zeta\omega\dot x + \omega^2 x = -a_p`, driven by the
+  tool-point acceleration :math:`a_p` and integrated exactly for a piecewise constant
+  :math:`a_p`. The end-effector acceleration is :math:`a_p + \ddot x = -(2\zeta\omega
+  \dot x + \omega^2 x)`; the largest magnitude over a window after the end of the move is
+  the residual vibration, measured as the paper measured it (an accelerometer on the
+  travelling plate).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import functools
+import math
+from typing import Optional, Sequence
+
+from bspline_pnp.common.errors import InvalidRequestError, UnreachableError
+from bspline_pnp.robots.integrator import rk4_step
+from bspline_pnp.robots.model import Robot
+import numpy as np
+from scipy.linalg import expm
+
+
+FEED_FORWARD = ('trajectory', 'inverse_dynamics', 'none')
+BACKENDS = ('compiled', 'pinocchio')
+
+
+class TrajectoryRejected(InvalidRequestError):
+    """A joint trajectory the simulator refuses; the simulation holds its state."""
+
+
+@dataclass(frozen=True)
+class Compliance:
+    """The end-effector mode along u and v: natural frequencies [Hz] and damping ratios."""
+
+    frequency_u: float = 20.0
+    frequency_v: float = 30.0
+    damping_u: float = 0.03
+    damping_v: float = 0.03
+
+    def discrete(self, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per axis (u, v): transition Phi (2, 2, 2), input Gamma (2, 2) and output C (2, 2).
+
+        State (x, x-dot); exact for an input held over each step.
+        """
+        phis, gammas, outputs = [], [], []
+        for frequency, damping in ((self.frequency_u, self.damping_u),
+                                   (self.frequency_v, self.damping_v)):
+            omega = 2.0 * math.pi * frequency
+            a = np.array([[0.0, 1.0], [-omega ** 2, -2.0 * damping * omega]])
+            augmented = np.zeros((3, 3))
+            augmented[:2, :2] = a
+            augmented[:2, 2] = [0.0, -1.0]
+            block = expm(augmented * dt)
+            phis.append(block[:2, :2])
+            gammas.append(block[:2, 2])
+            outputs.append(np.array([-omega ** 2, -2.0 * damping * omega]))
+        return np.array(phis), np.array(gammas), np.array(outputs)
+
+    def respond(self, excitation: np.ndarray, dt: float,
+                state: Optional[np.ndarray] = None) -> tuple[np.ndarray, np.ndarray]:
+        """End-effector acceleration (N, 2) for tool-point accelerations (N, 2) along u, v.
+
+        Returns the response and the final mode state (2 axes, 2), to continue from.
+        """
+        phis, gammas, outputs = _discrete(self, dt)
+        state = np.zeros((2, 2)) if state is None else np.array(state, dtype=float)
+        out = np.empty((len(excitation), 2))
+        for axis in range(2):
+            (p00, p01), (p10, p11) = phis[axis].tolist()
+            g0, g1 = gammas[axis].tolist()
+            c0, c1 = outputs[axis].tolist()
+            x0, x1 = state[axis].tolist()
+            column = []
+            for value in excitation[:, axis].tolist():
+                x0, x1 = p00 * x0 + p01 * x1 + g0 * value, p10 * x0 + p11 * x1 + g1 * value
+                column.append(c0 * x0 + c1 * x1)
+            out[:, axis] = column
+            state[axis] = (x0, x1)
+        return out, state
+
+
+@functools.lru_cache(maxsize=64)
+def _discrete(compliance: Compliance, dt: float):
+    return compliance.discrete(dt)
+
+
+@dataclass(frozen=True)
+class SimulationSettings:
+    """Controller, integration and evaluation settings.
+
+    Attributes:
+        dt: Integration and control step [s].
+        kp: Proportional gains per joint [N m/rad or N/m].
+        kd: Derivative gains per joint [N m s/rad or N s/m].
+        feed_forward: 'trajectory' (the trajectory's effort), 'inverse_dynamics' or 'none'.
+        compliance: The end-effector mode.
+        residual_window: Window after the end of the move for residual vibration [s].
+        settle_threshold: End-effector acceleration below which the move has settled [m/s^2].
+        start_tolerance: Largest joint distance of a trajectory's start from the current
+            state [rad or m].
+        backend: 'compiled' or 'pinocchio' (Delta only; serial chains always use Pinocchio).
+    """
+
+    dt: float
+    kp: tuple
+    kd: tuple
+    feed_forward: str = 'trajectory'
+    compliance: Compliance = Compliance()
+    residual_window: float = 2.0
+    settle_threshold: float = 0.5
+    start_tolerance: float = 0.01
+    backend: str = 'compiled'
+
+
+@dataclass(frozen=True)
+class Reference:
+    """A joint trajectory to execute: names (n,), times (M,) from its start, and (M, n) arrays."""
+
+    names: tuple
+    t: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    effort: Optional[np.ndarray]
+
+    @classmethod
+    def from_samples(cls, samples) -> 'Reference':
+        """Build the reference of a plan's JointSamples."""
+        return cls(tuple(samples.names), np.asarray(samples.t), np.asarray(samples.position),
+                   np.asarray(samples.velocity), np.asarray(samples.acceleration),
+                   np.asarray(samples.effort))
+
+    @property
+    def duration(self) -> float:
+        """Time of the last point [s]."""
+        return float(self.t[-1])
+
+
+def _hermite5(t, t0, t1, q0, v0, a0, q1, v1, a1):
+    """Quintic Hermite interpolation with its first two derivatives (shapes (K, n))."""
+    h = (t1 - t0)[:, None]
+    s = ((t - t0)[:, None]) / h
+    d = q1 - q0
+    # Coefficients of q(s) = sum c_i s^i with the end values and scaled derivatives.
+    c0, c1, c2 = q0, v0 * h, 0.5 * a0 * h * h
+    c3 = 10 * d - 6 * v0 * h - 4 * v1 * h - 1.5 * a0 * h * h + 0.5 * a1 * h * h
+    c4 = -15 * d + 8 * v0 * h + 7 * v1 * h + 1.5 * a0 * h * h - a1 * h * h
+    c5 = 6 * d - 3 * v0 * h - 3 * v1 * h - 0.5 * a0 * h * h + 0.5 * a1 * h * h
+    q = c0 + s * (c1 + s * (c2 + s * (c3 + s * (c4 + s * c5))))
+    dq = (c1 + s * (2 * c2 + s * (3 * c3 + s * (4 * c4 + s * 5 * c5)))) / h
+    ddq = (2 * c2 + s * (6 * c3 + s * (12 * c4 + s * 20 * c5))) / (h * h)
+    return q, dq, ddq
+
+
+def sample_reference(reference: Reference, times: np.ndarray):
+    """Sample q, qd, qdd and effort at times (K,) [s], holding the last point after the end.
+
+    Positions are quintic Hermite interpolants of the points' positions, velocities and
+    accelerations (so the reference is smooth even if the points are sparse); effort is
+    interpolated linearly.
+    """
+    t = reference.t
+    times = np.clip(np.asarray(times, dtype=float), t[0], t[-1])
+    if len(t) == 1:
+        count = len(times)
+        effort = None if reference.effort is None else np.repeat(reference.effort, count, 0)
+        return (np.repeat(reference.position, count, 0), np.zeros((count, len(reference.names))),
+                np.zeros((count, len(reference.names))), effort)
+    index = np.clip(np.searchsorted(t, times, side='right') - 1, 0, len(t) - 2)
+    p, v, a = reference.position, reference.velocity, reference.acceleration
+    q, dq, ddq = _hermite5(times, t[index], t[index + 1], p[index], v[index], a[index],
+                           p[index + 1], v[index + 1], a[index + 1])
+    effort = None
+    if reference.effort is not None:
+        weight = ((times - t[index]) / (t[index + 1] - t[index]))[:, None]
+        effort = (1 - weight) * reference.effort[index] + weight * reference.effort[index + 1]
+    return q, dq, ddq, effort
+
+
+@dataclass(frozen=True)
+class MoveRecord:
+    """What happened during one executed move, sampled at every step (K steps).
+
+    Attributes:
+        t: Time of each sample from the start of the move [s] (end of each step).
+        position, velocity: Simulated joint state, (K, n).
+        torque: Applied torque during each step (estimated motor torque), (K, n).
+        feed_forward: Its feed-forward part, (K, n).
+        reference: Reference position at the end of each step, (K, n).
+        tool_acceleration: Rigid tool-point acceleration in the base frame, (K, 3).
+        end_effector: End-effector acceleration along u and v, (K, 2) [m/s^2].
+        saturated: Whether a torque was clipped during the step, (K,).
+        duration: T of the trajectory [s].
+        u_axis: The horizontal unit vector u of the move in the base frame, (3,).
+    """
+
+    t: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    torque: np.ndarray
+    feed_forward: np.ndarray
+    reference: np.ndarray
+    tool_acceleration: np.ndarray
+    end_effector: np.ndarray
+    saturated: np.ndarray
+    duration: float
+    u_axis: np.ndarray
+
+
+def _largest(values: np.ndarray) -> float:
+    return float(np.max(np.abs(values))) if values.size else 0.0
+
+
+def summarize(record: MoveRecord, names: Sequence[str], settings: SimulationSettings) -> dict:
+    """Compute the per-move figures: torques, tracking error, residual vibration, settling.
+
+    Keys: ``peak_torque``, ``rms_torque`` (per joint), ``tracking_error_max`` [rad or m]
+    over the move, ``residual_u``, ``residual_v`` (largest |end-effector acceleration| in
+    (T, T + window]) [m/s^2], ``settle_time`` (from T until the end-effector acceleration
+    stays below the threshold; None if not within the window), ``saturated_steps``,
+    ``feed_forward_error_max`` (largest |torque - feed-forward| during the move, N m).
+    """
+    moving = record.t <= record.duration + 1e-12
+    after = ~moving
+    torque = record.torque
+    out = {
+        'peak_torque': {n: float(np.max(np.abs(torque[:, j]))) for j, n in enumerate(names)},
+        'rms_torque': {n: float(np.sqrt(np.mean(torque[moving, j] ** 2)))
+                       for j, n in enumerate(names)},
+        'tracking_error_max': _largest(record.position[moving] - record.reference[moving]),
+        'feed_forward_error_max': _largest(torque[moving] - record.feed_forward[moving]),
+        'residual_u': float(np.max(np.abs(record.end_effector[after, 0]))) if np.any(after)
+        else 0.0,
+        'residual_v': float(np.max(np.abs(record.end_effector[after, 1]))) if np.any(after)
+        else 0.0,
+        'saturated_steps': int(np.sum(record.saturated)),
+        'T': record.duration,
+        'window': float(record.t[-1] - record.duration),
+    }
+    magnitude = np.hypot(record.end_effector[:, 0], record.end_effector[:, 1])
+    above = np.nonzero(after & (magnitude >= settings.settle_threshold))[0]
+    if not np.any(after):
+        out['settle_time'] = None
+    elif above.size == 0:
+        out['settle_time'] = 0.0
+    elif above[-1] == len(magnitude) - 1:
+        out['settle_time'] = None
+    else:
+        out['settle_time'] = float(record.t[above[-1] + 1] - record.duration)
+    return out
+
+
+class Simulator:
+    """A robot under joint control, stepping at dt; holds still when it has nothing to do."""
+
+    def __init__(self, robot: Robot, settings: SimulationSettings,
+                 q0: Optional[np.ndarray] = None):
+        """Start at rest at q0 (default: the robot's home pose)."""
+        n = len(robot.joint_names)
+        for name in ('kp', 'kd'):
+            gains = getattr(settings, name)
+            if len(gains) != n:
+                raise InvalidRequestError(f'{name} size', len(gains), f'{n} (one per joint)')
+        if settings.feed_forward not in FEED_FORWARD:
+            raise InvalidRequestError('feed_forward', settings.feed_forward, str(FEED_FORWARD))
+        if settings.backend not in BACKENDS:
+            raise InvalidRequestError('backend', settings.backend, str(BACKENDS))
+        self.robot = robot
+        self.settings = settings
+        self.q = np.array(robot.home if q0 is None else q0, dtype=float)
+        self.qd = np.zeros(n)
+        self._kp = np.asarray(settings.kp, dtype=float)
+        self._kd = np.asarray(settings.kd, dtype=float)
+        self._limits = robot.limits.array('torque')
+        self._compiled = settings.backend == 'compiled' and hasattr(robot, 'kernel_parameters')
+
+    def check(self, reference: Reference) -> None:
+        """Raise TrajectoryRejected for a trajectory this robot cannot start executing now.
+
+        Unknown or missing joints, sizes that do not match, non-finite values, times
+        that do not increase strictly, or a first point further than the start tolerance
+        from the current simulated state.
+        """
+        names = tuple(self.robot.joint_names)
+        if tuple(reference.names) != names:
+            if set(reference.names) != set(names):
+                raise TrajectoryRejected('joint_names', list(reference.names), str(list(names)))
+            raise TrajectoryRejected('joint_names order', list(reference.names),
+                                     str(list(names)))
+        t = np.asarray(reference.t, dtype=float)
+        if t.ndim != 1 or len(t) == 0:
+            raise TrajectoryRejected('points', len(t), '[1, inf)')
+        for field in ('position', 'velocity', 'acceleration', 'effort'):
+            value = getattr(reference, field)
+            if value is None and field == 'effort':
+                continue
+            value = np.asarray(value, dtype=float)
+            if value.shape != (len(t), len(names)):
+                raise TrajectoryRejected(f'{field} shape', value.shape,
+                                         f'({len(t)}, {len(names)})')
+            if not np.all(np.isfinite(value)):
+                raise TrajectoryRejected(field, 'non-finite values', 'finite numbers')
+        if not np.all(np.isfinite(t)) or t[0] < 0.0 or np.any(np.diff(t) <= 0.0):
+            raise TrajectoryRejected('time_from_start', t.tolist()[:5],
+                                     'finite, >= 0 and strictly increasing')
+        distance = float(np.max(np.abs(np.asarray(reference.position)[0] - self.q)))
+        if distance > self.settings.start_tolerance:
+            raise TrajectoryRejected('start distance from the current state', distance,
+                                     f'[0, {self.settings.start_tolerance:g}]')
+
+    def plan_steps(self, reference: Reference, window: Optional[float] = None):
+        """Sample the reference on the step grid: (end times, q_ref, qd_ref, feed-forward, q_end).
+
+        The controller acts on the reference at the start of each step; ``q_end`` is the
+        reference at the end of each step, against which the state after it is compared.
+        """
+        window = self.settings.residual_window if window is None else window
+        dt = self.settings.dt
+        count = int(math.ceil((reference.duration + window) / dt - 1e-9))
+        starts = np.arange(count) * dt
+        q_ref, qd_ref, qdd_ref, effort = sample_reference(reference, starts)
+        q_end = sample_reference(reference, starts + dt)[0]
+        mode = self.settings.feed_forward
+        if mode == 'trajectory' and effort is not None:
+            feed_forward = effort
+        elif mode == 'none':
+            feed_forward = np.zeros_like(q_ref)
+        else:
+            feed_forward = self.robot.inverse_dynamics(q_ref, qd_ref, qdd_ref)
+        return starts + dt, q_ref, qd_ref, feed_forward, q_end
+
+    def step_many(self, q_ref: np.ndarray, qd_ref: np.ndarray, feed_forward: np.ndarray):
+        """Advance one step per row of the reference; return (q, qd, tau, tool acc, saturated).
+
+        Raises:
+            UnreachableError: The simulated robot left the model's workspace.
+        """
+        count, n = q_ref.shape
+        out_q, out_qd, out_tau = (np.empty((count, n)) for _ in range(3))
+        out_acc = np.empty((count, 3))
+        saturated = np.zeros(count, dtype=np.bool_)
+        dt = self.settings.dt
+        if self._compiled:
+            from bspline_pnp.robots import delta_kernels
+            done = delta_kernels.simulate(
+                self.robot.kernel_parameters, dt, self.q, self.qd,
+                np.ascontiguousarray(q_ref), np.ascontiguousarray(qd_ref),
+                np.ascontiguousarray(feed_forward), self._kp, self._kd, self._limits, out_q,
+                out_qd, out_tau, out_acc, saturated)
+            if done < count:
+                raise UnreachableError(np.full(3, math.nan), 'the simulated robot left the '
+                                       'workspace (forearms cannot close)', done * dt)
+            return out_q, out_qd, out_tau, out_acc, saturated
+        dynamics = self._dynamics
+        for k in range(count):
+            tau = feed_forward[k] + self._kp * (q_ref[k] - self.q) + self._kd * (
+                qd_ref[k] - self.qd)
+            clipped = np.clip(tau, -self._limits, self._limits)
+            saturated[k] = bool(np.any(clipped != tau))
+            first, out_acc[k] = dynamics(self.q, self.qd, clipped)
+            self.q, self.qd = rk4_step(lambda q, qd: dynamics(q, qd, clipped)[0], self.q,
+                                       self.qd, dt, first)
+            out_q[k], out_qd[k], out_tau[k] = self.q, self.qd, clipped
+        return out_q, out_qd, out_tau, out_acc, saturated
+
+    def _dynamics(self, q, qd, tau):
+        reference = getattr(self.robot, 'forward_dynamics_pinocchio', None)
+        if self.settings.backend == 'pinocchio' and reference is not None:
+            qdd = reference(q, qd, tau)
+            return qdd, self.robot.tip_acceleration(q, qd, qdd)
+        return self.robot.dynamics(q, qd, tau)
+
+    def execute(self, reference: Reference, window: Optional[float] = None) -> MoveRecord:
+        """Run a whole move and the residual window after it (batch mode)."""
+        self.check(reference)
+        times, q_ref, qd_ref, feed_forward, q_end = self.plan_steps(reference, window)
+        q, qd, tau, acc, saturated = self.step_many(q_ref, qd_ref, feed_forward)
+        u_axis = move_axis(self.robot, reference)
+        excitation = np.column_stack([acc @ u_axis, acc[:, 2]])
+        end_effector, _ = self.settings.compliance.respond(excitation, self.settings.dt)
+        return MoveRecord(times, q, qd, tau, feed_forward, q_end, acc, end_effector, saturated,
+                          reference.duration, u_axis)
+
+
+def move_axis(robot: Robot, reference: Reference) -> np.ndarray:
+    """Return the horizontal unit vector from the first to the last point (x if equal)."""
+    ends, _ = robot.forward_kinematics(np.asarray(reference.position)[[0, -1]])
+    horizontal = np.array([ends[1, 0] - ends[0, 0], ends[1, 1] - ends[0, 1], 0.0])
+    norm = float(np.linalg.norm(horizontal))
+    return horizontal / norm if norm > 1e-9 else np.array([1.0, 0.0, 0.0])
+
+
+@dataclass(frozen=True)
+class Chunk:
+    """The steps one ``Session.advance`` made.
+
+    Attributes:
+        t: Simulated time at the end of each step [s], (K,).
+        position, velocity, torque: Joint state after each step and the torque during it.
+        end_effector: End-effector acceleration in the base frame [m/s^2], (K, 3).
+        summaries: Summaries of the moves that ended (their residual window closed) here.
+    """
+
+    t: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    torque: np.ndarray
+    end_effector: np.ndarray
+    summaries: list
+
+
+class Session:
+    """A running simulation: holds still, executes trajectories, reports each move.
+
+    A new trajectory replaces the one being executed at once (as ros2_control's
+    joint_trajectory_controller does with a new goal), provided it starts at the
+    current state; a rejected one changes nothing.
+    """
+
+    def __init__(self, robot: Robot, settings: SimulationSettings, home: np.ndarray):
+        """Start at rest, holding ``home``."""
+        self.simulator = Simulator(robot, settings, home)
+        self.robot = robot
+        self.settings = settings
+        self.time = 0.0
+        self._hold = np.array(home, dtype=float)
+        self._hold_effort = self._holding_torque(self._hold)
+        self._move = None
+        self._mode = np.zeros((2, 2))
+        self._u = np.array([1.0, 0.0, 0.0])
+
+    @property
+    def executing(self) -> bool:
+        """Whether a move (or its residual window) is running."""
+        return self._move is not None
+
+    def _holding_torque(self, q: np.ndarray) -> np.ndarray:
+        if self.settings.feed_forward == 'none':
+            return np.zeros(len(q))
+        return self.robot.gravity(q[None])[0]
+
+    def submit(self, reference: Reference) -> None:
+        """Start executing a trajectory now (raises TrajectoryRejected; nothing changes then)."""
+        self.simulator.check(reference)
+        times, q_ref, qd_ref, feed_forward, q_end = self.simulator.plan_steps(reference)
+        self._u = move_axis(self.robot, reference)
+        self._move = {'reference': reference, 'q_ref': q_ref, 'qd_ref': qd_ref,
+                      'feed_forward': feed_forward, 'q_end': q_end, 'times': times,
+                      'cursor': 0, 'parts': []}
+
+    def advance(self, steps: int) -> Chunk:
+        """Simulate ``steps`` steps of dt (holding, or executing the current move)."""
+        dt = self.settings.dt
+        q_ref, qd_ref, feed_forward = (np.empty((steps, len(self._hold))) for _ in range(3))
+        segments = []  # (move, first step, count) for the steps that belong to a move
+        k = 0
+        move = self._move
+        while k < steps:
+            if move is not None and move['cursor'] < len(move['times']):
+                count = min(steps - k, len(move['times']) - move['cursor'])
+                rows = slice(move['cursor'], move['cursor'] + count)
+                q_ref[k:k + count] = move['q_ref'][rows]
+                qd_ref[k:k + count] = move['qd_ref'][rows]
+                feed_forward[k:k + count] = move['feed_forward'][rows]
+                segments.append((move, k, count))
+                move['cursor'] += count
+                k += count
+                if move['cursor'] == len(move['times']):
+                    final = move['reference'].position[-1]
+                    self._hold, self._hold_effort = final, self._holding_torque(final)
+                    move = None
+            else:
+                q_ref[k:], qd_ref[k:], feed_forward[k:] = self._hold, 0.0, self._hold_effort
+                k = steps
+        q, qd, tau, acc, saturated = self.simulator.step_many(q_ref, qd_ref, feed_forward)
+        excitation = np.column_stack([acc @ self._u, acc[:, 2]])
+        response, self._mode = self.settings.compliance.respond(excitation, dt, self._mode)
+        end_effector = (acc - np.outer(acc @ self._u, self._u) - np.outer(acc[:, 2], [0, 0, 1])
+                        + np.outer(response[:, 0], self._u) + np.outer(response[:, 1],
+                                                                       [0, 0, 1]))
+        summaries = []
+        for segment_move, first, count in segments:
+            rows = slice(first, first + count)
+            segment_move['parts'].append((q[rows], qd[rows], tau[rows], acc[rows],
+                                          response[rows], saturated[rows]))
+            if segment_move['cursor'] == len(segment_move['times']):
+                summaries.append(self._finish(segment_move))
+        if self._move is not None and self._move['cursor'] == len(self._move['times']):
+            self._move = None
+        times = self.time + dt * np.arange(1, steps + 1)
+        self.time = float(times[-1])
+        return Chunk(times, q, qd, tau, end_effector, summaries)
+
+    def _finish(self, move) -> dict:
+        parts = [np.concatenate(p) for p in zip(*move['parts'])]
+        record = MoveRecord(move['times'], parts[0], parts[1], parts[2], move['feed_forward'],
+                            move['q_end'], parts[3], parts[4], parts[5],
+                            move['reference'].duration, self._u)
+        return summarize(record, self.robot.joint_names, self.settings)

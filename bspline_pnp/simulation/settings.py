@@ -1,0 +1,133 @@
+# Copyright 2026 The bspline_pnp Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Settings of the simulator: parameters as data, loaded from YAML and validated once.
+
+Same file layout as the planner's (``simulator_node: ros__parameters: ...``); the
+default file is ``config/simulator.yaml``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import os
+from typing import Optional
+
+from bspline_pnp.common.data_files import config_dir
+from bspline_pnp.common.errors import ConfigurationError
+from bspline_pnp.common.parameters import ParameterSpec, read_parameter_file
+from bspline_pnp.robots.model import Robot
+from bspline_pnp.simulation.closed_loop import BACKENDS, Compliance, FEED_FORWARD, \
+    SimulationSettings
+import numpy as np
+
+
+NODE_NAME = 'simulator_node'
+DEFAULT_FILE = 'simulator.yaml'
+
+PARAMETERS = (
+    ParameterSpec('robot', 'string', 'delta', '',
+                  "robot: a built-in name ('delta', 'scara') or a robot YAML file",
+                  read_only=True),
+    ParameterSpec('dt', 'double', 0.001, 's', 'integration and control step', 0.0, 0.001,
+                  True, read_only=True),
+    ParameterSpec('kp', 'double_array', [3000.0, 3000.0, 3000.0, 2.0], 'N m/rad or N/m',
+                  'proportional gains, one per joint', 0.0, 1e7),
+    ParameterSpec('kd', 'double_array', [40.0, 40.0, 40.0, 0.06], 'N m s/rad or N s/m',
+                  'derivative gains, one per joint', 0.0, 1e5),
+    ParameterSpec('feed_forward', 'string', 'trajectory', '',
+                  "feed-forward torque: the trajectory's effort, inverse dynamics or none",
+                  choices=FEED_FORWARD),
+    ParameterSpec('backend', 'string', 'compiled', '',
+                  'Delta dynamics: compiled closed form or Pinocchio (about 100x slower)',
+                  choices=BACKENDS),
+    ParameterSpec('frequency_u', 'double', 20.0, 'Hz', 'end-effector mode along u', 0.0,
+                  500.0, True),
+    ParameterSpec('frequency_v', 'double', 30.0, 'Hz', 'end-effector mode along v', 0.0,
+                  500.0, True),
+    ParameterSpec('damping_u', 'double', 0.03, '', 'damping ratio of the u mode', 0.0, 1.0,
+                  True),
+    ParameterSpec('damping_v', 'double', 0.03, '', 'damping ratio of the v mode', 0.0, 1.0,
+                  True),
+    ParameterSpec('residual_window', 'double', 2.0, 's',
+                  'window after the end of a move for residual vibration', 0.0, 10.0, True),
+    ParameterSpec('settle_threshold', 'double', 0.5, 'm/s^2',
+                  'end-effector acceleration below which a move has settled', 0.0, 1e3, True),
+    ParameterSpec('start_tolerance', 'double', 0.01, 'rad or m',
+                  'largest distance of a trajectory start from the simulated state', 0.0,
+                  10.0, True),
+    ParameterSpec('real_time_factor', 'double', 1.0, '',
+                  'simulated seconds per wall second; 0: as fast as possible', 0.0, 1000.0),
+    ParameterSpec('joint_state_rate', 'double', 100.0, 'Hz',
+                  'rate of joint_states and end-effector acceleration (simulated time)', 0.0,
+                  1000.0, True, read_only=True),
+    ParameterSpec('home', 'double_array', [], 'rad or m',
+                  "start and hold pose after a restart; empty: the robot's home", -1e3, 1e3,
+                  read_only=True),
+)
+SPECS = {spec.name: spec for spec in PARAMETERS}
+
+
+@dataclass(frozen=True)
+class SimulatorConfig:
+    """Validated simulator settings with the loaded robot.
+
+    Attributes:
+        values: Every parameter value by name.
+        robot: The robot model.
+        simulation: Controller, integration and evaluation settings.
+        home: The start and hold pose, shape (n,).
+    """
+
+    values: dict
+    robot: Robot
+    simulation: SimulationSettings
+    home: np.ndarray
+
+
+def default_file() -> str:
+    """Return the path of the package's simulator file (``config/simulator.yaml``)."""
+    return os.path.join(config_dir(), DEFAULT_FILE)
+
+
+def load_values(path: Optional[str] = None) -> dict:
+    """Read and check a simulator file; parameters it does not set keep their defaults."""
+    return read_parameter_file(path or default_file(), NODE_NAME, PARAMETERS)
+
+
+def build_config(values: dict, source: str, robot: Optional[Robot] = None) -> SimulatorConfig:
+    """Check every value (gains and home sized to the robot) and freeze the result.
+
+    Raises:
+        ConfigurationError: A value out of range or a robot file that does not load.
+    """
+    from bspline_pnp.robots.config import load_robot
+    checked = {name: SPECS[name].check(values[name], source) for name in SPECS}
+    robot = load_robot(checked['robot']) if robot is None else robot
+    n = len(robot.joint_names)
+    for name in ('kp', 'kd'):
+        if len(checked[name]) != n:
+            raise ConfigurationError(source, name, checked[name],
+                                     f'{n} values, one per joint of {robot.name}')
+    home = np.array(checked['home'] or robot.home, dtype=float)
+    if len(home) != n:
+        raise ConfigurationError(source, 'home', checked['home'],
+                                 f'empty or {n} values, one per joint of {robot.name}')
+    compliance = Compliance(checked['frequency_u'], checked['frequency_v'],
+                            checked['damping_u'], checked['damping_v'])
+    simulation = SimulationSettings(checked['dt'], tuple(checked['kp']), tuple(checked['kd']),
+                                    checked['feed_forward'], compliance,
+                                    checked['residual_window'], checked['settle_threshold'],
+                                    checked['start_tolerance'], checked['backend'])
+    return SimulatorConfig(checked, robot, simulation, home)

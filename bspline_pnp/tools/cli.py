@@ -1,0 +1,396 @@
+# Copyright 2026 The bspline_pnp Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+
+"""The ``bspline-pnp`` command-line tool over the ROS-free core.
+
+Every subcommand prints a human-readable summary, or JSON on stdout with ``--json``
+(SI units; indices normalized with b = 1, T = 1 as in the paper). Bad input gives a
+one-line error on stderr and exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import sys
+import time
+from typing import Sequence
+
+from bspline_pnp.common.errors import BsplinePnpError
+from bspline_pnp.motion.timing import CartesianLimits
+import numpy as np
+
+
+EXIT_BAD_INPUT = 2
+
+
+def _finite(text: str) -> float:
+    value = float(text)
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f'{text!r} is not a finite number')
+    return value
+
+
+def _clean(value):
+    """Turn NaN and inf into None, so that the JSON output is standard JSON."""
+    if isinstance(value, dict):
+        return {key: _clean(item) for key, item in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_clean(item) for item in value]
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    return value
+
+
+def _print(result: dict, as_json: bool) -> None:
+    if as_json:
+        print(json.dumps(_clean(result), indent=2))
+        return
+    for key, value in result.items():
+        if key == 'joints':
+            continue
+        if isinstance(value, float):
+            value = f'{value:.6g}'
+        print(f'{key:>20}: {value}')
+    if 'joints' in result:
+        print(f'{"joint":>20}  {"|qd| max":>10}  {"|qdd| max":>10}  {"|jerk| max":>11}  '
+              f'{"|tau| max":>10}')
+        for name, peaks in result['joints'].items():
+            print(f'{name:>20}  {peaks["velocity"]:10.4g}  {peaks["acceleration"]:10.4g}  '
+                  f'{peaks["jerk"]:11.4g}  {peaks["torque"]:10.4g}')
+
+
+def cmd_profile(args) -> dict:
+    """Run `profile`: the indices at given k1, k2."""
+    from bspline_pnp.motion.indices import compute_indices
+    from bspline_pnp.motion.optimizer import shape_profile, shape_scale
+    from bspline_pnp.common.errors import require_finite, require_open_unit, InvalidRequestError
+    lam = require_finite('lambda', args.lam)
+    if lam < 0:
+        raise InvalidRequestError('lambda', lam, '[0, inf)')
+    k1, k2 = require_open_unit('k1', args.k1), require_open_unit('k2', args.k2)
+    eta = require_open_unit('eta', args.eta)
+    indices = compute_indices(shape_profile(k1, k2, lam, eta), *shape_scale(lam))
+    return {'lambda': lam, 'eta': eta, 'k1': k1, 'k2': k2, **indices.as_dict()}
+
+
+def cmd_optimize(args) -> dict:
+    """Run `optimize`: k1*, k2* for one lambda."""
+    from bspline_pnp.motion.optimizer import optimize
+    result = optimize(args.lam, args.eta, args.w_a)
+    return {'lambda': result.lam, 'eta': result.eta, 'w_a': result.w_a, 'w_j': 1 - result.w_a,
+            'k1': result.k1, 'k2': result.k2, 'F': result.F,
+            'a_max_min': result.a_min[0], 'a_max_min_at': list(result.a_min[1:]),
+            'j_max_min': result.j_min[0], 'j_max_min_at': list(result.j_min[1:]),
+            **result.indices.as_dict()}
+
+
+def cmd_lookup(args) -> dict:
+    """Run `lookup`: k1*, k2* from a table."""
+    from bspline_pnp.motion.lookup import load_table
+    table = load_table(args.table)
+    k1, k2 = table(args.lam, args.eta)
+    return {'lambda': args.lam, 'eta': table.eta, 'k1': k1, 'k2': k2, 'table': table.source,
+            'lambda_min': table.lambda_min, 'lambda_max': table.lambda_max}
+
+
+def cmd_lut(args) -> dict:
+    """Run `lut`: generate and write a table."""
+    from bspline_pnp.motion.lookup import write_table
+    from bspline_pnp.motion.optimizer import generate_table
+    command = 'bspline-pnp ' + ' '.join(sys.argv[1:]) if sys.argv[1:] else 'bspline-pnp lut'
+    data = generate_table(args.eta, args.w_a, args.lambda_min, args.lambda_max, args.count,
+                          args.workers, progress=not args.json, command=command)
+    write_table(data, args.out)
+    return {'out': args.out, 'eta': data['eta'], 'w_a': data['w_a'],
+            'lambda_min': data['lambda_min'], 'lambda_max': data['lambda_max'],
+            'g1': data['g1'], 'g2': data['g2'], **data['fit_residuals'],
+            'seconds': data['made_by']['seconds']}
+
+
+def _limits(args) -> CartesianLimits:
+    return CartesianLimits(v_max=args.vmax, a_max=args.amax, j_max=args.jmax,
+                           yaw_rate_max=args.yaw_rate_max, yaw_acc_max=args.yaw_acc_max)
+
+
+def cmd_plan(args) -> dict:
+    """Run `plan`: one move, optionally for a robot, optionally with its samples as CSV."""
+    from bspline_pnp.motion.lookup import load_table
+    from bspline_pnp.motion.planner import plan
+    options = {'eta': args.eta, 'period': args.period, 'method': args.method,
+               'table': load_table(args.table), 'k': tuple(args.k) if args.k else None,
+               'T': args.T, 'out_of_domain': args.out_of_domain}
+    robot = None
+    if args.robot:
+        from bspline_pnp.robots.config import load_robot
+        robot = load_robot(args.robot)
+    began = time.perf_counter()
+    if robot is None:
+        result = plan(args.start, args.goal, args.height, _limits(args), **options)
+        cartesian, joints = result, None
+    else:
+        from bspline_pnp.robots.plan import plan_for_robot
+        result = plan_for_robot(robot, args.start, args.goal, args.height, _limits(args),
+                                policy=args.policy, **options)
+        cartesian, joints = result.cartesian, result.joints
+    elapsed = time.perf_counter() - began
+    if args.csv:
+        _write_csv(cartesian, joints, args.csv)
+    out = result.summary()
+    out['plan_time'] = elapsed
+    return out
+
+
+def _write_csv(result, joints, path: str) -> None:
+    s = result.samples
+    columns = [('t', s.t[:, None])]
+    for name, array in (('p', s.position), ('v', s.velocity), ('a', s.acceleration),
+                        ('j', s.jerk)):
+        columns.append((name, array))
+    columns += [('yaw', s.yaw[:, None]), ('yaw_rate', s.yaw_rate[:, None]),
+                ('yaw_acc', s.yaw_acceleration[:, None]), ('yaw_jerk', s.yaw_jerk[:, None])]
+    header = []
+    for name, array in columns:
+        header += [name] if array.shape[1] == 1 else [f'{name}{axis}' for axis in 'xyz']
+    if joints is not None:
+        for prefix, array in (('q', joints.position), ('qd', joints.velocity),
+                              ('qdd', joints.acceleration), ('qddd', joints.jerk),
+                              ('tau', joints.effort)):
+            columns.append((prefix, array))
+            header += [f'{prefix}_{name}' for name in joints.names]
+    table = np.hstack([array for _, array in columns])
+    with open(path, 'w', newline='', encoding='utf-8') as stream:
+        writer = csv.writer(stream)
+        writer.writerow(header)
+        writer.writerows(table.tolist())
+
+
+def _pose_values(name: str, values) -> list:
+    from bspline_pnp.common.errors import InvalidRequestError
+    if len(values) not in (3, 4):
+        raise InvalidRequestError(f'{name} size', len(values), '3 (x y z) or 4 (x y z yaw)')
+    return list(values)
+
+
+def cmd_call(args) -> dict:
+    """Run `call`: one request to the running /plan_pick_place service."""
+    from bspline_pnp.ros.client import call
+    from bspline_pnp.common.errors import require_positive
+    timeout = require_positive('timeout', args.timeout)
+    return call(_pose_values('start', args.start), _pose_values('goal', args.goal), timeout,
+                args.frame)
+
+
+def cmd_bringup(args) -> dict:
+    """Run `bringup`: the package's nodes as processes until SIGINT or SIGTERM."""
+    from bspline_pnp.ros.bringup import bringup
+    return {'status': 'stopped',
+            'exit_status': bringup(args.planner_config, args.simulator_config, args.record)}
+
+
+def _simulator_config(args):
+    from bspline_pnp.simulation.settings import build_config, load_values
+    values = load_values(args.config)
+    if args.robot:
+        values['robot'] = args.robot
+    return build_config(values, args.config or 'simulator.yaml (package default)')
+
+
+def cmd_simulate(args) -> dict:
+    """Run `simulate`: plan one move and run it through the closed-loop simulator."""
+    from bspline_pnp.simulation.vibration import simulate_move
+    config = _simulator_config(args)
+    _, _, summary = simulate_move(config, args.trajectory, args.T,
+                                  _pose_values('start', args.start) if args.start else None,
+                                  _pose_values('goal', args.goal) if args.goal else None,
+                                  args.height, _limits(args))
+    return summary
+
+
+def cmd_vibration(args) -> dict:
+    """Run `vibration`: the paper's Table 3 comparison and the modal-frequency sweep."""
+    from bspline_pnp.simulation.vibration import compare_trajectories, plot, table_text
+    result = compare_trajectories(_simulator_config(args), args.T)
+    paths = plot(result, args.out) if args.out else []
+    if not args.json:
+        print(table_text(result))
+        for path in paths:
+            print(f'wrote {path}')
+        return {}
+    return {'T': result['T'], 'robot': result['robot'], 'figures': paths,
+            **{m: {k: v for k, v in d.items() if k not in ('t', 'end_effector', 'torque')}
+               for m, d in result['methods'].items()}, 'frequencies': result['frequencies']}
+
+
+def cmd_record(args) -> dict:
+    """Run `record`: record topics into a bag until SIGINT or SIGTERM."""
+    from bspline_pnp.ros.recorder_node import DEFAULT_TOPICS, record
+    counts = record(args.out, args.topics or DEFAULT_TOPICS)
+    return {'out': args.out, 'messages': sum(counts.values()), 'counts': counts}
+
+
+def cmd_plot(args) -> dict:
+    """Run `plot`: the paper's figures from a bag, or the trajectory figures without one."""
+    from bspline_pnp.tools import figures
+    import os
+    if args.bag is not None and not os.path.isdir(args.bag):
+        from bspline_pnp.common.errors import InvalidRequestError
+        raise InvalidRequestError('bag', args.bag, 'an existing bag folder')
+    paths = (figures.bag_figures(args.bag, args.out) if args.bag
+             else figures.trajectory_figures(args.out, args.robot, args.T))
+    return {'figures': paths}
+
+
+def cmd_reproduce(args) -> dict:
+    """Run `reproduce`: the paper's figures side by side with ours."""
+    from bspline_pnp.tools.reproduce import reproduce
+    result = reproduce(print_table=not args.json, workers=args.workers)
+    return result if args.json else {}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Build the argument parser of every subcommand."""
+    parser = argparse.ArgumentParser(prog='bspline-pnp', description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest='command', required=True)
+
+    def add(name, function, help_text):
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        p.add_argument('--json', action='store_true', help='machine-readable output')
+        p.set_defaults(function=function)
+        return p
+
+    p = add('profile', cmd_profile, 'indices of Eqs. 18-19 of the B-spline profile')
+    p.add_argument('--k1', type=_finite, required=True)
+    p.add_argument('--k2', type=_finite, required=True)
+    p.add_argument('--lambda', dest='lam', type=_finite, required=True)
+    p.add_argument('--eta', type=_finite, default=0.5)
+
+    p = add('optimize', cmd_optimize, 'optimal k1*, k2* of Eqs. 20-22 for one lambda')
+    p.add_argument('--lambda', dest='lam', type=_finite, required=True)
+    p.add_argument('--eta', type=_finite, default=0.5)
+    p.add_argument('--w-a', dest='w_a', type=_finite, default=0.5)
+
+    p = add('lookup', cmd_lookup, 'k1*, k2* from a look-up table (default: the paper)')
+    p.add_argument('--lambda', dest='lam', type=_finite, required=True)
+    p.add_argument('--eta', type=_finite, default=None, help='check against the table eta')
+    p.add_argument('--table', default=None, help="'paper', a name in config/, or a file")
+
+    p = add('lut', cmd_lut, 'generate a look-up table file (Eq. 23 fit)')
+    p.add_argument('--eta', type=_finite, default=0.5)
+    p.add_argument('--w-a', dest='w_a', type=_finite, default=0.5)
+    p.add_argument('--lambda-min', type=_finite, required=True)
+    p.add_argument('--lambda-max', type=_finite, required=True)
+    p.add_argument('--count', type=int, default=50)
+    p.add_argument('--workers', type=int, default=None)
+    p.add_argument('--out', required=True)
+
+    p = add('plan', cmd_plan, 'plan one pick-and-place move')
+    p.add_argument('--start', type=_finite, nargs='+', required=True, metavar='X Y Z [YAW]')
+    p.add_argument('--goal', type=_finite, nargs='+', required=True, metavar='X Y Z [YAW]')
+    p.add_argument('--height', type=_finite, required=True, help='clearance [m]')
+    p.add_argument('--eta', type=_finite, default=0.5)
+    p.add_argument('--vmax', type=_finite, default=10.0, help='[v] [m/s]')
+    p.add_argument('--amax', type=_finite, default=160.0, help='[a] [m/s^2]')
+    p.add_argument('--jmax', type=_finite, default=None, help='[j] [m/s^3]')
+    p.add_argument('--yaw-rate-max', type=_finite, default=None, help='[rad/s]')
+    p.add_argument('--yaw-acc-max', type=_finite, default=None, help='[rad/s^2]')
+    p.add_argument('--period', type=_finite, default=1e-3, help='sample period [s]')
+    p.add_argument('--method', default='bspline', choices=('bspline', 'piecewise', 'lame'))
+    p.add_argument('--table', default=None)
+    p.add_argument('--k', type=_finite, nargs=2, default=None, metavar=('K1', 'K2'))
+    p.add_argument('--T', type=_finite, default=None, help='cycle time to use [s]')
+    p.add_argument('--out-of-domain', default='error', choices=('error', 'optimize'))
+    p.add_argument('--csv', default=None, help='write the samples to this CSV file')
+    p.add_argument('--robot', default=None, metavar='CONFIG',
+                   help="joint trajectory for a robot: 'delta', 'scara' or a robot YAML file")
+    p.add_argument('--policy', default='both', choices=('paper', 'joint', 'both'),
+                   help='with --robot: T from Eq. 26, from the joint limits, or the larger')
+
+    p = add('call', cmd_call, 'call the running /plan_pick_place service once')
+    p.add_argument('--start', type=_finite, nargs='+', required=True, metavar='X Y Z [YAW]')
+    p.add_argument('--goal', type=_finite, nargs='+', required=True, metavar='X Y Z [YAW]')
+    p.add_argument('--timeout', type=_finite, default=5.0, help='[s]')
+    p.add_argument('--frame', default='', help="frame_id of the poses (default '')")
+
+    p = add('bringup', cmd_bringup, 'start the planner and simulator nodes as processes')
+    p.add_argument('--planner-config', default=None, help='planner file (default: the '
+                   "package's config/planner.yaml)")
+    p.add_argument('--simulator-config', default=None, help='simulator file (default: the '
+                   "package's config/simulator.yaml)")
+    p.add_argument('--record', default=None, metavar='DIR', help='also record a bag into DIR')
+
+    p = add('simulate', cmd_simulate, 'plan a move and run it through the closed-loop '
+            'simulator (no ROS)')
+    p.add_argument('--robot', default=None, help="'delta', 'scara' or a robot file")
+    p.add_argument('--config', default=None, help="simulator file (default: the package's)")
+    p.add_argument('--trajectory', default='bspline', choices=('bspline', 'piecewise', 'lame'))
+    p.add_argument('--T', type=_finite, default=None,
+                   help='cycle time [s]; default: Eq. 26 or the joint limits')
+    p.add_argument('--start', type=_finite, nargs='+', default=None, metavar='X Y Z [YAW]')
+    p.add_argument('--goal', type=_finite, nargs='+', default=None, metavar='X Y Z [YAW]')
+    p.add_argument('--height', type=_finite, default=None, help='clearance [m]')
+    p.add_argument('--vmax', type=_finite, default=10.0, help='[v] [m/s]')
+    p.add_argument('--amax', type=_finite, default=160.0, help='[a] [m/s^2]')
+    p.add_argument('--jmax', type=_finite, default=None, help='[j] [m/s^3]')
+    p.add_argument('--yaw-rate-max', type=_finite, default=None, help='[rad/s]')
+    p.add_argument('--yaw-acc-max', type=_finite, default=None, help='[rad/s^2]')
+
+    p = add('record', cmd_record, 'record topics into a rosbag2 bag (MCAP) until SIGINT/SIGTERM')
+    p.add_argument('--out', required=True, help='bag folder to create')
+    p.add_argument('--topics', nargs='+', default=None, help='topics (default: the '
+                   'trajectory, joint states, path, diagnostics, end-effector acceleration)')
+
+    p = add('plot', cmd_plot, "the paper's figures as PNG: from a bag (Figs. 9, 10, 12, 13) "
+            'or, without one, of the planned trajectories (Figs. 5, 9, 10)')
+    p.add_argument('bag', nargs='?', default=None, help='bag folder')
+    p.add_argument('--out', required=True, help='folder for the PNG files')
+    p.add_argument('--robot', default='delta', help='without a bag: the robot')
+    p.add_argument('--T', type=_finite, default=0.25, help='without a bag: cycle time [s]')
+
+    p = add('vibration', cmd_vibration, "the paper's residual-vibration comparison (Table 3) "
+            'and a sweep over the modal frequency')
+    p.add_argument('--robot', default=None)
+    p.add_argument('--config', default=None)
+    p.add_argument('--T', type=_finite, default=0.25, help='cycle time [s] (paper: 0.25)')
+    p.add_argument('--out', default=None, help='folder for the PNG figures')
+
+    p = add('reproduce', cmd_reproduce, "the paper's Tables 1 and 2 and cycle times, side by side")
+    p.add_argument('--workers', type=int, default=None)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``bspline-pnp``."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        result = args.function(args)
+    except BsplinePnpError as error:
+        print(f'bspline-pnp {args.command}: error: {error}', file=sys.stderr)
+        return EXIT_BAD_INPUT
+    _print(result, args.json)
+    if args.command == 'call':
+        return {'planned': 0, 'failed': 1, 'timeout': 3}[result['status']]
+    if args.command == 'bringup':
+        return result['exit_status']
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,134 @@
+# Copyright 2026 The bspline_pnp Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The end-to-end demo of ``make demo``: planner, simulator and recorder, three moves.
+
+Starts the planner, the simulator (default Delta, real time) and the recorder as
+processes, asks /plan_pick_place for a move from the home pose to the EAC's pick point,
+the paper's EAC, and a move between different pick and place heights with a tool turn;
+waits for each to be executed in simulation; stops everything cleanly; prints the
+planner's and the simulator's figures; and leaves the bag and the PNG figures (from the
+bag, and of the planned trajectories) in ``demo_output/<time>/``. Exit status 1 if
+anything failed.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+
+from bspline_pnp.robots.config import load_robot
+from bspline_pnp.ros import conversions
+from bspline_pnp.ros.client import PlanClient, pose_message
+from diagnostic_msgs.msg import DiagnosticArray
+import rclpy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+
+SIMULATOR = conversions.SIMULATOR_DIAGNOSTIC
+
+
+def _moves():
+    robot = load_robot('delta')
+    home, _ = robot.forward_kinematics(robot.home[None])
+    eac_start, eac_goal = (-0.35, 0.0, -0.8), (0.35, 0.0, -0.8)
+    return (('home to pick', tuple(float(v) for v in home[0]), eac_start),
+            ('EAC (b = 0.7 m, h = 0.025 m)', eac_start, eac_goal),
+            ('different heights, tool turn', eac_goal, (-0.25, 0.15, -0.75, 0.5)))
+
+
+def main() -> int:
+    """Run the demo; return the exit status."""
+    folder = os.path.join('demo_output', time.strftime('%Y%m%d-%H%M%S', time.gmtime()))
+    os.makedirs(folder)
+    bag = os.path.join(folder, 'bag')
+    processes = [subprocess.Popen([sys.executable, '-m', f'bspline_pnp.ros.{name}'])
+                 for name in ('planner_node', 'simulator_node')]
+    recorder = subprocess.Popen([sys.executable, '-m', 'bspline_pnp.ros.recorder_node', '--out',
+                                 bag])
+    print(f'demo: started planner_node, simulator_node and recorder_node (pids '
+          f'{", ".join(str(p.pid) for p in processes + [recorder])})', flush=True)
+    rclpy.init()
+    client = PlanClient()
+    reports, states = [], []
+    qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
+    client.node.create_subscription(DiagnosticArray, '/diagnostics',
+                                    lambda m: reports.extend(m.status), qos)
+    client.node.create_subscription(JointState, 'joint_states', states.append, qos)
+    rows, status = [], 0
+    try:
+        if not client.spin_until(lambda: states and client.node.count_subscribers(
+                'joint_trajectory') > 1 and client.node.count_subscribers('joint_states') > 1,
+                time.monotonic() + 180.0):
+            print('demo: the simulator did not come up', flush=True)
+            return 1
+        for label, start, goal in _moves():
+            print(f'demo: planning {label} ...', flush=True)
+            done = len([s for s in reports if s.name == SIMULATOR])
+            result = client.call(pose_message(start), pose_message(goal), timeout=30.0)
+            simulated = {}
+            if result['status'] == 'planned':
+                print(f'demo:   T = {result["T"]:.4f} s; executing in simulation ...',
+                      flush=True)
+                client.spin_until(lambda: len([s for s in reports if s.name == SIMULATOR])
+                                  > done, time.monotonic() + 30.0)
+                new = [s for s in reports if s.name == SIMULATOR][done:]
+                simulated = {kv.key: kv.value for kv in new[0].values} if new else {}
+                print(f'demo:   {new[0].message if new else "no report from the simulator"}',
+                      flush=True)
+            rows.append((label, result, simulated))
+            if result['status'] != 'planned' or 'residual_u' not in simulated:
+                status = 1
+        client.spin_until(lambda: False, time.monotonic() + 0.5)  # the last messages
+    finally:
+        client.destroy()
+        rclpy.try_shutdown()
+        for process in [recorder] + processes:
+            process.send_signal(2)
+            process.wait(timeout=20)
+    _print_table(rows)
+    from bspline_pnp.tools import figures
+    print('\ndemo: drawing the figures ...', flush=True)
+    paths = figures.bag_figures(bag, os.path.join(folder, 'figures'))
+    paths += figures.trajectory_figures(os.path.join(folder, 'figures'))
+    print(f'demo: bag in {bag}, {len(paths)} figures in {os.path.join(folder, "figures")}')
+    if recorder.returncode != 0 or not os.path.isfile(os.path.join(bag, 'metadata.yaml')):
+        status = 1
+    return status
+
+
+def _print_table(rows) -> None:
+    print()
+    print(f'{"move":>30} {"T [s]":>7} {"binding limit":>14} {"lambda":>7} {"k1":>6} {"k2":>6} '
+          f'{"a_peak":>7} {"j_peak":>8} {"tau_max":>7} {"track":>8} {"res_u":>7} {"res_v":>7}')
+    for label, result, simulated in rows:
+        if result['status'] != 'planned':
+            print(f'{label:>30}  {result["status"]}: {result.get("reason", "")}')
+            continue
+        torque = max(v for k, v in result.items() if k.startswith('peak_torque.'))
+        track = float(simulated.get('tracking_error_max', 'nan'))
+        print(f'{label:>30} {result["T"]:7.4f} {result["binding_limit"]:>14} '
+              f'{result["lambda"]:7.3g} {result["k1"]:6.3f} {result["k2"]:6.3f} '
+              f'{result["peak_acceleration"]:7.1f} {result["peak_jerk"]:8.0f} {torque:7.1f} '
+              f'{track:8.2e} {float(simulated.get("residual_u", "nan")):7.2f} '
+              f'{float(simulated.get("residual_v", "nan")):7.2f}')
+    print('\na_peak [m/s^2], j_peak [m/s^3]: planned Cartesian peaks; tau_max [N m]: planned '
+          'peak joint torque;\ntrack [rad]: simulated peak tracking error; res_u, res_v '
+          '[m/s^2]: simulated residual vibration')
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,193 @@
+# Copyright 2026 The bspline_pnp Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Figures in the manner of the paper, as PNG: from the planner offline, or from a bag.
+
+* ``trajectory_figures``: Fig. 5 (norms of the Cartesian acceleration and jerk of the
+  three trajectories, normalized b = 1, T = 1), Figs. 9-10 (joint acceleration and jerk of
+  joints 1 and 3 against time on the robot, EAC at T = 0.25 s).
+* ``bag_figures``: from a recorded bag, Fig. 5 from ``/planned_path`` (by differences),
+  Figs. 9-10 from ``/joint_trajectory``, Fig. 12
+  (estimated joint torques) from ``/joint_states`` and Fig. 13 (end-effector
+  acceleration, horizontal and vertical) from ``/end_effector_acceleration``.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Optional
+
+import numpy as np
+
+LABELS = {'lame': 'Lamé curve', 'piecewise': 'Piecewise poly', 'bspline': 'B-spline'}
+METHODS = ('lame', 'piecewise', 'bspline')
+
+
+def _pyplot():
+    import matplotlib
+    matplotlib.use('Agg')
+    from matplotlib import pyplot
+    return pyplot
+
+
+def _save(figure, folder: str, name: str, paths: list) -> None:
+    figure.tight_layout()
+    paths.append(os.path.join(folder, name))
+    figure.savefig(paths[-1], dpi=110)
+    _pyplot().close(figure)
+
+
+def _joint_panels(pyplot, series, quantity: str, unit: str, joints=(0, 2)):
+    """Figure with one panel per joint; series: list of (label, t, values (N, n))."""
+    figure, axes = pyplot.subplots(len(joints), 1, figsize=(8, 3 * len(joints)), sharex=True)
+    for axis, joint in zip(np.atleast_1d(axes), joints):
+        for label, t, values in series:
+            axis.plot(t, values[:, joint], label=label, lw=0.9)
+        axis.set_ylabel(f'joint {joint + 1} {quantity} [{unit}]')
+        axis.grid(True, alpha=0.3)
+    np.atleast_1d(axes)[-1].set_xlabel('time [s]')
+    np.atleast_1d(axes)[0].legend()
+    return figure
+
+
+def trajectory_figures(folder: str, robot_name: str = 'delta', T: float = 0.25) -> list:
+    """Write Figs. 5, 9 and 10 for the robot's EAC; return the paths."""
+    from bspline_pnp.robots.plan import plan_for_robot
+    from bspline_pnp.robots.config import load_robot
+    from bspline_pnp.motion.timing import PAPER_LIMITS
+    pyplot = _pyplot()
+    os.makedirs(folder, exist_ok=True)
+    robot = load_robot(robot_name)
+    move = robot.reference_move
+    plans = {m: plan_for_robot(robot, move['start'], move['goal'], move['height'],
+                               PAPER_LIMITS, policy='paper', T=T, method=m,
+                               enforce_limits=False) for m in METHODS}
+    paths: list = []
+    figure, axes = pyplot.subplots(1, 2, figsize=(10, 4))
+    tau = np.linspace(0.0, 1.0, 1001)
+    for method, result in plans.items():
+        cartesian = result.cartesian
+        s = cartesian.evaluate(tau * cartesian.T)
+        scale = cartesian.T ** 2 / cartesian.frame.b, cartesian.T ** 3 / cartesian.frame.b
+        axes[0].plot(tau, np.linalg.norm(s.acceleration, axis=1) * scale[0],
+                     label=LABELS[method])
+        axes[1].plot(tau, np.linalg.norm(s.jerk, axis=1) * scale[1], label=LABELS[method])
+    for axis, name in zip(axes, ('acceleration', 'jerk')):
+        axis.set_xlabel('normalized time tau')
+        axis.set_ylabel(f'normalized {name} norm (b = 1, T = 1)')
+        axis.grid(True, alpha=0.3)
+    axes[0].legend()
+    figure.suptitle('Fig. 5: acceleration and jerk of the three trajectories (EAC)')
+    _save(figure, folder, 'fig05_acceleration_jerk.png', paths)
+    for field, number, unit in (('acceleration', 9, 'rad/s^2'), ('jerk', 10, 'rad/s^3')):
+        series = [(LABELS[m], r.joints.t, getattr(r.joints, field)) for m, r in plans.items()]
+        figure = _joint_panels(pyplot, series, field, unit)
+        figure.suptitle(f'Fig. {number}: joint {field} on {robot.name}, T = {T} s')
+        _save(figure, folder, f'fig{number:02d}_joint_{field}.png', paths)
+    return paths
+
+
+def read_bag(bag: str, topics: Optional[set] = None) -> dict:
+    """Deserialized messages of a bag by topic: lists of (receipt time [ns], message)."""
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import get_typestore, Stores
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    out: dict = {}
+    with Reader(bag) as reader:
+        for connection, timestamp, data in reader.messages():
+            if topics and connection.topic not in topics:
+                continue
+            message = typestore.deserialize_cdr(data, connection.msgtype)
+            out.setdefault(connection.topic, []).append((timestamp, message))
+    return out
+
+
+def _stamp(header) -> float:
+    return header.stamp.sec + header.stamp.nanosec * 1e-9
+
+
+def bag_figures(bag: str, folder: str) -> list:
+    """Write Figs. 5, 9, 10, 12 and 13 from a recorded bag; return the paths."""
+    pyplot = _pyplot()
+    os.makedirs(folder, exist_ok=True)
+    data = read_bag(bag)
+    paths: list = []
+    paths_recorded = [m for _, m in data.get('/planned_path', [])]
+    if paths_recorded:
+        figure, axes = pyplot.subplots(1, 2, figsize=(10, 4))
+        for index, message in enumerate(paths_recorded):
+            if len(message.poses) < 5:
+                continue
+            first = message.poses[0].header.stamp
+            t = np.array([(p.header.stamp.sec - first.sec) + (p.header.stamp.nanosec
+                                                              - first.nanosec) * 1e-9
+                          for p in message.poses])
+            position = np.array([[p.pose.position.x, p.pose.position.y, p.pose.position.z]
+                                 for p in message.poses])
+            acceleration = np.gradient(np.gradient(position, t, axis=0), t, axis=0)
+            jerk = np.gradient(acceleration, t, axis=0)
+            axes[0].plot(t, np.linalg.norm(acceleration, axis=1), label=f'move {index + 1}')
+            axes[1].plot(t, np.linalg.norm(jerk, axis=1), label=f'move {index + 1}')
+        for axis, name, unit in zip(axes, ('acceleration', 'jerk'), ('m/s^2', 'm/s^3')):
+            axis.set_xlabel('time [s]')
+            axis.set_ylabel(f'{name} norm [{unit}]')
+            axis.grid(True, alpha=0.3)
+        axes[0].legend()
+        figure.suptitle('Fig. 5: acceleration and jerk of the recorded paths (differences of '
+                        'planned_path)')
+        _save(figure, folder, 'fig05_bag_acceleration_jerk.png', paths)
+    trajectories = [m for _, m in data.get('/joint_trajectory', [])]
+    if trajectories:
+        series_a, series_j = [], []
+        for index, message in enumerate(trajectories):
+            t = np.array([p.time_from_start.sec + p.time_from_start.nanosec * 1e-9
+                          for p in message.points])
+            acceleration = np.array([p.accelerations for p in message.points])
+            jerk = np.gradient(acceleration, t, axis=0) if len(t) > 2 else acceleration * 0
+            series_a.append((f'move {index + 1}', t, acceleration))
+            series_j.append((f'move {index + 1}', t, jerk))
+        for series, field, number, unit in ((series_a, 'acceleration', 9, 'rad/s^2'),
+                                            (series_j, 'jerk', 10, 'rad/s^3')):
+            figure = _joint_panels(pyplot, series, field, unit)
+            figure.suptitle(f'Fig. {number}: joint {field} of the recorded trajectories')
+            _save(figure, folder, f'fig{number:02d}_bag_joint_{field}.png', paths)
+    states = [m for _, m in data.get('/joint_states', [])]
+    if states:
+        t = np.array([_stamp(m.header) for m in states])
+        effort = np.array([m.effort for m in states])
+        figure, axis = pyplot.subplots(figsize=(9, 4))
+        for joint, name in enumerate(states[0].name):
+            axis.plot(t - t[0], effort[:, joint], label=name, lw=0.9)
+        axis.set_xlabel('time [s]')
+        axis.set_ylabel('estimated joint torque [N m]')
+        axis.grid(True, alpha=0.3)
+        axis.legend()
+        figure.suptitle('Fig. 12: joint torques (simulated, from joint_states)')
+        _save(figure, folder, 'fig12_joint_torque.png', paths)
+    accelerations = [m for _, m in data.get('/end_effector_acceleration', [])]
+    if accelerations:
+        t = np.array([_stamp(m.header) for m in accelerations])
+        linear = np.array([[m.accel.linear.x, m.accel.linear.y, m.accel.linear.z]
+                           for m in accelerations])
+        figure, axes = pyplot.subplots(2, 1, figsize=(9, 5), sharex=True)
+        axes[0].plot(t - t[0], np.hypot(linear[:, 0], linear[:, 1]) / 9.8, lw=0.8)
+        axes[1].plot(t - t[0], linear[:, 2] / 9.8, lw=0.8)
+        axes[0].set_ylabel('horizontal |a| [g]')
+        axes[1].set_ylabel('vertical a [g]')
+        axes[1].set_xlabel('time [s]')
+        for axis in axes:
+            axis.grid(True, alpha=0.3)
+        figure.suptitle('Fig. 13: end-effector acceleration (simulated, from the bag)')
+        _save(figure, folder, 'fig13_end_effector_acceleration.png', paths)
+    return paths
