@@ -22,4 +22,8 @@ planner_node:
     start_delay: 0.0             # [s]
     durability: volatile         # volatile | transient_local (needs stamp_policy: now)
     queue_depth: 10
+    effort: none                 # none: points without effort (position/velocity JTC) |
+                                 # feed_forward: with the feed-forward torque (effort JTC)
+    state_tolerance: 0.01        # [rad] start must be this close to joint_states; 0: off
+    status_period: 1.0           # [s] status report on /diagnostics
     quaternion_tolerance: 0.01

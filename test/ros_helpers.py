@@ -19,6 +19,7 @@ import pathlib
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 
 import numpy as np
@@ -36,9 +37,26 @@ def start_node(module, *ros_args):
 
 
 def start_process(command):
-    """Start a child in its own process group, so that nothing of it outlives a test."""
-    return subprocess.Popen(command, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, env=dict(os.environ), start_new_session=True)
+    """Start a child in its own process group, so that nothing of it outlives a test.
+
+    Its output goes to temporary files, not pipes: a long-running node that logs more than
+    a pipe holds (64 KiB) while nobody reads it would block in its logger.
+    """
+    out, err = (tempfile.TemporaryFile(mode='w+', encoding='utf-8') for _ in range(2))
+    process = subprocess.Popen(command, cwd=ROOT, stdout=out, stderr=err, text=True,
+                               env=dict(os.environ), start_new_session=True)
+    process.output_files = (out, err)
+    return process
+
+
+def read_output(process):
+    """Return (stdout, stderr) a child has written so far."""
+    texts = []
+    for stream in process.output_files:
+        stream.flush()
+        stream.seek(0)
+        texts.append(stream.read())
+    return tuple(texts)
 
 
 def stop_node(process, timeout=10.0):
@@ -48,18 +66,16 @@ def stop_node(process, timeout=10.0):
     """
     if process.poll() is None:
         process.send_signal(2)
-    if process.stdout is not None and process.stdout.closed:  # stopped and read before
-        out, err = '', ''
-    else:
-        try:
-            out, err = process.communicate(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            out, err = process.communicate()
+    try:
+        process.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        process.wait()
     try:
         os.killpg(process.pid, signal.SIGKILL)
     except ProcessLookupError:
         pass
+    out, err = read_output(process)
     return process.returncode, out, err
 
 
@@ -80,27 +96,73 @@ def resident_memory(pid):
     raise RuntimeError(f'no VmRSS for pid {pid}')
 
 
-def check_trajectory_contract(message, joint_names):
-    """Check what ros2_control's joint_trajectory_controller requires of a topic message.
+#: float epsilon, the controller's bound on the last point's velocity.
+FLOAT_EPSILON = float(np.finfo(np.float32).eps)
 
-    Joint names as expected and unique; every point with one position per joint and
-    velocities, accelerations and effort either empty or one per joint, all finite;
-    time_from_start strictly increasing and not negative; the last point at rest.
+
+def jtc_rejection(message, controller_joints, effort_interface=False, now_ns=None):
+    """Why ros2_control's joint_trajectory_controller (Jazzy) would refuse a message, or None.
+
+    The rules of its ``validate_trajectory_msg`` with default parameters
+    (``allow_partial_joints_goal`` and ``allow_nonzero_velocity_at_trajectory_end`` false,
+    ``allow_integration_in_goal_trajectories`` false), as read in ros2_controllers' source:
+    every controller joint named and no other; at least one point; the last point's
+    velocities within float epsilon of zero; a non-zero header.stamp must not end in the
+    past; time_from_start strictly increasing; positions one per joint; velocities and
+    accelerations empty or one per joint; no effort unless the controller has an 'effort'
+    command interface.
     """
     names = list(message.joint_names)
+    if len(names) != len(controller_joints):
+        return "Joints on incoming trajectory don't match the controller joints."
+    if not names:
+        return 'Empty joint names on incoming trajectory.'
+    if not message.points:
+        return 'Empty trajectory received.'
+    for name in names:
+        if name not in controller_joints:
+            return f"Incoming joint {name} doesn't match the controller's joints."
+    for name, v in zip(names, message.points[-1].velocities):
+        if abs(v) > FLOAT_EPSILON:
+            return f'Velocity of last trajectory point of joint {name} is not zero: {v}'
+    stamp = message.header.stamp.sec * 10**9 + message.header.stamp.nanosec
+    if stamp != 0 and now_ns is not None:
+        last = message.points[-1].time_from_start
+        if stamp + last.sec * 10**9 + last.nanosec < now_ns:
+            return 'Received trajectory with non-zero start time that ends in the past'
+    previous = None
+    for i, point in enumerate(message.points):
+        t = point.time_from_start.sec * 10**9 + point.time_from_start.nanosec
+        if i > 0 and t <= previous:
+            return f'Time between points {i - 1} and {i} is not strictly increasing'
+        previous = t
+        if len(point.positions) != len(names):
+            return f'Mismatch between joint_names size and positions at point #{i}.'
+        for field in ('velocities', 'accelerations'):
+            if len(getattr(point, field)) not in (0, len(names)):
+                return f'Mismatch between joint_names size and {field} at point #{i}.'
+        if not effort_interface and len(point.effort):
+            return ('Trajectories with effort fields are only supported for controllers '
+                    "using the 'effort' command interface.")
+    return None
+
+
+def check_trajectory_contract(message, joint_names, effort_interface=False):
+    """Check a topic message against joint_trajectory_controller's rules (``jtc_rejection``).
+
+    Also: every value finite, time_from_start of the first point not negative, the last
+    point exactly at rest in velocity and acceleration. Returns the times [s].
+    """
+    assert jtc_rejection(message, list(joint_names), effort_interface) is None
+    names = list(message.joint_names)
     assert names == list(joint_names) and len(set(names)) == len(names)
-    assert message.points, 'no points'
     n = len(names)
     times = []
     for point in message.points:
-        assert len(point.positions) == n
-        for field in (point.velocities, point.accelerations, point.effort):
-            assert len(field) in (0, n)
+        for field in (point.positions, point.velocities, point.accelerations, point.effort):
             assert np.all(np.isfinite(np.asarray(field)))
-        assert np.all(np.isfinite(np.asarray(point.positions)))
         times.append(point.time_from_start.sec + point.time_from_start.nanosec * 1e-9)
     assert times[0] >= 0.0
-    assert np.all(np.diff(times) > 0.0), 'time_from_start must increase strictly'
     last = message.points[-1]
     assert list(last.velocities) == [0.0] * n
     assert list(last.accelerations) == [0.0] * n

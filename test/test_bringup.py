@@ -15,15 +15,19 @@
 """`bspline-pnp bringup` and `bspline-pnp call`: the nodes as processes, and the client."""
 
 import json
+import math
 import signal
 import subprocess
 import sys
 import time
 
-from bspline_pnp.ros.pick_place import plan_request, PoseRequest
-from bspline_pnp.ros.planner_settings import build_settings, load_values
+from bspline_pnp.ros.conversions import SIMULATOR_DIAGNOSTIC
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import pytest
-from ros_helpers import ROOT, start_process, stop_node
+import rclpy
+from ros_helpers import check_trajectory_contract, ROOT, spin_until, start_process, stop_node
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
 
 pytestmark = pytest.mark.ros
 
@@ -45,31 +49,120 @@ def _call_when_up(*args):
             return out
 
 
+def _bringup_cell(*args):
+    return start_process([sys.executable, '-m', 'bspline_pnp.tools.cli', 'bringup', *args])
+
+
+class Listener:
+    """Collects the simulator's reports and the trajectories on one topic."""
+
+    def __init__(self, trajectory_topic):
+        rclpy.init()
+        self.node = rclpy.create_node('bringup_test')
+        self.reports, self.trajectories = [], []
+        self.node.create_subscription(
+            DiagnosticArray, '/diagnostics',
+            lambda m: self.reports.extend(s for s in m.status if s.name == SIMULATOR_DIAGNOSTIC),
+            100)
+        self.subscription = self.node.create_subscription(
+            JointTrajectory, trajectory_topic, self.trajectories.append, 100)
+
+    def wait_for_planners(self, count=1, states='/joint_states'):
+        """Wait until planners' trajectory publishers have matched ours and a robot state came.
+
+        Volatile topics: a plan sent before the match would not reach us, and a planner
+        without a joint state plans blind.
+        """
+        assert spin_until(self.node, lambda: self.subscription.get_publisher_count() >= count,
+                          60.0)
+        received = []
+        subscription = self.node.create_subscription(JointState, states, received.append, 10)
+        assert spin_until(self.node, lambda: received, 60.0)
+        self.node.destroy_subscription(subscription)
+
+    def moves(self, node):
+        return [s for s in self.reports if {kv.key: kv.value for kv in s.values}.get('node')
+                == node]
+
+    def close(self):
+        self.node.destroy_node()
+        rclpy.shutdown()
+
+
+GOALS = [('0.3', '0.1', '-0.8', '3.0'), ('-0.3', '-0.1', '-0.8', '-3.0'),
+         ('0.2', '0.2', '-0.85', '-2.5')]
+
+
 @pytest.mark.parametrize('stop_signal', [signal.SIGINT, signal.SIGTERM])
-def test_bringup_serves_the_client_and_stops_cleanly(stop_signal):
-    process = _bringup()
+def test_a_newcomer_calls_three_goals_and_the_simulator_executes_each(stop_signal):
+    # The README's path: bring-up, then `bspline-pnp call --goal ...` three times, each
+    # from where the robot is (the second turns the tool across pi: the third starts from
+    # the tool joint's unwrapped angle, 3.28 rad, not from -3.0).
+    process = _bringup_cell()
+    listener = Listener('/joint_trajectory')
     try:
-        out = _call_when_up('--start', '-0.35', '0', '-0.8', '--goal', '0.35', '0', '-0.8')
-        assert out.returncode == 0, out.stderr
-        data = json.loads(out.stdout)
-        assert data['status'] == 'planned' and data['via_points'] == 5
-        settings = build_settings(load_values(), 'test')
-        expected = plan_request(settings, PoseRequest('', (-0.35, 0, -0.8), (0, 0, 0, 1)),
-                                PoseRequest('', (0.35, 0, -0.8), (0, 0, 0, 1))).result.T
-        assert data['T'] == pytest.approx(expected, abs=2e-9)
-        assert data['binding_limit'] == 'arm_1.torque'
-        bad = _cli('call', '--start', '-0.35', '0', '-0.8', '--goal', '0', '0', '-1.5',
+        listener.wait_for_planners()
+        for k, goal in enumerate(GOALS):
+            out = _call_when_up('--goal', *goal) if k == 0 else _cli(
+                'call', '--goal', *goal, '--timeout', '10', '--json')
+            assert out.returncode == 0, out.stdout + out.stderr
+            data = json.loads(out.stdout)
+            assert data['status'] == 'planned' and data['executed'] is True
+            assert data['binding_limit']
+        far = _cli('call', '--start', '-0.35', '0', '-0.8', '--goal', '0.35', '0', '-0.8',
                    '--json')
-        assert bad.returncode == 1
-        failed = json.loads(bad.stdout)
-        assert failed['status'] == 'failed' and failed['error'] == 'UnreachableError'
+        assert far.returncode == 1
+        refused = json.loads(far.stdout)
+        assert refused['error'] == 'InvalidRequestError'
+        assert 'start distance from the robot state' in refused['reason']
+        bad = _cli('call', '--goal', '0', '0', '-1.5', '--json')
+        assert bad.returncode == 1 and json.loads(bad.stdout)['error'] == 'UnreachableError'
+        assert spin_until(listener.node, lambda: len(listener.moves('/simulator_node')) >= 3,
+                          30.0)
+        levels = [s.level for s in listener.reports]
+        assert DiagnosticStatus.ERROR not in levels, [s.message for s in listener.reports]
+        assert len(listener.trajectories) == 3
+        tool = [t.points[0].positions[3] for t in listener.trajectories]
+        assert tool[2] == pytest.approx(3.0 + (2 * math.pi - 6.0), abs=2e-3)  # unwrapped
+        for message in listener.trajectories:
+            check_trajectory_contract(message, ['arm_1', 'arm_2', 'arm_3', 'tool_rotation'])
         process.send_signal(stop_signal)
         code, stdout, stderr = stop_node(process, timeout=30)
     finally:
+        listener.close()
         stop_node(process, timeout=30)  # on failure too: no node may outlive the test
     assert code == 0, stderr
+    assert 'Traceback' not in stderr
     for name in ('planner_node', 'simulator_node'):
         assert f'started {name}' in stdout and f'{name} exited with status 0' in stdout
+
+
+def test_two_cells_in_namespaces_side_by_side_one_on_the_controller_topic():
+    cells = [_bringup_cell('--namespace', '/cell1', '--trajectory-topic',
+                           'joint_trajectory_controller/joint_trajectory'),
+             _bringup_cell('--namespace', '/cell2')]
+    listener = Listener('/cell1/joint_trajectory_controller/joint_trajectory')
+    try:
+        listener.wait_for_planners(states='/cell1/joint_states')
+        listener.wait_for_planners(0, states='/cell2/joint_states')
+        out = _call_when_up('--namespace', '/cell1', '--goal', *GOALS[0][:3], '--goal',
+                            *GOALS[1][:3])
+        assert out.returncode == 0, out.stdout + out.stderr
+        data = json.loads(out.stdout)
+        assert [m['status'] for m in data['moves']] == ['planned', 'planned']
+        assert all(m['executed'] for m in data['moves'])
+        out = _call_when_up('--namespace', '/cell2', '--goal', *GOALS[2][:3])
+        assert out.returncode == 0 and json.loads(out.stdout)['executed'] is True
+        assert spin_until(listener.node, lambda: len(listener.moves('/cell1/simulator_node'))
+                          >= 2 and len(listener.moves('/cell2/simulator_node')) >= 1, 30.0)
+        assert len(listener.moves('/cell1/simulator_node')) == 2
+        assert len(listener.moves('/cell2/simulator_node')) == 1
+        assert len(listener.trajectories) == 2  # cell1's plans on the controller's topic
+        assert all(len(p.effort) == 0 for t in listener.trajectories for p in t.points)
+    finally:
+        listener.close()
+        results = [stop_node(cell, timeout=30) for cell in cells]
+    assert [code for code, _, _ in results] == [0, 0], [err for _, _, err in results]
 
 
 def test_call_without_a_service_times_out_with_status_3():

@@ -125,14 +125,38 @@ def test_plan_for_the_default_delta_reports_joints_and_writes_joint_columns(tmp_
     assert max(abs(float(r['tau_arm_1'])) for r in rows) <= 100.0
 
 
-def test_plan_robot_errors_exit_2_with_one_line():
+def test_plan_robot_failures_exit_1_with_one_line():
     out = run('plan', '--start', '-0.35', '0', '-0.8', '--goal', '0.35', '0', '-0.8',
               '--height', '0.025', '--robot', 'delta', '--policy', 'paper')
-    assert out.returncode == 2
+    assert out.returncode == 1
     assert out.stderr.count('\n') == 1 and 'arm_1 torque' in out.stderr
     out = run('plan', '--start', '0', '0', '0', '--goal', '0.7', '0', '0', '--height', '0.025',
               '--robot', 'scara')
-    assert out.returncode == 2 and 'did not converge for the target' in out.stderr
+    assert out.returncode == 1 and 'did not converge for the target' in out.stderr
+
+
+@pytest.mark.parametrize('args, code, error', [
+    (['plan', '--start', '0', '0', '0', '--goal', '0.7', '0', '0', '--height', '0.025',
+      '--csv', '/nonexistent-folder/x.csv'], 2, 'FileNotFoundError'),
+    (['lookup', '--lambda', '28', '--table', '/nonexistent/table.yaml'], 2,
+     'ConfigurationError'),
+    (['plan', '--start', '0', '0', '--goal', '0.7', '0', '0', '--height', '0.025'], 2,
+     'InvalidRequestError'),
+    (['plan', '--start', '0', '0', '0', '--goal', '0.7', '0', '0', '--height', 'x'], 2,
+     'ArgumentError'),
+    (['plan', '--start', '-0.35', '0', '-0.8', '--goal', '0.35', '0', '-0.8', '--height',
+      '0.025', '--robot', 'delta', '--policy', 'paper'], 1, 'JointLimitError'),
+])
+def test_every_failure_is_one_line_or_one_json_object(args, code, error):
+    out = run(*args)
+    assert out.returncode == code, out.stderr
+    assert out.stdout == '' and out.stderr.count('\n') == 1
+    assert out.stderr.startswith('bspline-pnp')
+    out = run(*args, '--json')
+    assert out.returncode == code, out.stderr
+    data = json.loads(out.stdout)
+    assert data['status'] == ('invalid' if code == 2 else 'failed')
+    assert data['error'] == error and data['message']
     out = run('plan', '--start', '0', '0', '0', '--goal', '0.7', '0', '0', '--height', '0.025',
               '--robot', 'no_such_robot')
     assert out.returncode == 2 and 'no_such_robot' in out.stderr

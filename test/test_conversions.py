@@ -22,6 +22,7 @@ from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 import numpy as np
+import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -32,10 +33,11 @@ def _outcome():
                         PoseRequest('', (0.35, 0.0, -0.8), (0, 0, 0, 1)))
 
 
-def test_trajectory_points_equal_the_constructors_and_survive_serialization():
+@pytest.mark.parametrize('effort', [False, True])
+def test_trajectory_points_equal_the_constructors_and_survive_serialization(effort):
     outcome = _outcome()
     joints = outcome.result.joints
-    message = conversions.joint_trajectory(outcome, 'base_link', 123)
+    message = conversions.joint_trajectory(outcome, 'base_link', 123, effort=effort)
     assert len(message.points) == len(joints.t)
     for k in (0, 1, len(joints.t) // 2, len(joints.t) - 1):
         total = int(round(float(joints.t[k]) * 1e9))
@@ -44,7 +46,7 @@ def test_trajectory_points_equal_the_constructors_and_survive_serialization():
             positions=joints.position[k].tolist(),
             velocities=[0.0] * 4 if last else joints.velocity[k].tolist(),
             accelerations=[0.0] * 4 if last else joints.acceleration[k].tolist(),
-            effort=joints.effort[k].tolist(),
+            effort=joints.effort[k].tolist() if effort else [],
             time_from_start=Duration(sec=total // 10 ** 9, nanosec=total % 10 ** 9))
         assert message.points[k] == expected
     copy = deserialize_message(serialize_message(message), JointTrajectory)

@@ -82,3 +82,40 @@ def test_launch_file_starts_installed_executables_with_their_configuration():
     from bspline_pnp.ros.bringup import NODES
     assert sorted(executables) == sorted([name for name, _ in NODES] + ['recorder_node'])
     assert 'config_file' in (ROOT / 'launch' / 'pick_place.launch.py').read_text()
+
+
+#: rosdep keys of the Python modules the package imports; None: no rosdep key, documented
+#: in package.xml with its pip install.
+ROSDEP_KEYS = {'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'yaml': 'python3-yaml',
+               'pinocchio': 'pinocchio', 'numba': 'python3-numba',
+               'matplotlib': 'python3-matplotlib', 'tqdm': 'python3-tqdm',
+               'rosbags': None, 'ruckig': None, 'toppra': None}
+
+
+def _imported_top_levels():
+    import ast
+    names = set()
+    for path in list((ROOT / 'bspline_pnp').rglob('*.py')) + list((ROOT / 'launch').glob('*.py')):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                names |= {alias.name.split('.')[0] for alias in node.names}
+            elif isinstance(node, ast.ImportFrom) and node.module:
+                names.add(node.module.split('.')[0])
+    return names - set(sys.stdlib_module_names) - {'bspline_pnp', '__future__'}
+
+
+def test_package_xml_declares_every_runtime_import():
+    import xml.etree.ElementTree as ElementTree
+    text = (ROOT / 'package.xml').read_text()
+    root = ElementTree.fromstring(text)
+    declared = {e.text for e in root.iter('exec_depend')}
+    missing = []
+    for name in sorted(_imported_top_levels()):
+        key = ROSDEP_KEYS.get(name, name)  # ROS packages: the module is the package name
+        if key is None:
+            if f'pip install {name}' not in text and name not in text.split('<!--', 1)[-1]:
+                missing.append(name)
+        elif key not in declared:
+            missing.append(f'{name} ({key})')
+    assert missing == []
+    assert {'rclpy', 'launch', 'launch_ros', 'ament_index_python', 'python3-numba'} <= declared

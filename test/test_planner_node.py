@@ -18,6 +18,7 @@ import math
 import time
 
 from bspline_pnp.ros.client import pose_message
+from bspline_pnp.ros.conversions import DIAGNOSTIC_NAME
 from bspline_pnp.ros.pick_place import plan_request, PoseRequest
 from bspline_pnp.ros.planner_settings import build_settings, load_values
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -30,8 +31,8 @@ import rclpy
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from ros_helpers import check_trajectory_contract, resident_memory, spin_until, start_node, \
-    stop_node
+from ros_helpers import check_trajectory_contract, jtc_rejection, resident_memory, spin_until, \
+    start_node, stop_node
 from trajectory_msgs.msg import JointTrajectory
 
 pytestmark = pytest.mark.ros
@@ -50,7 +51,14 @@ class Harness:
                                       self.trajectories.append, qos)
         self.node.create_subscription(Path, 'planned_path', self.paths.append, qos)
         self.node.create_subscription(DiagnosticArray, '/diagnostics',
-                                      lambda m: self.reports.extend(m.status), qos)
+                                      lambda m: self.reports.extend(
+                                          s for s in m.status if s.name == DIAGNOSTIC_NAME),
+                                      qos)
+        self.statuses = []  # the node's periodic status reports
+        self.node.create_subscription(DiagnosticArray, '/diagnostics',
+                                      lambda m: self.statuses.extend(
+                                          s for s in m.status if s.name.endswith(': status')),
+                                      qos)
         self.client = self.node.create_client(GetPlan, 'plan_pick_place')
         self.parameters = AsyncParameterClient(self.node, 'planner_node')
 
@@ -143,7 +151,9 @@ BAD_REQUESTS = [
     ('start.position.x', _pose((math.nan, 0.0, -0.8)), _pose(EAC_GOAL)),
     ('goal.position.z', _pose(EAC_START), _pose((0.35, 0.0, math.inf))),
     ('frame_id', _pose(EAC_START, frame='world'), _pose(EAC_GOAL)),
-    ('norm', _pose(EAC_START, (0.0, 0.0, 0.0, 0.0)), _pose(EAC_GOAL)),
+    # a start with a zero quaternion asks for "from the robot's state", unknown here
+    ('no JointState of the robot', _pose(EAC_START, (0.0, 0.0, 0.0, 0.0)), _pose(EAC_GOAL)),
+    ('norm', _pose(EAC_START, (0.0, 0.0, 0.0, 0.5)), _pose(EAC_GOAL)),
     ('norm', _pose(EAC_START), _pose(EAC_GOAL, (0.0, 0.0, 0.0, 2.0))),
     ('orientation.w', _pose(EAC_START, (0.0, 0.0, 0.0, math.nan)), _pose(EAC_GOAL)),
     ('tilt', _pose(EAC_START, (1.0, 0.0, 0.0, 0.0)), _pose(EAC_GOAL)),
@@ -272,3 +282,41 @@ def test_a_path_leaving_the_workspace_mid_move_is_refused(planner):
     finally:
         assert harness.set_parameters(height=0.025, out_of_domain='error') == [True, True]
     _expect_success(harness, _pose(EAC_START), _pose(EAC_GOAL))
+
+
+def test_effort_is_sent_only_when_asked_for(planner):
+    harness, _ = planner
+    names = build_settings(load_values(), 'test').robot.joint_names
+    _, plain, _ = _expect_success(harness, _pose(EAC_START), _pose(EAC_GOAL))
+    assert all(len(p.effort) == 0 for p in plain.points)
+    assert jtc_rejection(plain, names) is None  # a position-interface controller takes it
+    assert harness.set_parameters(effort='feed_forward') == [True]
+    try:
+        _, with_effort, _ = _expect_success(harness, _pose(EAC_START), _pose(EAC_GOAL))
+    finally:
+        assert harness.set_parameters(effort='none') == [True]
+    assert all(len(p.effort) == 4 for p in with_effort.points)
+    assert 'effort' in jtc_rejection(with_effort, names)
+    assert jtc_rejection(with_effort, names, effort_interface=True) is None
+    assert harness.set_parameters(effort='torque') == [False]
+
+
+def test_status_is_reported_every_period(planner):
+    harness, _ = planner
+    before = len(harness.statuses)
+    harness.settle(2.5)
+    mine = [s for s in harness.statuses[before:] if s.name == '/planner_node: status']
+    assert len(mine) >= 2
+    values = {kv.key: kv.value for kv in mine[-1].values}
+    assert values['robot'] == 'delta_default' and int(values['plans']) >= 1
+    assert mine[-1].level == DiagnosticStatus.WARN  # no joint_states in this test
+    assert 'no joint state' in mine[-1].message
+
+
+def test_every_published_trajectory_keeps_the_controller_rules(planner):
+    harness, _ = planner  # runs last in this module: all the trajectories above
+    names = build_settings(load_values(), 'test').robot.joint_names
+    assert len(harness.trajectories) >= 5
+    for message in harness.trajectories:
+        effort = any(len(p.effort) for p in message.points)
+        check_trajectory_contract(message, names, effort_interface=effort)

@@ -24,6 +24,7 @@ under the running Python's prefix. ``$BSPLINE_PNP_CONFIG_DIR`` overrides the con
 import os
 import sys
 
+from ament_index_python.packages import get_package_share_directory, PackageNotFoundError
 from bspline_pnp.common.errors import ConfigurationError
 
 PACKAGE = 'bspline_pnp'
@@ -38,12 +39,10 @@ def _source_tree() -> str:
 
 def _ament_share() -> str:
     """Return the package's share folder from the ament index, or '' where it is not indexed."""
-    for prefix in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
-        marker = os.path.join(prefix, 'share', 'ament_index', 'resource_index', 'packages',
-                              PACKAGE)
-        if prefix and os.path.isfile(marker):
-            return os.path.join(prefix, 'share', PACKAGE)
-    return ''
+    try:
+        return get_package_share_directory(PACKAGE)
+    except (PackageNotFoundError, OSError):  # not indexed, or AMENT_PREFIX_PATH unset
+        return ''
 
 
 def share_candidates() -> list[str]:

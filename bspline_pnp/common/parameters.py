@@ -33,7 +33,7 @@ import math
 from typing import Any, Optional, Sequence
 
 from bspline_pnp.common.errors import ConfigurationError
-import yaml
+from bspline_pnp.common.yaml_files import read_yaml
 
 
 @dataclass(frozen=True)
@@ -106,15 +106,7 @@ def read_parameter_file(path: str, node_name: str, specs: Sequence[ParameterSpec
         ConfigurationError: Unreadable or malformed YAML, a wrong layout, an unknown key,
             or a value out of range.
     """
-    try:
-        with open(path, encoding='utf-8') as stream:
-            document = yaml.safe_load(stream)
-    except OSError as error:
-        raise ConfigurationError(path, '<file>', path, f'a readable file ({error.strerror})') \
-            from None
-    except yaml.YAMLError as error:
-        raise ConfigurationError(path, '<yaml>', str(error).splitlines()[0], 'valid YAML') \
-            from None
+    document = read_yaml(path)
     if not isinstance(document, dict) or len(document) != 1:
         raise ConfigurationError(path, '<root>', document,
                                  f'one mapping {node_name}: {{ros__parameters: {{...}}}}')

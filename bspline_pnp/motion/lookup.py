@@ -34,6 +34,7 @@ from typing import Any
 from bspline_pnp.common.data_files import config_dir
 from bspline_pnp.common.errors import ConfigurationError, DomainError, InvalidRequestError, \
     require_finite
+from bspline_pnp.common.yaml_files import read_yaml
 import numpy as np
 import yaml
 
@@ -133,15 +134,7 @@ class LookupTable:
     @classmethod
     def load(cls, path: str) -> 'LookupTable':
         """Read and validate a table file (YAML)."""
-        try:
-            with open(path, encoding='utf-8') as stream:
-                data = yaml.safe_load(stream)
-        except OSError as error:
-            raise ConfigurationError(path, '<file>', str(error), 'a readable YAML file') from None
-        except yaml.YAMLError as error:
-            raise ConfigurationError(path, '<yaml>', str(error).splitlines()[0],
-                                     'well-formed YAML') from None
-        return cls.from_dict(data, path)
+        return cls.from_dict(read_yaml(path), path)
 
 
 def write_table(data: dict, path: str) -> None:

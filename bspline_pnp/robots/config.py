@@ -30,11 +30,11 @@ from typing import Any, Optional
 
 from bspline_pnp.common.data_files import config_dir
 from bspline_pnp.common.errors import ConfigurationError
+from bspline_pnp.common.yaml_files import read_yaml
 from bspline_pnp.robots.delta import DeltaGeometry, DeltaInertia, DeltaRobot
 from bspline_pnp.robots.model import JointLimit, JointLimits, Robot
 from bspline_pnp.robots.serial import IKSettings, SerialRobot, TASKS
 import numpy as np
-import yaml
 
 
 FORMAT = 'bspline_pnp.robot/1'
@@ -194,12 +194,7 @@ def load_robot(spec: str = DEFAULT_ROBOT) -> Robot:
             (the message names the file, key, value and allowed range).
     """
     path = os.path.abspath(robot_file(spec))
-    try:
-        with open(path, encoding='utf-8') as stream:
-            document = yaml.safe_load(stream)
-    except yaml.YAMLError as error:
-        raise ConfigurationError(path, '<yaml>', str(error).splitlines()[0],
-                                 'valid YAML') from None
+    document = read_yaml(path)
     reader = _Reader(path, document)
     if reader.raw('format') != FORMAT:
         raise ConfigurationError(path, 'format', reader.raw('format'), FORMAT)

@@ -296,6 +296,10 @@ class DeltaRobot(Robot):
         yaw = yaw + 2.0 * math.pi * round((reference - yaw[0]) / (2.0 * math.pi))
         return np.column_stack([theta, yaw])
 
+    def tool_yaw(self, q: np.ndarray) -> float:
+        """Angle of the tool rotation axis [rad], unwrapped (0 without a rotation axis)."""
+        return float(np.asarray(q, dtype=float)[3]) if self.yaw_axis else 0.0
+
     def warm_up(self) -> None:
         """Run the compiled conversion once on a short move at home, with the planner's types."""
         from bspline_pnp.motion.planner import plan  # the planner does not depend on the robots

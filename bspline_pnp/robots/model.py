@@ -305,6 +305,16 @@ class Robot(abc.ABC):
     def warm_up(self) -> None:
         """Compile, or load from the cache, any compiled code this robot uses (default: none)."""
 
+    def tool_yaw(self, q: np.ndarray) -> float:
+        """Yaw of the tool about the base z axis [rad] at joint positions q (n,).
+
+        Robots whose tool turns on a joint of its own give that joint's angle, unwrapped
+        (3.2 rad after a turn across pi, not -3.08), so that the next plan starts where the
+        joint is; the default is the wrapped yaw of the forward kinematics, in (-pi, pi].
+        """
+        _, rotation = self.forward_kinematics(np.asarray(q, dtype=float)[None])
+        return float(np.arctan2(rotation[0, 1, 0], rotation[0, 0, 0]))
+
     @abc.abstractmethod
     def energy(self, q: np.ndarray, qd: np.ndarray) -> float:
         """Kinetic plus potential energy [J] of one state q, qd (n,)."""

@@ -16,9 +16,12 @@
 
 ``bspline-pnp bringup`` starts what ``launch/pick_place.launch.py`` starts on a full ROS
 install (the planner, the simulator and, optionally, the recorder), passes each its
-configuration file, forwards SIGINT and
-SIGTERM to all of them, and exits when they have all stopped: with status 0 if each
-stopped cleanly, else the first non-zero status. If one node dies, the others are stopped.
+configuration file, its namespace (``--namespace /cell1``) and the trajectory topic
+(``--trajectory-topic``, a remap of ``joint_trajectory`` in both the planner and the
+simulator), and supervises them. The first SIGINT or SIGTERM (or a node that stops)
+stops them all with SIGINT; further signals while they stop are noted and ignored; a
+child still running after ``STOP_TIMEOUT`` gets SIGTERM, then SIGKILL. The exit status is
+0 if each stopped cleanly, else the first non-zero status.
 """
 
 from __future__ import annotations
@@ -33,17 +36,50 @@ from typing import Optional
 NODES = (('planner_node', 'bspline_pnp.ros.planner_node'),
          ('simulator_node', 'bspline_pnp.ros.simulator_node'))
 STOP_TIMEOUT = 10.0
+#: Exit statuses that mean "stopped cleanly by our signal".
+CLEAN = (0, -signal.SIGINT, -signal.SIGTERM)
 
 
-def _command(module: str, config: Optional[str]) -> list:
-    command = [sys.executable, '-m', module]
+def ros_arguments(config: Optional[str], namespace: str = '',
+                  trajectory_topic: Optional[str] = None) -> list:
+    """``--ros-args`` of a node: its config file, namespace and trajectory remap."""
+    args = []
     if config:
-        command += ['--ros-args', '-p', f'config_file:={config}']
-    return command
+        args += ['-p', f'config_file:={config}']
+    if namespace:
+        args += ['-r', f'__ns:={namespace}']
+    if trajectory_topic:
+        args += ['-r', f'joint_trajectory:={trajectory_topic}']
+    return ['--ros-args', *args] if args else []
+
+
+def _stop(children, echo) -> int:
+    """Stop every child (SIGINT, then SIGTERM, then SIGKILL); return the exit status."""
+    for _, child in children:
+        if child.poll() is None:
+            child.send_signal(signal.SIGINT)
+    status = 0
+    for escalation in (signal.SIGTERM, signal.SIGKILL):
+        deadline = time.monotonic() + STOP_TIMEOUT
+        while any(c.poll() is None for _, c in children) and time.monotonic() < deadline:
+            time.sleep(0.02)
+        for name, child in children:
+            if child.poll() is None:
+                echo(f'bringup: {name} did not stop in {STOP_TIMEOUT:g} s; sending '
+                     f'{signal.Signals(escalation).name}')
+                child.send_signal(escalation)
+                status = status or 1
+    for name, child in children:
+        code = child.wait()
+        echo(f'bringup: {name} exited with status {code}')
+        if code not in CLEAN and status == 0:
+            status = code if code > 0 else 1
+    return status
 
 
 def bringup(planner_config: Optional[str] = None, simulator_config: Optional[str] = None,
-            record: Optional[str] = None, echo=print) -> int:
+            record: Optional[str] = None, echo=print, namespace: str = '',
+            trajectory_topic: Optional[str] = None) -> int:
     """Start the nodes and supervise them until a signal or a node stops.
 
     Args:
@@ -51,43 +87,40 @@ def bringup(planner_config: Optional[str] = None, simulator_config: Optional[str
         simulator_config: Simulator file for the simulator node (default: the package's).
         record: Bag folder for the recorder node, or None for no recording.
         echo: Where progress lines go.
+        namespace: Namespace of every node ('' or '/cell1').
+        trajectory_topic: Where the planner publishes and the simulator listens (a remap
+            of ``joint_trajectory``), or None.
 
     Returns:
         The exit status: 0 when every node stopped cleanly.
     """
-    children = []
-    configs = {'planner_node': planner_config, 'simulator_node': simulator_config}
-    commands = [(name, _command(module, configs[name])) for name, module in NODES]
-    if record:
-        commands.append(('recorder_node', [sys.executable, '-m', 'bspline_pnp.ros.recorder_node',
-                                           '--out', record]))
-    for name, command in commands:
-        child = subprocess.Popen(command)
-        children.append((name, child))
-        echo(f'bringup: started {name} (pid {child.pid})')
     stopping = []
 
-    def stop(signum, frame):
+    def note(signum, frame):
         stopping.append(signum)
 
-    previous = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    previous = {s: signal.signal(s, note) for s in (signal.SIGINT, signal.SIGTERM)}
+    children = []
     try:
+        configs = {'planner_node': planner_config, 'simulator_node': simulator_config}
+        commands = [(name, [sys.executable, '-m', module, *ros_arguments(
+            configs[name], namespace, trajectory_topic)]) for name, module in NODES]
+        if record:
+            from bspline_pnp.ros.recorder_node import DEFAULT_TOPICS
+            topics = [trajectory_topic if t == 'joint_trajectory' and trajectory_topic else t
+                      for t in DEFAULT_TOPICS]
+            commands.append(('recorder_node', [
+                sys.executable, '-m', 'bspline_pnp.ros.recorder_node', '--out', record,
+                '--topics', *topics, *ros_arguments(None, namespace)]))
+        for name, command in commands:
+            if stopping:
+                break
+            child = subprocess.Popen(command)
+            children.append((name, child))
+            echo(f'bringup: started {name} (pid {child.pid})')
         while not stopping and all(child.poll() is None for _, child in children):
             time.sleep(0.05)
+        return _stop(children, echo)
     finally:
         for signum, handler in previous.items():
             signal.signal(signum, handler)
-    for name, child in children:
-        if child.poll() is None:
-            child.send_signal(signal.SIGINT)
-    status = 0
-    for name, child in children:
-        try:
-            code = child.wait(timeout=STOP_TIMEOUT)
-        except subprocess.TimeoutExpired:
-            child.kill()
-            code = child.wait()
-        echo(f'bringup: {name} exited with status {code}')
-        if code not in (0, -signal.SIGINT) and status == 0:
-            status = code if code > 0 else 1
-    return status

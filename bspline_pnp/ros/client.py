@@ -14,9 +14,12 @@
 
 """A client of /plan_pick_place for machines without the ``ros2`` command.
 
-``bspline-pnp call --start X Y Z [YAW] --goal X Y Z [YAW]`` sends one GetPlan request,
-waits for the answer and for the planner's report on ``/diagnostics`` about it, and
-prints a compact summary. Exit status: 0 planned, 1 planning failed, 3 timed out.
+``bspline-pnp call [--start X Y Z [YAW]] --goal X Y Z [YAW] [--goal ...]`` sends GetPlan
+requests, waits for each answer and for the planner's report on ``/diagnostics`` about
+it, and prints a compact summary. Without ``--start`` the planner plans from the robot's
+state; with several goals each is planned from where the last one ends, after the robot
+has executed it (the client watches ``joint_states``). ``--namespace`` addresses the
+nodes of one cell. Exit status: 0 planned, 1 planning failed, 3 timed out.
 """
 
 from __future__ import annotations
@@ -33,16 +36,27 @@ from nav_msgs.srv import GetPlan
 import rclpy
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
 
 EXIT_FAILED = 1
 EXIT_TIMEOUT = 3
 #: How long to wait for the planner's report after the response [s].
 REPORT_WAIT = 0.5
+#: How long to wait for a first JointState before taking it that no robot publishes one [s].
+STATE_WAIT = 1.0
 
 
-def pose_message(values: Sequence[float], frame: str = '') -> PoseStamped:
-    """Build a PoseStamped from x y z [yaw] [m, rad]."""
+def pose_message(values: Optional[Sequence[float]], frame: str = '') -> PoseStamped:
+    """Build a PoseStamped from x y z [yaw] [m, rad]; None: "from the current state".
+
+    The current state is asked for with a quaternion of all zeros (see
+    ``pick_place.from_current_state``).
+    """
     pose = PoseStamped()
+    if values is None:
+        pose.header.frame_id = frame
+        pose.pose.orientation.w = 0.0
+        return pose
     pose.header.frame_id = frame
     position, orientation = pose.pose.position, pose.pose.orientation
     position.x, position.y, position.z = (float(v) for v in values[:3])
@@ -62,16 +76,56 @@ def _number(text: str):
 class PlanClient:
     """A small node that calls /plan_pick_place and collects the matching report."""
 
-    def __init__(self, service: str = '/plan_pick_place'):
-        """Create the node, the service client and the diagnostics subscription."""
-        self.node = Node(f'bspline_pnp_client_{id(self):x}')
+    def __init__(self, service: str = 'plan_pick_place', namespace: str = ''):
+        """Create the node (in ``namespace``), the service client and the subscriptions.
+
+        A relative ``service`` name resolves in the namespace (``/cell1/plan_pick_place``).
+        """
+        self.node = Node(f'bspline_pnp_client_{id(self):x}', namespace=namespace or '/')
         self.client = self.node.create_client(GetPlan, service)
         self._reports: list = []
+        self.state = None  # the last JointState of the robot
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_report,
                                       QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE))
+        self.node.create_subscription(JointState, 'joint_states', self._on_state, QoSProfile(
+            depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
 
     def _on_report(self, message: DiagnosticArray) -> None:
         self._reports.extend(message.status)
+
+    def _on_state(self, message: JointState) -> None:
+        self.state = message
+
+    def robot_publishes_state(self, timeout: float) -> bool:
+        """Return whether a JointState of the robot arrives.
+
+        Waits up to ``timeout`` [s] while the graph shows a publisher of joint_states, and
+        gives up after ``STATE_WAIT`` if it shows none.
+        """
+        began = time.monotonic()
+        topic = self.node.resolve_topic_name('joint_states')
+
+        def decided():
+            return self.state is not None or (time.monotonic() - began > STATE_WAIT
+                                              and self.node.count_publishers(topic) == 0)
+        self.spin_until(decided, began + timeout)
+        return self.state is not None
+
+    def wait_until_executed(self, duration: float, timeout: float,
+                            speed: float = 1e-3) -> bool:
+        """Wait ``duration`` [s] (the move), then until the robot is at rest (all |qd| < speed).
+
+        Returns whether a JointState at rest arrived within ``timeout`` [s] after the move;
+        without any (no robot, no simulator) it only waits out the move and returns False.
+        """
+        self.spin_until(lambda: False, time.monotonic() + duration)
+        self.state = None  # only states that arrive from now on count
+
+        def at_rest():
+            state = self.state
+            return (state is not None and len(state.velocity) > 0
+                    and max(abs(v) for v in state.velocity) < speed)
+        return self.spin_until(at_rest, time.monotonic() + timeout)
 
     def spin_until(self, done, deadline: float) -> bool:
         """Spin until done() or the monotonic deadline [s]; return done()."""
@@ -93,7 +147,8 @@ class PlanClient:
             self.client.remove_pending_request(future)
             return {'status': 'timeout', 'reason': f'no answer within {timeout:g} s'}
         round_trip = time.perf_counter() - began
-        keys = (conversions.pose_text(start), conversions.pose_text(goal))
+        keys = (conversions.pose_text(start), conversions.pose_text(goal),
+                self.node.get_namespace())
         report = self._wait_report(keys, min(deadline, time.monotonic() + REPORT_WAIT))
         plan = future.result().plan
         out = {'status': 'planned' if plan.poses else 'failed', 'round_trip': round_trip,
@@ -115,7 +170,9 @@ class PlanClient:
         def match():
             for status in self._reports:
                 values = {kv.key: kv.value for kv in status.values}
-                if (values.get('start'), values.get('goal')) == keys:
+                node = values.get('node', '')
+                if ((values.get('start'), values.get('goal')) == keys[:2]
+                        and node.rsplit('/', 1)[0] in (keys[2].rstrip('/'), '')):
                     return status
             return None
         self.spin_until(lambda: match() is not None, deadline)
@@ -126,16 +183,40 @@ class PlanClient:
         self.node.destroy_node()
 
 
-def call(start: Sequence[float], goal: Sequence[float], timeout: float = 5.0,
-         frame: str = '', args: Optional[list] = None) -> dict:
-    """Call the running planner once (initializes and shuts down rclpy)."""
+def call(start: Optional[Sequence[float]], goals: Sequence[Sequence[float]],
+         timeout: float = 5.0, frame: str = '', namespace: str = '',
+         args: Optional[list] = None) -> dict:
+    """Call the running planner for each goal in turn (initializes and shuts down rclpy).
+
+    The first goal is planned from ``start`` (None: from the robot's state); each later one
+    from the robot's state after the previous move has been executed. After each plan the
+    client waits until the robot is at rest (``executed``: True, False if it did not come
+    to rest within ``timeout``, None where no joint_states arrive). Stops at the first
+    goal that fails or times out.
+
+    Returns:
+        The summary of the last request, with ``moves``: the summaries of all of them.
+    """
     if not (math.isfinite(timeout) and timeout > 0.0):
         raise ValueError(f'timeout = {timeout!r} is outside the allowed range (0, inf)')
     rclpy.init(args=args)
     try:
-        client = PlanClient()
+        client = PlanClient(namespace=namespace)
         try:
-            return client.call(pose_message(start, frame), pose_message(goal, frame), timeout)
+            moves = []
+            for k, goal in enumerate(goals):
+                first = start if k == 0 else None
+                result = client.call(pose_message(first, frame), pose_message(goal, frame),
+                                     timeout)
+                moves.append(result)
+                if result['status'] != 'planned':
+                    break
+                # Where a robot (or the simulator) publishes joint_states, return only when
+                # it is at rest again, so that the next request plans from the end.
+                robot = client.robot_publishes_state(timeout)
+                result['executed'] = (client.wait_until_executed(result['T'], timeout)
+                                      if robot else None)
+            return dict(moves[-1], moves=moves) if len(goals) > 1 else moves[-1]
         finally:
             client.destroy()
     finally:

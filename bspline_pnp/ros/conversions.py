@@ -101,15 +101,26 @@ def dense_path(outcome: PlanOutcome, frame: str, start_ns: int) -> Path:
                              outcome.orientation))
 
 
-def joint_trajectory(outcome: PlanOutcome, frame: str, stamp_ns: int) -> JointTrajectory:
-    """Build the JointTrajectory of a plan: every sample, the last one exactly at rest."""
+def joint_trajectory(outcome: PlanOutcome, frame: str, stamp_ns: int,
+                     effort: bool = False) -> JointTrajectory:
+    """Build the JointTrajectory of a plan: every sample, the last one exactly at rest.
+
+    Args:
+        outcome: The plan.
+        frame: header.frame_id.
+        stamp_ns: header.stamp [ns]; 0 means "start on receipt" to a controller.
+        effort: Whether the points carry the feed-forward torque; a
+            joint_trajectory_controller without an 'effort' command interface refuses
+            points with effort.
+    """
     joints = outcome.result.joints
     nanoseconds = np.rint(np.asarray(joints.t) * NANO).astype(np.int64)
     seconds, rest = np.divmod(nanoseconds, NANO)
     velocity, acceleration = np.array(joints.velocity), np.array(joints.acceleration)
     velocity[-1] = acceleration[-1] = 0.0
-    rows = zip(joints.position.tolist(), velocity.tolist(), acceleration.tolist(),
-               joints.effort.tolist(), seconds.tolist(), rest.tolist())
+    torque = joints.effort.tolist() if effort else [()] * len(nanoseconds)
+    rows = zip(joints.position.tolist(), velocity.tolist(), acceleration.tolist(), torque,
+               seconds.tolist(), rest.tolist())
     points = [_trajectory_point(*row) for row in rows]
     return JointTrajectory(header=Header(frame_id=frame, stamp=time_msg(stamp_ns)),
                            joint_names=list(joints.names), points=points)
@@ -145,11 +156,11 @@ def _status(level: bytes, message: str, hardware_id: str,
 
 
 def success_report(outcome: PlanOutcome, robot: str, stamp_ns: int, start: str,
-                   goal: str) -> DiagnosticArray:
+                   goal: str, node: str = '') -> DiagnosticArray:
     """Build the per-plan report: lambda, k1, k2, T, binding limit, peaks, plan time."""
     result = outcome.result
     plan = result.cartesian
-    values = [('start', start), ('goal', goal), ('lambda', f'{plan.lam:.6g}'),
+    values = [('start', start), ('goal', goal), ('node', node), ('lambda', f'{plan.lam:.6g}'),
               ('k1', f'{plan.k1:.6g}'), ('k2', f'{plan.k2:.6g}'), ('T', f'{result.T:.6g}'),
               ('binding_limit', result.binding_limit),
               ('peak_acceleration', f'{plan.peaks[1]:.6g}'),
@@ -166,10 +177,28 @@ def success_report(outcome: PlanOutcome, robot: str, stamp_ns: int, start: str,
                            status=[_status(level, message, robot, values)])
 
 
+def status_report(name: str, level: bytes, message: str, hardware_id: str, stamp_ns: int,
+                  values: Sequence[tuple[str, str]]) -> DiagnosticArray:
+    """Build a periodic status report of a node (``name`` is its fully qualified name)."""
+    status = DiagnosticStatus(level=level, name=f'{name}: status', message=message,
+                              hardware_id=hardware_id,
+                              values=[KeyValue(key=k, value=v) for k, v in values])
+    return DiagnosticArray(header=Header(stamp=time_msg(stamp_ns)), status=[status])
+
+
+def joint_positions(message: JointState, names: Sequence[str]):
+    """Positions (n,) of a JointState in the order of ``names``, or None if any is missing."""
+    index = {name: k for k, name in enumerate(message.name)}
+    if len(message.position) != len(message.name) or any(n not in index for n in names):
+        return None
+    values = np.array([message.position[index[n]] for n in names], dtype=float)
+    return values if np.all(np.isfinite(values)) else None
+
+
 def failure_report(error: Exception, robot: str, stamp_ns: int, start: str,
-                   goal: str) -> DiagnosticArray:
+                   goal: str, node: str = '') -> DiagnosticArray:
     """Build an ERROR report naming the failure and the request."""
-    values = [('start', start), ('goal', goal), ('error', type(error).__name__),
+    values = [('start', start), ('goal', goal), ('node', node), ('error', type(error).__name__),
               ('reason', str(error))]
     return DiagnosticArray(header=Header(stamp=time_msg(stamp_ns)), status=[_status(
         DiagnosticStatus.ERROR, f'planning failed: {error}', robot, values)])
@@ -225,9 +254,10 @@ def acceleration_message(frame: str, stamp_ns: int, linear) -> AccelStamped:
     return message
 
 
-def move_report(summary: dict, robot: str, stamp_ns: int) -> DiagnosticArray:
+def move_report(summary: dict, robot: str, stamp_ns: int, node: str = '') -> DiagnosticArray:
     """Build the per-move simulator report (torques, tracking, residual vibration)."""
-    values = [(f'peak_torque.{k}', f'{v:.6g}') for k, v in summary['peak_torque'].items()]
+    values = [('node', node)]
+    values += [(f'peak_torque.{k}', f'{v:.6g}') for k, v in summary['peak_torque'].items()]
     values += [(f'rms_torque.{k}', f'{v:.6g}') for k, v in summary['rms_torque'].items()]
     for key in ('tracking_error_max', 'feed_forward_error_max', 'residual_u', 'residual_v',
                 'T', 'window', 'saturated_steps'):
@@ -246,10 +276,12 @@ def move_report(summary: dict, robot: str, stamp_ns: int) -> DiagnosticArray:
     return DiagnosticArray(header=Header(stamp=time_msg(stamp_ns)), status=[status])
 
 
-def rejection_report(error: Exception, robot: str, stamp_ns: int) -> DiagnosticArray:
+def rejection_report(error: Exception, robot: str, stamp_ns: int,
+                     node: str = '') -> DiagnosticArray:
     """Build an ERROR report for a trajectory the simulator refused."""
     status = DiagnosticStatus(level=DiagnosticStatus.ERROR, name=SIMULATOR_DIAGNOSTIC,
                               message=f'trajectory rejected: {error}', hardware_id=robot,
-                              values=[KeyValue(key='error', value=type(error).__name__),
+                              values=[KeyValue(key='node', value=node),
+                                      KeyValue(key='error', value=type(error).__name__),
                                       KeyValue(key='reason', value=str(error))])
     return DiagnosticArray(header=Header(stamp=time_msg(stamp_ns)), status=[status])

@@ -16,19 +16,23 @@
 
 from __future__ import annotations
 
+import signal
 import sys
 from typing import Callable, Sequence
 
-from bspline_pnp.common.errors import ConfigurationError
+from bspline_pnp.common.errors import BsplinePnpError, ConfigurationError
 from bspline_pnp.common.parameters import ParameterSpec
 from bspline_pnp.ros.conversions import parameter_descriptor
 from rcl_interfaces.msg import ParameterDescriptor
 import rclpy
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 OVERRIDES = '<ros parameters>'
+#: Longest wait of one executor turn [s]: how soon a stop signal is acted on.
+SPIN_TIMEOUT = 0.1
 
 
 def declare_config_file(node: Node) -> str:
@@ -81,19 +85,44 @@ def configure(node: Node, specs: Sequence[ParameterSpec], load: Callable, build:
 
 
 def run_node(factory: Callable[[], Node], name: str, args=None) -> int:
-    """Create a node and spin it until shutdown; exit status 1 on a configuration error."""
-    rclpy.init(args=args)
+    """Create a node and spin it until SIGINT or SIGTERM; exit status 1 if it cannot start.
+
+    rclpy's own signal handler shuts the context down at once, while a timer callback may
+    still be publishing (which then raises); here a signal only sets a flag, the executor
+    finishes the callback it is in, and the node is destroyed before the context is shut
+    down, so a stop by signal is always clean (status 0, no traceback). A second signal
+    while stopping changes nothing.
+    """
+    stop = []
+
+    def note(signum, frame):
+        stop.append(signum)
+
+    previous = {s: signal.signal(s, note) for s in (signal.SIGINT, signal.SIGTERM)}
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     try:
         node = factory()
-        rclpy.spin(node)
-    except ConfigurationError as error:
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while not stop and rclpy.ok():
+            executor.spin_once(timeout_sec=SPIN_TIMEOUT)
+    except BsplinePnpError as error:
         print(f'{name}: configuration error: {error}', file=sys.stderr)
         return 1
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except ExternalShutdownException:
         pass
+    except Exception as error:  # noqa: B902 - a start-up failure is one line, not a trace
+        if stop:  # a signal arrived while the node was being built
+            return 0
+        print(f'{name}: could not start: {type(error).__name__}: {error}', file=sys.stderr)
+        return 1
     finally:
+        for signum in previous:
+            signal.signal(signum, signal.SIG_IGN)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
     return 0

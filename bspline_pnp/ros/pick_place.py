@@ -23,6 +23,11 @@ go wrong with a request is decided here and raised as a typed error:
   (above 1e-6);
 * both poses must be reachable (checked before planning, so that the error is about
   the pose and not about the path);
+* with the robot's state known (``joint_states``), the start must be within
+  ``state_tolerance`` of it (joint distance), and a start left out (see
+  :func:`from_current_state`) means "from where the robot is"; a tool on its own rotation joint
+  is planned from that joint's unwrapped angle, so a plan after a turn across pi starts
+  where the joint is, not 2 pi away;
 * robots with a yaw task (the Delta, the SCARA) take the rotation about z only: a pose
   tilted by more than :data:`TILT_TOLERANCE` is refused; arms with a pose task take the
   full orientation, which turns from start to goal with the u-profile.
@@ -33,7 +38,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 import math
 import time
-from typing import Sequence
+from typing import Optional, Sequence
 
 from bspline_pnp.common.errors import InvalidRequestError, require_finite
 from bspline_pnp.robots.model import cartesian_trajectory
@@ -44,6 +49,8 @@ import numpy as np
 
 #: Largest tilt of the tool z axis from the base z axis accepted for a yaw-only robot [rad].
 TILT_TOLERANCE = 1e-3
+#: The warning of a plan made while the robot's state is unknown begins with this.
+NO_STATE = 'no joint state received on joint_states'
 #: Quaternions whose norm differs from 1 by more than this are normalized with a warning.
 NORM_WARNING = 1e-6
 
@@ -137,18 +144,73 @@ def _pose_task(settings: PlannerSettings) -> bool:
     return getattr(settings.robot, 'task', None) == 'pose'
 
 
-def plan_request(settings: PlannerSettings, start: PoseRequest,
-                 goal: PoseRequest) -> PlanOutcome:
+def from_current_state(pose: Optional[PoseRequest]) -> bool:
+    """Whether a request start means "from the robot's current state".
+
+    That is None, a quaternion of all zeros, or the message default (frame '', position 0,
+    identity orientation), which is what an omitted ``start`` is in ``ros2 service call``;
+    the base frame's origin is outside the workspace of a Delta or a SCARA.
+    """
+    if pose is None or not any(float(c) != 0.0 for c in pose.orientation):
+        return True
+    return (pose.frame_id == '' and all(float(c) == 0.0 for c in pose.position)
+            and tuple(float(c) for c in pose.orientation) == (0.0, 0.0, 0.0, 1.0))
+
+
+def _start_from_state(settings: PlannerSettings, state: Optional[np.ndarray]):
+    if state is None:
+        raise InvalidRequestError('start', 'omitted (from the current state)',
+                                  'a start pose while no state is known',
+                                  'no JointState of the robot has arrived on joint_states yet')
+    position, rotation = settings.robot.forward_kinematics(state[None])
+    return position[0], rotation[0]
+
+
+def _check_start_distance(settings: PlannerSettings, position, rotation,
+                          state: np.ndarray) -> None:
+    tolerance = settings.state_tolerance
+    if tolerance <= 0.0:
+        return
+    q = settings.robot.inverse_kinematics(position[None], rotation[None], seed=state)[0]
+    gaps = np.abs(q - state)
+    worst = int(np.argmax(gaps))
+    if gaps[worst] > tolerance:
+        raise InvalidRequestError(
+            'start distance from the robot state', float(gaps[worst]),
+            f'[0, {tolerance:g}] rad (state_tolerance)',
+            f'the robot is not at the start: {settings.robot.joint_names[worst]} is at '
+            f'{state[worst]:.6g}, the start needs {q[worst]:.6g}; plan from the current '
+            'state (leave start out) or move the robot there first')
+
+
+def plan_request(settings: PlannerSettings, start: Optional[PoseRequest], goal: PoseRequest,
+                 state: Optional[np.ndarray] = None) -> PlanOutcome:
     """Check a request and plan it with the settings' robot, limits and policies.
 
+    Args:
+        settings: The planner settings.
+        start: Pick pose, or None (or a zero quaternion) for "from the current state".
+        goal: Place pose.
+        state: The robot's joint positions (n,) in its joint order, or None if unknown.
+
     Raises:
-        InvalidRequestError: A bad pose (frame, non-finite value, quaternion, tilt).
+        InvalidRequestError: A bad pose (frame, non-finite value, quaternion, tilt), a start
+            too far from the robot's state, or no state for a plan from it.
         BsplinePnpError: Any error of the planner or the robot (typed, with its numbers).
     """
     began = time.perf_counter()
     warnings: list[str] = []
-    (p0, r0), (p1, r1) = (check_pose('start', start, settings, warnings),
-                          check_pose('goal', goal, settings, warnings))
+    if from_current_state(start):
+        p0, r0 = _start_from_state(settings, state)
+    else:
+        p0, r0 = check_pose('start', start, settings, warnings)
+        if state is None:
+            if settings.state_tolerance > 0.0:
+                warnings.append(f'{NO_STATE}: planned from the requested start without '
+                                'checking where the robot is')
+        else:
+            _check_start_distance(settings, p0, r0, state)
+    p1, r1 = check_pose('goal', goal, settings, warnings)
     for position, rotation in ((p0, r0), (p1, r1)):  # both ends reachable before planning
         settings.robot.inverse_kinematics(position[None], rotation[None])
     options = {'eta': settings.eta, 'period': settings.period, 'table': settings.table,
@@ -171,6 +233,9 @@ def plan_request(settings: PlannerSettings, start: PoseRequest,
                                           f'[0, {TILT_TOLERANCE:g}] rad',
                                           f'{settings.robot.name} turns its tool about z only')
             yaws.append(math.atan2(rotation[1, 0], rotation[0, 0]))
+        if state is not None:  # start where the tool joint is, not a turn away from it
+            turns = round((settings.robot.tool_yaw(state) - yaws[0]) / (2.0 * math.pi))
+            yaws[0] += 2.0 * math.pi * turns
         result = plan_for_robot(settings.robot, (*p0, yaws[0]), (*p1, yaws[1]),
                                 settings.height, settings.limits, settings.policy, **options)
         rotations = (None, None)

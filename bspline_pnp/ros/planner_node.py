@@ -15,14 +15,17 @@
 """The planner node: serves /plan_pick_place and streams the JointTrajectory to drive bridges.
 
 Service ``plan_pick_place`` (``nav_msgs/srv/GetPlan``): ``start`` and ``goal`` are the
-pick and place poses in the base frame; ``tolerance`` is ignored. The response holds the
+pick and place poses in the base frame; ``tolerance`` is ignored. A start left out (its
+quaternion all zeros) plans from the robot's state, read from ``joint_states``; a given
+start farther than ``state_tolerance`` from that state is refused. The response holds the
 via points P1..P5, stamped with the planned start plus their times; it is empty on
 failure. On success the node publishes the JointTrajectory on ``joint_trajectory``, the
 dense path on ``planned_path`` and a report on ``/diagnostics``, right after the response
 has gone out (the JointTrajectory message is built before the response, so a success
-always has its trajectory); on failure only an ERROR report and a log line. Requests are
-served one at a time (one mutually exclusive callback group on a single-threaded
-executor); the callback never raises.
+always has its trajectory); on failure only an ERROR report and a log line. Every
+``status_period`` a status report (plans, failures, whether a joint state arrives) goes to
+``/diagnostics`` as well. Requests are served one at a time (one mutually exclusive
+callback group on a single-threaded executor); the callback never raises.
 
 Configuration: the parameter ``config_file`` names a planner file (default
 ``share/bspline_pnp/config/planner.yaml``), read and checked before anything starts; the
@@ -43,15 +46,16 @@ from bspline_pnp.common.errors import BsplinePnpError
 from bspline_pnp.motion import planner
 from bspline_pnp.ros import conversions
 from bspline_pnp.ros.node_parameters import configure, run_node
-from bspline_pnp.ros.pick_place import plan_request
+from bspline_pnp.ros.pick_place import NO_STATE, plan_request
 from bspline_pnp.ros.planner_settings import build_settings, load_values, NODE_NAME, PARAMETERS, \
     PlannerSettings, SPECS
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Path
 from nav_msgs.srv import GetPlan
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 
@@ -79,6 +83,13 @@ class PlannerNode(Node):
             depth=settings.queue_depth, reliability=ReliabilityPolicy.RELIABLE))
         self._outbox = collections.deque()
         self._flush = self.create_guard_condition(self._publish_pending)
+        self._state = None  # the robot's joint positions, in its joint order
+        self._state_ns = 0
+        self._counts = {'planned': 0, 'failed': 0, 'ignored_states': 0}
+        # Best effort takes a reliable publisher too (joint_state_broadcaster, the simulator).
+        self.create_subscription(JointState, 'joint_states', self._on_state, QoSProfile(
+            depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+        self.create_timer(settings.status_period, self._report_status)
         # Compiled kernels loaded (or, in a fresh install, compiled) before the first request.
         planner.warm_up()
         settings.robot.warm_up()
@@ -108,8 +119,38 @@ class PlannerNode(Node):
             settings = build_settings(values, '<set_parameters>')
         except BsplinePnpError as error:
             return SetParametersResult(successful=False, reason=str(error))
+        except Exception as error:  # noqa: B902 - no parameter may stop the node
+            return SetParametersResult(successful=False,
+                                       reason=f'{type(error).__name__}: {error}')
         self._settings = settings  # one reference swap: the next plan sees all or nothing
         return SetParametersResult(successful=True)
+
+    def _on_state(self, message: JointState) -> None:
+        positions = conversions.joint_positions(message, self._settings.robot.joint_names)
+        if positions is None:
+            self._counts['ignored_states'] += 1
+            return
+        self._state = positions
+        self._state_ns = self.get_clock().now().nanoseconds
+
+    def _report_status(self) -> None:
+        now_ns = self.get_clock().now().nanoseconds
+        settings = self._settings
+        if self._state is None:
+            level, state = DiagnosticStatus.WARN, 'no joint state received'
+        else:
+            level = DiagnosticStatus.OK
+            state = f'joint state {(now_ns - self._state_ns) * 1e-9:.3g} s old'
+        values = [('robot', settings.robot.name), ('plans', str(self._counts['planned'])),
+                  ('failures', str(self._counts['failed'])),
+                  ('ignored_joint_states', str(self._counts['ignored_states'])),
+                  ('joint_state', state), ('effort', settings.effort)]
+        try:
+            self._diagnostics.publish(conversions.status_report(
+                self.get_fully_qualified_name(), level,
+                f'serving plan_pick_place; {state}', settings.robot.name, now_ns, values))
+        except Exception:  # noqa: B902 - reporting must not take the node down
+            self.get_logger().error('could not publish the status:\n' + traceback.format_exc())
 
     def _on_request(self, request, response):
         settings = self._settings
@@ -119,10 +160,11 @@ class PlannerNode(Node):
         robot = settings.robot.name
         try:
             outcome = plan_request(settings, conversions.pose_request(request.start),
-                                   conversions.pose_request(request.goal))
+                                   conversions.pose_request(request.goal), self._state)
             start_ns = now_ns + int(round(settings.start_delay * 1e9))
             trajectory = conversions.joint_trajectory(
-                outcome, settings.base_frame, start_ns if settings.stamp_policy == 'now' else 0)
+                outcome, settings.base_frame, start_ns if settings.stamp_policy == 'now' else 0,
+                effort=settings.effort == 'feed_forward')
             plan = conversions.via_path(outcome, settings.base_frame, start_ns)
         except BsplinePnpError as error:
             self._fail(error, robot, now_ns, start_text, goal_text)
@@ -132,11 +174,13 @@ class PlannerNode(Node):
             self._fail(error, robot, now_ns, start_text, goal_text)
             return response
         for warning in outcome.warnings:
-            self.get_logger().warning(warning)
+            # The same condition (no joint state yet) is logged once, not per request.
+            self.get_logger().warning(warning, once=warning.startswith(NO_STATE))
         # The response goes out first; the topics follow as soon as this callback returns.
         self._outbox.append((outcome, trajectory, settings.base_frame, start_ns, robot, now_ns,
                              start_text, goal_text))
         self._flush.trigger()
+        self._counts['planned'] += 1
         response.plan = plan
         return response
 
@@ -146,7 +190,8 @@ class PlannerNode(Node):
                 self._outbox.popleft()
             try:
                 path = conversions.dense_path(outcome, frame, start_ns)
-                report = conversions.success_report(outcome, robot, now_ns, start, goal)
+                report = conversions.success_report(
+                    outcome, robot, now_ns, start, goal, self.get_fully_qualified_name())
                 self._trajectory.publish(trajectory)
                 self._path.publish(path)
                 self._diagnostics.publish(report)
@@ -154,10 +199,11 @@ class PlannerNode(Node):
                 self.get_logger().error('could not publish a plan:\n' + traceback.format_exc())
 
     def _fail(self, error, robot, now_ns, start_text, goal_text) -> None:
+        self._counts['failed'] += 1
         self.get_logger().error(f'plan_pick_place failed: {error}')
         try:
             self._diagnostics.publish(conversions.failure_report(
-                error, robot, now_ns, start_text, goal_text))
+                error, robot, now_ns, start_text, goal_text, self.get_fully_qualified_name()))
         except Exception:  # noqa: B902 - reporting must not take the node down
             self.get_logger().error('could not publish the failure report:\n'
                                     + traceback.format_exc())

@@ -92,6 +92,15 @@ PARAMETERS = (
     ParameterSpec('queue_depth', 'integer', 10, '',
                   'queue depth of the service and of the published topics', 1, 1000,
                   read_only=True),
+    ParameterSpec('effort', 'string', 'none', '',
+                  'feed-forward torque in the trajectory points: none (what a position or '
+                  "velocity joint_trajectory_controller accepts) or feed_forward (an 'effort' "
+                  'command interface)', choices=('none', 'feed_forward')),
+    ParameterSpec('state_tolerance', 'double', 0.01, 'rad',
+                  'largest joint distance of a request start from the robot state on '
+                  'joint_states; 0: do not check', 0.0, 10.0),
+    ParameterSpec('status_period', 'double', 1.0, 's',
+                  'period of the status report on /diagnostics', 0.0, 60.0, True),
     ParameterSpec('quaternion_tolerance', 'double', 0.01, '',
                   '| |q| - 1 | above this is refused; above 1e-6 q is normalized with a '
                   'warning', 0.0, 0.5, True),

@@ -30,19 +30,25 @@ import time
 from typing import Optional, Sequence
 
 from bspline_pnp.ros.bag import BagWriter
+from bspline_pnp.ros.conversions import status_report
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-DEFAULT_TOPICS = ('/joint_trajectory', '/joint_states', '/planned_path', '/diagnostics',
-                  '/end_effector_acceleration')
+#: Relative names resolve in the recorder's namespace (``/cell1/joint_trajectory``).
+DEFAULT_TOPICS = ('joint_trajectory', 'joint_states', 'planned_path', '/diagnostics',
+                  'end_effector_acceleration')
 DISCOVERY_PERIOD = 0.5
+STATUS_PERIOD = 1.0
 
 
-def _absolute(topic: str) -> str:
-    return topic if topic.startswith('/') else '/' + topic
+def namespaced(topics: Sequence[str], namespace: str) -> list:
+    """Absolute topic names: relative ones resolved in ``namespace`` ('' or '/a/b')."""
+    prefix = namespace.rstrip('/')
+    return [t if t.startswith('/') else f'{prefix}/{t}' for t in topics]
 
 
 class RecorderNode(Node):
@@ -53,12 +59,27 @@ class RecorderNode(Node):
         """Open the bag and start watching the graph for the topics."""
         super().__init__('recorder_node')
         self.bag = BagWriter(out, chunk_period)
-        self._wanted = [_absolute(t) for t in topics]
+        self._wanted = namespaced(topics, self.get_namespace())
         self._recording = {}
         self._qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
         self._discover()
         self.create_timer(DISCOVERY_PERIOD, self._discover)
+        self._out = out
+        self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.create_timer(STATUS_PERIOD, self._report_status)
         self.get_logger().info(f'recording {self._wanted} to {out}')
+
+    def _report_status(self) -> None:
+        missing = [t for t in self._wanted if t not in self._recording]
+        counts = self.bag.counts
+        values = [('bag', self._out), ('messages', str(sum(counts.values())))]
+        values += [(f'messages.{t}', str(counts.get(t, 0))) for t in self._wanted]
+        message = f'recording {len(self._recording)} of {len(self._wanted)} topics'
+        if missing:
+            message += f'; waiting for {", ".join(missing)}'
+        self._diagnostics.publish(status_report(
+            self.get_fully_qualified_name(), DiagnosticStatus.OK, message, 'recorder',
+            time.time_ns(), values))
 
     def _discover(self) -> None:
         for topic, types in self.get_topic_names_and_types():

@@ -41,7 +41,7 @@ from bspline_pnp.ros import conversions
 from bspline_pnp.ros.node_parameters import configure, run_node
 from bspline_pnp.simulation.closed_loop import Session
 from bspline_pnp.simulation.settings import build_config, load_values, NODE_NAME, PARAMETERS
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import AccelStamped
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -50,6 +50,8 @@ from trajectory_msgs.msg import JointTrajectory
 
 #: Steps simulated per timer tick when running as fast as possible.
 FAST_TICK_STEPS = 100
+#: Period of the status report on /diagnostics [s].
+STATUS_PERIOD = 1.0
 
 
 class SimulatorNode(Node):
@@ -82,26 +84,43 @@ class SimulatorNode(Node):
         if factor == 0.0:
             self._steps = max(self._steps, FAST_TICK_STEPS)
         self.create_timer(period, self._on_tick)
+        self._counts = {'moves': 0, 'rejected': 0}
+        self.create_timer(STATUS_PERIOD, self._report_status)
         gc.freeze()  # as in the planner node: no full collector passes over the set-up
+        home = ', '.join(f'{float(v):.4g}' for v in config.home)
         self.get_logger().info(
             f'simulating {config.robot.name} at {1 / dt:.0f} Hz, real-time factor '
-            f'{factor:g}, holding {[round(v, 4) for v in config.home]} ({source})')
+            f'{factor:g}, holding [{home}] ({source})')
 
     def _stamp(self) -> int:
         return self._start_ns + int(round(self._session.time * 1e9))
+
+    def _report_status(self) -> None:
+        session = self._session
+        activity = 'executing a move' if session.executing else 'holding'
+        values = [('simulated_time', f'{session.time:.6g}'),
+                  ('moves', str(self._counts['moves'])),
+                  ('rejected', str(self._counts['rejected'])), ('activity', activity)]
+        self._diagnostics.publish(conversions.status_report(
+            self.get_fully_qualified_name(), DiagnosticStatus.OK, activity,
+            self._config.robot.name, self._stamp(), values))
 
     def _on_trajectory(self, message: JointTrajectory) -> None:
         try:
             self._session.submit(conversions.reference_from_message(message))
         except BsplinePnpError as error:
+            self._counts['rejected'] += 1
             self.get_logger().error(f'trajectory rejected: {error}')
             self._diagnostics.publish(conversions.rejection_report(
-                error, self._config.robot.name, self._stamp()))
+                error, self._config.robot.name, self._stamp(),
+                self.get_fully_qualified_name()))
         except Exception as error:  # noqa: B902 - a callback must never raise
+            self._counts['rejected'] += 1
             self.get_logger().error('internal error on a trajectory:\n'
                                     + traceback.format_exc())
             self._diagnostics.publish(conversions.rejection_report(
-                error, self._config.robot.name, self._stamp()))
+                error, self._config.robot.name, self._stamp(),
+                self.get_fully_qualified_name()))
 
     def _on_tick(self) -> None:
         try:
@@ -116,11 +135,12 @@ class SimulatorNode(Node):
         self._acceleration.publish(conversions.acceleration_message(
             self._config.robot.base_frame, stamp, chunk.end_effector[-1]))
         for summary in chunk.summaries:
+            self._counts['moves'] += 1
             if summary['saturated_steps']:
                 self.get_logger().warning(f'torque clipped in {summary["saturated_steps"]} '
                                           'steps of the last move')
             self._diagnostics.publish(conversions.move_report(
-                summary, self._config.robot.name, stamp))
+                summary, self._config.robot.name, stamp, self.get_fully_qualified_name()))
 
 
 def main(args=None) -> int:

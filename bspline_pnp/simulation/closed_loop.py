@@ -451,6 +451,7 @@ class Session:
         self._hold = np.array(home, dtype=float)
         self._hold_effort = self._holding_torque(self._hold)
         self._move = None
+        self._pending = []  # summaries of replaced moves, handed out by the next advance
         self._mode = np.zeros((2, 2))
         self._u = np.array([1.0, 0.0, 0.0])
 
@@ -465,9 +466,18 @@ class Session:
         return self.robot.gravity(q[None])[0]
 
     def submit(self, reference: Reference) -> None:
-        """Start executing a trajectory now (raises TrajectoryRejected; nothing changes then)."""
+        """Start executing a trajectory now (raises TrajectoryRejected; nothing changes then).
+
+        A move whose trajectory has been executed but whose residual window is still open
+        is reported now, with the window it had (``window`` in its summary); a move cut
+        short during its trajectory is not reported.
+        """
         self.simulator.check(reference)
         times, q_ref, qd_ref, feed_forward, q_end = self.simulator.plan_steps(reference)
+        previous = self._move
+        if previous is not None and previous['parts'] and previous['times'][
+                previous['cursor'] - 1] >= previous['reference'].duration:
+            self._pending.append(self._finish(previous))
         self._u = move_axis(self.robot, reference)
         self._move = {'reference': reference, 'q_ref': q_ref, 'qd_ref': qd_ref,
                       'feed_forward': feed_forward, 'q_end': q_end, 'times': times,
@@ -503,7 +513,7 @@ class Session:
         end_effector = (acc - np.outer(acc @ self._u, self._u) - np.outer(acc[:, 2], [0, 0, 1])
                         + np.outer(response[:, 0], self._u) + np.outer(response[:, 1],
                                                                        [0, 0, 1]))
-        summaries = []
+        summaries, self._pending = self._pending, []
         for segment_move, first, count in segments:
             rows = slice(first, first + count)
             segment_move['parts'].append((q[rows], qd[rows], tau[rows], acc[rows],
@@ -518,7 +528,8 @@ class Session:
 
     def _finish(self, move) -> dict:
         parts = [np.concatenate(p) for p in zip(*move['parts'])]
-        record = MoveRecord(move['times'], parts[0], parts[1], parts[2], move['feed_forward'],
-                            move['q_end'], parts[3], parts[4], parts[5],
-                            move['reference'].duration, self._u)
+        done = slice(0, move['cursor'])  # all steps, or those made before it was replaced
+        record = MoveRecord(move['times'][done], parts[0], parts[1], parts[2],
+                            move['feed_forward'][done], move['q_end'][done], parts[3],
+                            parts[4], parts[5], move['reference'].duration, self._u)
         return summarize(record, self.robot.joint_names, self.settings)

@@ -16,8 +16,11 @@
 """The ``bspline-pnp`` command-line tool over the ROS-free core.
 
 Every subcommand prints a human-readable summary, or JSON on stdout with ``--json``
-(SI units; indices normalized with b = 1, T = 1 as in the paper). Bad input gives a
-one-line error on stderr and exit status 2.
+(SI units; indices normalized with b = 1, T = 1 as in the paper). Every failure is one
+line on stderr: exit status 2 for bad input (arguments, values out of range, unreadable
+or unwritable files, configuration), 1 when planning failed (unreachable, singular, a
+joint limit); with ``--json`` it is a JSON object ``{"status", "error", "message"}`` on
+stdout instead.
 """
 
 from __future__ import annotations
@@ -36,6 +39,24 @@ import numpy as np
 
 
 EXIT_BAD_INPUT = 2
+EXIT_FAILED = 1
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (text or JSON), exit status 2."""
+
+    def error(self, message):
+        """Report a bad argument in one line and exit with status 2."""
+        _fail(self.prog, 'invalid', 'ArgumentError', message, '--json' in sys.argv[1:])
+        sys.exit(EXIT_BAD_INPUT)
+
+
+def _fail(prog: str, status: str, error: str, message: str, as_json: bool) -> None:
+    message = ' '.join(str(message).split())  # one line
+    if as_json:
+        print(json.dumps({'status': status, 'error': error, 'message': message}))
+    else:
+        print(f'{prog}: error: {message}', file=sys.stderr)
 
 
 def _finite(text: str) -> float:
@@ -63,7 +84,7 @@ def _print(result: dict, as_json: bool) -> None:
         print(json.dumps(_clean(result), indent=2))
         return
     for key, value in result.items():
-        if key == 'joints':
+        if key in ('joints', 'moves'):
             continue
         if isinstance(value, float):
             value = f'{value:.6g}'
@@ -74,6 +95,9 @@ def _print(result: dict, as_json: bool) -> None:
         for name, peaks in result['joints'].items():
             print(f'{name:>20}  {peaks["velocity"]:10.4g}  {peaks["acceleration"]:10.4g}  '
                   f'{peaks["jerk"]:11.4g}  {peaks["torque"]:10.4g}')
+    for k, move in enumerate(result.get('moves', ())):
+        print(f'move {k + 1}: {move["status"]}, T = {move.get("T", float("nan")):.4g} s, '
+              f'{move.get("report", move.get("reason", ""))}')
 
 
 def cmd_profile(args) -> dict:
@@ -188,20 +212,33 @@ def _pose_values(name: str, values) -> list:
     return list(values)
 
 
+def _namespace(text: str) -> str:
+    from bspline_pnp.common.errors import InvalidRequestError
+    parts = [part for part in text.split('/') if part]
+    if text and (not parts or not all(part.replace('_', 'a').isalnum()
+                                      and not part[0].isdigit() for part in parts)):
+        raise InvalidRequestError('namespace', text, "'' or /name[/name...] with names of "
+                                  'letters, digits and _ not starting with a digit')
+    return '/' + '/'.join(parts) if parts else ''
+
+
 def cmd_call(args) -> dict:
-    """Run `call`: one request to the running /plan_pick_place service."""
+    """Run `call`: requests to the running /plan_pick_place service, one per --goal."""
     from bspline_pnp.ros.client import call
     from bspline_pnp.common.errors import require_positive
     timeout = require_positive('timeout', args.timeout)
-    return call(_pose_values('start', args.start), _pose_values('goal', args.goal), timeout,
-                args.frame)
+    start = _pose_values('start', args.start) if args.start else None
+    goals = [_pose_values('goal', goal) for goal in args.goal]
+    return call(start, goals, timeout, args.frame, _namespace(args.namespace))
 
 
 def cmd_bringup(args) -> dict:
     """Run `bringup`: the package's nodes as processes until SIGINT or SIGTERM."""
     from bspline_pnp.ros.bringup import bringup
     return {'status': 'stopped',
-            'exit_status': bringup(args.planner_config, args.simulator_config, args.record)}
+            'exit_status': bringup(args.planner_config, args.simulator_config, args.record,
+                                   namespace=_namespace(args.namespace),
+                                   trajectory_topic=args.trajectory_topic)}
 
 
 def _simulator_config(args):
@@ -240,8 +277,9 @@ def cmd_vibration(args) -> dict:
 
 def cmd_record(args) -> dict:
     """Run `record`: record topics into a bag until SIGINT or SIGTERM."""
-    from bspline_pnp.ros.recorder_node import DEFAULT_TOPICS, record
-    counts = record(args.out, args.topics or DEFAULT_TOPICS)
+    from bspline_pnp.ros.recorder_node import DEFAULT_TOPICS, namespaced, record
+    topics = args.topics or namespaced(DEFAULT_TOPICS, _namespace(args.namespace))
+    counts = record(args.out, topics)
     return {'out': args.out, 'messages': sum(counts.values()), 'counts': counts}
 
 
@@ -266,7 +304,7 @@ def cmd_reproduce(args) -> dict:
 
 def build_parser() -> argparse.ArgumentParser:
     """Build the argument parser of every subcommand."""
-    parser = argparse.ArgumentParser(prog='bspline-pnp', description=__doc__.splitlines()[0])
+    parser = _Parser(prog='bspline-pnp', description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest='command', required=True)
 
     def add(name, function, help_text):
@@ -322,11 +360,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--policy', default='both', choices=('paper', 'joint', 'both'),
                    help='with --robot: T from Eq. 26, from the joint limits, or the larger')
 
-    p = add('call', cmd_call, 'call the running /plan_pick_place service once')
-    p.add_argument('--start', type=_finite, nargs='+', required=True, metavar='X Y Z [YAW]')
-    p.add_argument('--goal', type=_finite, nargs='+', required=True, metavar='X Y Z [YAW]')
+    p = add('call', cmd_call, 'call the running /plan_pick_place service, once per --goal')
+    p.add_argument('--start', type=_finite, nargs='+', default=None, metavar='X Y Z [YAW]',
+                   help="default: from the robot's current state")
+    p.add_argument('--goal', type=_finite, nargs='+', required=True, action='append',
+                   metavar='X Y Z [YAW]', help='repeat for a sequence, each from where the '
+                   'last one ends')
     p.add_argument('--timeout', type=_finite, default=5.0, help='[s]')
     p.add_argument('--frame', default='', help="frame_id of the poses (default '')")
+    p.add_argument('--namespace', default='', help='namespace of the cell, e.g. /cell1')
 
     p = add('bringup', cmd_bringup, 'start the planner and simulator nodes as processes')
     p.add_argument('--planner-config', default=None, help='planner file (default: the '
@@ -334,6 +376,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--simulator-config', default=None, help='simulator file (default: the '
                    "package's config/simulator.yaml)")
     p.add_argument('--record', default=None, metavar='DIR', help='also record a bag into DIR')
+    p.add_argument('--namespace', default='', help='namespace of the nodes, e.g. /cell1')
+    p.add_argument('--trajectory-topic', default=None, metavar='TOPIC',
+                   help='remap joint_trajectory, e.g. '
+                   '/joint_trajectory_controller/joint_trajectory')
 
     p = add('simulate', cmd_simulate, 'plan a move and run it through the closed-loop '
             'simulator (no ROS)')
@@ -355,6 +401,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--out', required=True, help='bag folder to create')
     p.add_argument('--topics', nargs='+', default=None, help='topics (default: the '
                    'trajectory, joint states, path, diagnostics, end-effector acceleration)')
+    p.add_argument('--namespace', default='', help='namespace of the nodes whose default '
+                   'topics to record, e.g. /cell1')
 
     p = add('plot', cmd_plot, "the paper's figures as PNG: from a bag (Figs. 9, 10, 12, 13) "
             'or, without one, of the planned trajectories (Figs. 5, 9, 10)')
@@ -377,13 +425,18 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``bspline-pnp``."""
+    from bspline_pnp.common.errors import ConfigurationError, InvalidRequestError
     parser = build_parser()
     args = parser.parse_args(argv)
+    prog = f'bspline-pnp {args.command}'
     try:
         result = args.function(args)
-    except BsplinePnpError as error:
-        print(f'bspline-pnp {args.command}: error: {error}', file=sys.stderr)
+    except (InvalidRequestError, ConfigurationError, OSError, ValueError) as error:
+        _fail(prog, 'invalid', type(error).__name__, error, args.json)
         return EXIT_BAD_INPUT
+    except BsplinePnpError as error:
+        _fail(prog, 'failed', type(error).__name__, error, args.json)
+        return EXIT_FAILED
     _print(result, args.json)
     if args.command == 'call':
         return {'planned': 0, 'failed': 1, 'timeout': 3}[result['status']]
