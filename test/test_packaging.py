@@ -15,11 +15,19 @@
 
 """The core imports no ROS package, and the package builds with colcon."""
 
+import json
 import os
 import pathlib
 import shutil
+import signal
 import subprocess
 import sys
+import time
+
+from bspline_pnp.ros.client import pose_message
+from nav_msgs.srv import GetPlan
+import pytest
+import rclpy
 
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -44,6 +52,7 @@ def test_core_modules_import_no_ros():
     assert out.stdout.strip() == ''
 
 
+@pytest.mark.ros
 def test_colcon_build_installs_scripts_and_config(tmp_path):
     colcon = pathlib.Path(sys.executable).parent / 'colcon'
     workspace = tmp_path / 'ws'
@@ -68,6 +77,64 @@ def test_colcon_build_installs_scripts_and_config(tmp_path):
     assert (install / 'share' / 'bspline_pnp' / 'urdf' / 'scara.urdf').exists()
     assert (install / 'share' / 'ament_index' / 'resource_index' / 'packages'
             / 'bspline_pnp').exists()
+    _run_from_the_install_space(workspace, tmp_path)
+
+
+def _install_environment(workspace):
+    """The environment after sourcing the install space (on top of the venv's prefix)."""
+    script = f'. {workspace / "install" / "setup.sh"} && env -0'
+    env = dict(os.environ, AMENT_PREFIX_PATH=sys.prefix)
+    out = subprocess.run(['sh', '-c', script], env=env, capture_output=True, timeout=60,
+                         cwd=workspace)
+    assert out.returncode == 0, out.stderr
+    pairs = [item.split('=', 1) for item in out.stdout.decode().split('\0') if '=' in item]
+    return dict(pairs)
+
+
+def _run_from_the_install_space(workspace, tmp_path):
+    """The installed tool and planner node work with nothing of the source tree in reach."""
+    env = _install_environment(workspace)
+    lib = workspace / 'install' / 'bspline_pnp' / 'lib' / 'bspline_pnp'
+    elsewhere = tmp_path / 'elsewhere'
+    elsewhere.mkdir()
+    out = subprocess.run([str(lib / 'bspline-pnp'), 'plan', '--robot', 'delta', '--start',
+                          '-0.35', '0', '-0.8', '--goal', '0.35', '0', '-0.8', '--height',
+                          '0.025', '--json'], env=env, cwd=elsewhere, capture_output=True,
+                         text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout)['binding_limit'] == 'arm_1.torque'
+    code = ('import bspline_pnp.common.data_files as d, sys; '
+            'print(d.__file__); print(d.config_dir())')
+    where = subprocess.run([sys.executable, '-c', code], env=env, cwd=elsewhere,
+                           capture_output=True, text=True, timeout=60).stdout.split()
+    assert where[0].startswith(str(workspace / 'install')), where
+    assert where[1] == str(workspace / 'install' / 'bspline_pnp' / 'share' / 'bspline_pnp'
+                           / 'config')
+    node = subprocess.Popen([str(lib / 'planner_node')], env=env, cwd=elsewhere,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    try:
+        rclpy.init()
+        client_node = rclpy.create_node('installed_planner_test')
+        client = client_node.create_client(GetPlan, 'plan_pick_place')
+        assert client.wait_for_service(timeout_sec=240.0)  # first start compiles the kernels
+        future = client.call_async(GetPlan.Request(start=pose_message((-0.35, 0.0, -0.8)),
+                                                   goal=pose_message((0.35, 0.0, -0.8))))
+        deadline = time.monotonic() + 30.0
+        while not future.done() and time.monotonic() < deadline:
+            rclpy.spin_once(client_node, timeout_sec=0.05)
+        assert future.done() and len(future.result().plan.poses) == 5
+        client_node.destroy_node()
+        rclpy.shutdown()
+    finally:
+        node.send_signal(signal.SIGINT)
+        try:
+            assert node.wait(timeout=30) == 0
+        finally:
+            try:
+                os.killpg(node.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
 
 
 def test_launch_file_starts_installed_executables_with_their_configuration():
