@@ -81,7 +81,7 @@ def test_colcon_build_installs_scripts_and_config(tmp_path):
 
 
 def _install_environment(workspace):
-    """The environment after sourcing the install space (on top of the venv's prefix)."""
+    """Return the environment after sourcing the install space (on top of the venv prefix)."""
     script = f'. {workspace / "install" / "setup.sh"} && env -0'
     env = dict(os.environ, AMENT_PREFIX_PATH=sys.prefix)
     out = subprocess.run(['sh', '-c', script], env=env, capture_output=True, timeout=60,
@@ -92,7 +92,7 @@ def _install_environment(workspace):
 
 
 def _run_from_the_install_space(workspace, tmp_path):
-    """The installed tool and planner node work with nothing of the source tree in reach."""
+    """Run the installed tool and planner node with nothing of the source tree in reach."""
     env = _install_environment(workspace)
     lib = workspace / 'install' / 'bspline_pnp' / 'lib' / 'bspline_pnp'
     elsewhere = tmp_path / 'elsewhere'
