@@ -15,6 +15,7 @@
 """Bring up the pick-and-place planner on a full ROS 2 install.
 
     ros2 launch bspline_pnp pick_place.launch.py [planner_config:=FILE] [simulator_config:=FILE]
+        [namespace:=/cell1] [trajectory_topic:=/joint_trajectory_controller/joint_trajectory]
 
 Starts the planner and the simulator nodes with their files (default: the package's
 planner.yaml and simulator.yaml), and with record:=true the recorder into bag:=DIR.
@@ -33,7 +34,14 @@ def generate_launch_description():
     """Declare the configuration arguments and the nodes."""
     planner_config = LaunchConfiguration('planner_config')
     simulator_config = LaunchConfiguration('simulator_config')
+    namespace = LaunchConfiguration('namespace')
+    remap = [('joint_trajectory', LaunchConfiguration('trajectory_topic'))]
     return LaunchDescription([
+        DeclareLaunchArgument('namespace', default_value='',
+                              description='namespace of the cell, e.g. /cell1'),
+        DeclareLaunchArgument('trajectory_topic', default_value='joint_trajectory',
+                              description='where the planner publishes and the simulator '
+                              'listens, e.g. /joint_trajectory_controller/joint_trajectory'),
         DeclareLaunchArgument(
             'planner_config',
             default_value=PathJoinSubstitution(
@@ -45,14 +53,17 @@ def generate_launch_description():
                 [FindPackageShare('bspline_pnp'), 'config', 'simulator.yaml']),
             description='simulator file (ROS parameter-file layout)'),
         Node(package='bspline_pnp', executable='planner_node', name='planner_node',
-             output='screen', parameters=[{'config_file': planner_config}]),
+             namespace=namespace, output='screen', remappings=remap,
+             parameters=[{'config_file': planner_config}]),
         DeclareLaunchArgument('record', default_value='false',
                               description='also record a bag with the recorder node'),
         DeclareLaunchArgument('bag', default_value='bspline_pnp_bag',
                               description='bag folder of the recorder (must not exist)'),
         Node(package='bspline_pnp', executable='simulator_node', name='simulator_node',
-             output='screen', parameters=[{'config_file': simulator_config}]),
+             namespace=namespace, output='screen', remappings=remap,
+             parameters=[{'config_file': simulator_config}]),
         Node(package='bspline_pnp', executable='recorder_node', name='recorder_node',
-             output='screen', arguments=['--out', LaunchConfiguration('bag')],
+             namespace=namespace, output='screen',
+             arguments=['--out', LaunchConfiguration('bag')],
              condition=IfCondition(LaunchConfiguration('record'))),
     ])

@@ -186,3 +186,16 @@ def test_package_xml_declares_every_runtime_import():
             missing.append(f'{name} ({key})')
     assert missing == []
     assert {'rclpy', 'launch', 'launch_ros', 'ament_index_python', 'python3-numba'} <= declared
+
+
+def test_launch_file_takes_a_namespace_and_the_trajectory_topic():
+    import ast
+    tree = ast.parse((ROOT / 'launch' / 'pick_place.launch.py').read_text())
+    arguments = [n.args[0].value for n in ast.walk(tree) if isinstance(n, ast.Call)
+                 and getattr(n.func, 'id', '') == 'DeclareLaunchArgument']
+    assert {'namespace', 'trajectory_topic', 'planner_config', 'simulator_config'} <= set(
+        arguments)
+    nodes = [n for n in ast.walk(tree) if isinstance(n, ast.Call)
+             and getattr(n.func, 'id', '') == 'Node']
+    for node in nodes:
+        assert 'namespace' in {k.arg for k in node.keywords}

@@ -66,7 +66,10 @@ def test_a_plan_request_is_executed_and_reported(tmp_path):
         values = {kv.key: kv.value for kv in done[-1].values}
         assert float(values['T']) == pytest.approx(result['T'], abs=1e-6)
         assert float(values['window']) == pytest.approx(0.5, abs=2e-3)
-        assert float(values['tracking_error_max']) < 2e-3
+        # The planner's default sends no effort: the simulator's feed-forward is the robot's
+        # inverse dynamics of the reference, and it tracks the EAC within 1 mrad.
+        assert trajectories and all(len(p.effort) == 0 for t in trajectories for p in t.points)
+        assert float(values['tracking_error_max']) < 1e-3
         assert float(values['residual_u']) > 0.0 and 'peak_torque.arm_1' in values
         efforts = [max(abs(e) for e in s.effort) for s in states]
         assert len(states[-1].effort) == 4 and max(efforts) > 10.0  # holding needs 3.4

@@ -174,8 +174,10 @@ class PlannerNode(Node):
             self._fail(error, robot, now_ns, start_text, goal_text)
             return response
         for warning in outcome.warnings:
-            # The same condition (no joint state yet) is logged once, not per request.
-            self.get_logger().warning(warning, once=warning.startswith(NO_STATE))
+            if warning.startswith(NO_STATE):  # a standing condition: logged once, not per plan
+                self.get_logger().warning(warning, once=True)
+            else:
+                self.get_logger().warning(warning)
         # The response goes out first; the topics follow as soon as this callback returns.
         self._outbox.append((outcome, trajectory, settings.base_frame, start_ns, robot, now_ns,
                              start_text, goal_text))
