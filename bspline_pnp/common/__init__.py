@@ -14,5 +14,6 @@
 
 """Ground modules every layer may import: typed errors, parameter specifications, data files.
 
-Nothing here imports ROS, numba or Pinocchio.
+Nothing here imports rclpy, message packages, numba or Pinocchio; ``data_files`` uses
+ament_index_python (pure Python) to find the share directory of an installed package.
 """

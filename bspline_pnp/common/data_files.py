@@ -70,8 +70,3 @@ def config_dir() -> str:
     raise ConfigurationError(MARKER, 'config directory', candidates,
                              'a folder holding the package configuration (source the install '
                              'space, or set BSPLINE_PNP_CONFIG_DIR)')
-
-
-def urdf_dir() -> str:
-    """Folder of the package's URDF files: ``urdf/`` beside the config folder."""
-    return os.path.join(os.path.dirname(config_dir()), 'urdf')

@@ -148,10 +148,9 @@ def _trajectory_point(q: list, qd: list, qdd: list, tau: list, sec: int,
     return point
 
 
-def _status(level: bytes, message: str, hardware_id: str,
-            values: Sequence[tuple[str, str]]) -> DiagnosticStatus:
-    return DiagnosticStatus(level=level, name=DIAGNOSTIC_NAME, message=message,
-                            hardware_id=hardware_id,
+def _status(level: bytes, message: str, hardware_id: str, values: Sequence[tuple[str, str]],
+            name: str = DIAGNOSTIC_NAME) -> DiagnosticStatus:
+    return DiagnosticStatus(level=level, name=name, message=message, hardware_id=hardware_id,
                             values=[KeyValue(key=k, value=v) for k, v in values])
 
 
@@ -180,10 +179,8 @@ def success_report(outcome: PlanOutcome, robot: str, stamp_ns: int, start: str,
 def status_report(name: str, level: bytes, message: str, hardware_id: str, stamp_ns: int,
                   values: Sequence[tuple[str, str]]) -> DiagnosticArray:
     """Build a periodic status report of a node (``name`` is its fully qualified name)."""
-    status = DiagnosticStatus(level=level, name=f'{name}: status', message=message,
-                              hardware_id=hardware_id,
-                              values=[KeyValue(key=k, value=v) for k, v in values])
-    return DiagnosticArray(header=Header(stamp=time_msg(stamp_ns)), status=[status])
+    return DiagnosticArray(header=Header(stamp=time_msg(stamp_ns)), status=[
+        _status(level, message, hardware_id, values, f'{name}: status')])
 
 
 def joint_positions(message: JointState, names: Sequence[str]):
@@ -270,18 +267,15 @@ def move_report(summary: dict, robot: str, stamp_ns: int, node: str = '') -> Dia
                f'v {summary["residual_v"]:.3g} m/s^2')
     if saturated:
         message += f'; torque clipped at its limit in {summary["saturated_steps"]} steps'
-    status = DiagnosticStatus(level=DiagnosticStatus.WARN if saturated else DiagnosticStatus.OK,
-                              name=SIMULATOR_DIAGNOSTIC, message=message, hardware_id=robot,
-                              values=[KeyValue(key=k, value=v) for k, v in values])
-    return DiagnosticArray(header=Header(stamp=time_msg(stamp_ns)), status=[status])
+    level = DiagnosticStatus.WARN if saturated else DiagnosticStatus.OK
+    return DiagnosticArray(header=Header(stamp=time_msg(stamp_ns)), status=[
+        _status(level, message, robot, values, SIMULATOR_DIAGNOSTIC)])
 
 
 def rejection_report(error: Exception, robot: str, stamp_ns: int,
                      node: str = '') -> DiagnosticArray:
     """Build an ERROR report for a trajectory the simulator refused."""
-    status = DiagnosticStatus(level=DiagnosticStatus.ERROR, name=SIMULATOR_DIAGNOSTIC,
-                              message=f'trajectory rejected: {error}', hardware_id=robot,
-                              values=[KeyValue(key='node', value=node),
-                                      KeyValue(key='error', value=type(error).__name__),
-                                      KeyValue(key='reason', value=str(error))])
-    return DiagnosticArray(header=Header(stamp=time_msg(stamp_ns)), status=[status])
+    values = [('node', node), ('error', type(error).__name__), ('reason', str(error))]
+    return DiagnosticArray(header=Header(stamp=time_msg(stamp_ns)), status=[_status(
+        DiagnosticStatus.ERROR, f'trajectory rejected: {error}', robot, values,
+        SIMULATOR_DIAGNOSTIC)])
