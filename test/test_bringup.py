@@ -108,6 +108,7 @@ def test_a_newcomer_calls_three_goals_and_the_simulator_executes_each(stop_signa
             assert out.returncode == 0, out.stdout + out.stderr
             data = json.loads(out.stdout)
             assert data['status'] == 'planned' and data['executed'] is True
+            assert data['start_source'] == 'robot state'
             assert data['binding_limit']
         far = _cli('call', '--start', '-0.35', '0', '-0.8', '--goal', '0.35', '0', '-0.8',
                    '--json')

@@ -78,3 +78,20 @@ def test_path_poses_equal_the_constructors_and_survive_serialization():
     assert deserialize_message(serialize_message(via), Path) == via
     np.testing.assert_allclose([[p.pose.position.x, p.pose.position.z] for p in via.poses],
                                outcome.result.cartesian.via_points[:, [0, 2]], atol=0)
+
+
+def test_the_report_says_where_the_start_came_from():
+    settings = build_settings(load_values(), 'test')
+    start = PoseRequest('', (-0.35, 0.0, -0.8), (0, 0, 0, 1))
+    goal = PoseRequest('', (0.35, 0.0, -0.8), (0, 0, 0, 1))
+    at_start = settings.robot.inverse_kinematics(np.array([start.position]), np.eye(3)[None])[0]
+    cases = [(plan_request(settings, start, goal), 'request, no robot state'),
+             (plan_request(settings, start, goal, at_start),
+              'request, checked against the robot state'),
+             (plan_request(settings, None, goal, at_start), 'robot state')]
+    for outcome, source in cases:
+        values = {kv.key: kv.value for kv in conversions.success_report(
+            outcome, 'delta', 0, 'a', 'b').status[0].values}
+        assert outcome.start_source == source and values['start_source'] == source
+        np.testing.assert_allclose(outcome.result.joints.position[0], cases[0][0].result.joints
+                                   .position[0], atol=1e-9)

@@ -29,7 +29,7 @@ import time
 from typing import Optional, Sequence
 
 from bspline_pnp.ros import conversions
-from bspline_pnp.ros.pick_place import yaw_quaternion
+from bspline_pnp.ros.pick_place import START_CHECKED, START_FROM_STATE, yaw_quaternion
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.srv import GetPlan
@@ -96,17 +96,19 @@ class PlanClient:
     def _on_state(self, message: JointState) -> None:
         self.state = message
 
-    def robot_publishes_state(self, timeout: float) -> bool:
+    def robot_publishes_state(self, timeout: float, known: bool = False) -> bool:
         """Return whether a JointState of the robot arrives.
 
-        Waits up to ``timeout`` [s] while the graph shows a publisher of joint_states, and
-        gives up after ``STATE_WAIT`` if it shows none.
+        Waits up to ``timeout`` [s]. Unless the robot is ``known`` to publish (the planner
+        planned from its state), it gives up after ``STATE_WAIT`` if the graph shows no
+        publisher of joint_states.
         """
         began = time.monotonic()
         topic = self.node.resolve_topic_name('joint_states')
 
         def decided():
-            return self.state is not None or (time.monotonic() - began > STATE_WAIT
+            return self.state is not None or (not known
+                                              and time.monotonic() - began > STATE_WAIT
                                               and self.node.count_publishers(topic) == 0)
         self.spin_until(decided, began + timeout)
         return self.state is not None
@@ -212,8 +214,12 @@ def call(start: Optional[Sequence[float]], goals: Sequence[Sequence[float]],
                 if result['status'] != 'planned':
                     break
                 # Where a robot (or the simulator) publishes joint_states, return only when
-                # it is at rest again, so that the next request plans from the end.
-                robot = client.robot_publishes_state(timeout)
+                # it is at rest again, so that the next request plans from the end. A plan
+                # from the robot's state (or checked against it) shows that the planner
+                # receives joint_states: then wait for them however long discovery takes.
+                source = result.get('start_source')
+                known = first is None or source in (START_FROM_STATE, START_CHECKED)
+                robot = client.robot_publishes_state(timeout, known)
                 result['executed'] = (client.wait_until_executed(result['T'], timeout)
                                       if robot else None)
             return dict(moves[-1], moves=moves) if len(goals) > 1 else moves[-1]

@@ -165,7 +165,8 @@ def success_report(outcome: PlanOutcome, robot: str, stamp_ns: int, start: str,
               ('peak_acceleration', f'{plan.peaks[1]:.6g}'),
               ('peak_jerk', f'{plan.peaks[2]:.6g}'),
               ('plan_time', f'{outcome.plan_time:.6g}'),
-              ('samples', str(len(result.joints.t)))]
+              ('samples', str(len(result.joints.t))),
+              ('start_source', outcome.start_source)]
     for name, peaks in result.joints.peaks().items():
         values.append((f'peak_torque.{name}', f'{peaks["torque"]:.6g}'))
     message = f'planned: T = {result.T:.4g} s set by {result.binding_limit}'

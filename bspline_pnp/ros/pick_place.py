@@ -53,6 +53,10 @@ TILT_TOLERANCE = 1e-3
 NO_STATE = 'no joint state received on joint_states'
 #: Quaternions whose norm differs from 1 by more than this are normalized with a warning.
 NORM_WARNING = 1e-6
+#: Where a plan's start came from (``start_source`` of the per-plan report).
+START_FROM_STATE = 'robot state'
+START_CHECKED = 'request, checked against the robot state'
+START_UNCHECKED = 'request, no robot state'
 
 
 @dataclass(frozen=True)
@@ -75,6 +79,8 @@ class PlanOutcome:
         via_orientation: Tool orientation at the via points P1..P5, shape (5, 4).
         warnings: Human-readable warnings (a normalized quaternion, ...).
         plan_time: Wall time of the planning [s].
+        start_source: Where the start came from: ``'robot state'`` (start left out),
+            ``'request, checked against the robot state'`` or ``'request, no robot state'``.
     """
 
     result: RobotPlan
@@ -82,6 +88,7 @@ class PlanOutcome:
     via_orientation: np.ndarray
     warnings: tuple[str, ...]
     plan_time: float
+    start_source: str = START_UNCHECKED
 
 
 def quaternion_to_rotation(q: Sequence[float]) -> np.ndarray:
@@ -202,7 +209,9 @@ def plan_request(settings: PlannerSettings, start: Optional[PoseRequest], goal: 
     warnings: list[str] = []
     if from_current_state(start):
         p0, r0 = _start_from_state(settings, state)
+        source = START_FROM_STATE
     else:
+        source = START_CHECKED if state is not None else START_UNCHECKED
         p0, r0 = check_pose('start', start, settings, warnings)
         if state is None:
             if settings.state_tolerance > 0.0:
@@ -242,7 +251,8 @@ def plan_request(settings: PlannerSettings, start: Optional[PoseRequest], goal: 
     cartesian = result.cartesian
     orientation = _quaternions(cartesian.samples, *rotations)
     via = _quaternions(cartesian.evaluate(cartesian.via_times), *rotations)
-    return PlanOutcome(result, orientation, via, tuple(warnings), time.perf_counter() - began)
+    return PlanOutcome(result, orientation, via, tuple(warnings), time.perf_counter() - began,
+                       source)
 
 
 def _quaternions(samples, rotation_start, rotation_goal) -> np.ndarray:
