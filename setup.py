@@ -42,9 +42,9 @@ setup(
     entry_points={
         'console_scripts': [
             'bspline-pnp = bspline_pnp.tools.cli:main',
-            'planner_node = bspline_pnp.ros.planner_node:main',
-            'simulator_node = bspline_pnp.ros.simulator_node:main',
-            'recorder_node = bspline_pnp.ros.recorder_node:main',
+            'planner_node = bspline_pnp.ros.entry:planner_node',
+            'simulator_node = bspline_pnp.ros.entry:simulator_node',
+            'recorder_node = bspline_pnp.ros.entry:recorder_node',
         ],
     },
 )

@@ -21,7 +21,10 @@ planner_node:
     stamp_policy: zero           # zero: start on receipt | now: plan time + start_delay
     start_delay: 0.0             # [s]
     durability: volatile         # volatile | transient_local (needs stamp_policy: now)
-    queue_depth: 10
+    queue_depth: 10              # topics (transient_local keeps the last 1)
+    service_queue_depth: 100     # pipelined requests the service queues while busy
+    wait_for_recorder: ''        # recorder_node: serve only once it is subscribed
+    recorder_timeout: 10.0       # [s] then serve anyway, status ERROR
     effort: none                 # none: points without effort (position/velocity JTC) |
                                  # feed_forward: with the feed-forward torque (effort JTC)
     state_tolerance: 0.01        # [rad] start must be this close to joint_states; 0: off

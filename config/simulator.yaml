@@ -23,6 +23,8 @@ simulator_node:
     residual_window: 2.0         # [s]
     settle_threshold: 0.5        # [m/s^2]
     start_tolerance: 0.01        # [rad]
+    max_duration: 60.0           # [s] longer trajectories are refused
+    max_points: 100000           # trajectories with more points are refused
     real_time_factor: 1.0        # 0: as fast as possible
     joint_state_rate: 100.0      # [Hz]
     home: []                     # empty: the robot's home pose

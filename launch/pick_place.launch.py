@@ -18,14 +18,16 @@
         [namespace:=/cell1] [trajectory_topic:=/joint_trajectory_controller/joint_trajectory]
 
 Starts the planner and the simulator nodes with their files (default: the package's
-planner.yaml and simulator.yaml), and with record:=true the recorder into bag:=DIR.
+planner.yaml and simulator.yaml), and with record:=true the recorder into bag:=DIR; the
+planner then offers its service only once the recorder is subscribed (wait_for_recorder).
 Without ``ros2 launch``, ``bspline-pnp bringup`` starts the same nodes.
 """
 
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument
 from launch.conditions import IfCondition
-from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
+from launch.substitutions import LaunchConfiguration, PathJoinSubstitution, \
+    PythonExpression
 from launch_ros.actions import Node
 from launch_ros.substitutions import FindPackageShare
 
@@ -36,6 +38,8 @@ def generate_launch_description():
     simulator_config = LaunchConfiguration('simulator_config')
     namespace = LaunchConfiguration('namespace')
     remap = [('joint_trajectory', LaunchConfiguration('trajectory_topic'))]
+    recorder = PythonExpression(["'recorder_node' if '", LaunchConfiguration('record'),
+                                 "'.lower() == 'true' else ''"])
     return LaunchDescription([
         DeclareLaunchArgument('namespace', default_value='',
                               description='namespace of the cell, e.g. /cell1'),
@@ -54,7 +58,7 @@ def generate_launch_description():
             description='simulator file (ROS parameter-file layout)'),
         Node(package='bspline_pnp', executable='planner_node', name='planner_node',
              namespace=namespace, output='screen', remappings=remap,
-             parameters=[{'config_file': planner_config}]),
+             parameters=[{'config_file': planner_config, 'wait_for_recorder': recorder}]),
         DeclareLaunchArgument('record', default_value='false',
                               description='also record a bag with the recorder node'),
         DeclareLaunchArgument('bag', default_value='bspline_pnp_bag',

@@ -167,3 +167,13 @@ def check_trajectory_contract(message, joint_names, effort_interface=False):
     assert list(last.velocities) == [0.0] * n
     assert list(last.accelerations) == [0.0] * n
     return np.array(times)
+
+
+def bag_messages(bag):
+    """Return the raw messages of a bag by topic (read with rosbags)."""
+    from rosbags.rosbag2 import Reader
+    with Reader(bag) as reader:
+        out = {}
+        for connection, _, data in reader.messages():
+            out.setdefault(connection.topic, []).append(bytes(data))
+    return out

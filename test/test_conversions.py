@@ -95,3 +95,17 @@ def test_the_report_says_where_the_start_came_from():
         assert outcome.start_source == source and values['start_source'] == source
         np.testing.assert_allclose(outcome.result.joints.position[0], cases[0][0].result.joints
                                    .position[0], atol=1e-9)
+
+
+def test_the_report_carries_the_backward_travel_along_u():
+    outcome = _outcome()
+    values = {kv.key: kv.value for kv in conversions.success_report(
+        outcome, 'delta', 0, 'a', 'b').status[0].values}
+    overshoot = outcome.result.cartesian.u_overshoot
+    assert float(values['u_overshoot']) == pytest.approx(overshoot, rel=1e-5)
+    # the sampled path goes back along u before the pick by the same amount (dense samples)
+    plan = outcome.result.cartesian
+    dense = plan.evaluate(np.linspace(0.0, plan.T, 200001)).position
+    u = (dense - plan.frame.origin) @ plan.frame.u_axis
+    assert max(-u.min(), u.max() - plan.frame.b) == pytest.approx(overshoot, rel=1e-6)
+    assert 0.002 < overshoot < 0.0023

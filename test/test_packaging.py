@@ -147,7 +147,7 @@ def test_launch_file_starts_installed_executables_with_their_configuration():
     setup = (ROOT / 'setup.py').read_text()
     assert executables and all(f"'{e} = bspline_pnp." in setup for e in executables)
     from bspline_pnp.ros.bringup import NODES
-    assert sorted(executables) == sorted([name for name, _ in NODES] + ['recorder_node'])
+    assert sorted(executables) == sorted([*NODES, 'recorder_node'])
     assert 'config_file' in (ROOT / 'launch' / 'pick_place.launch.py').read_text()
 
 

@@ -26,8 +26,7 @@ from nav_msgs.msg import Path
 import pytest
 import rclpy
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from ros_helpers import start_node, stop_node
-from rosbags.rosbag2 import Reader
+from ros_helpers import bag_messages, start_node, stop_node
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 import yaml
@@ -50,14 +49,6 @@ def _simulator_config(tmp_path):
     path = tmp_path / 'simulator.yaml'
     path.write_text('simulator_node:\n  ros__parameters:\n    residual_window: 0.3\n')
     return str(path)
-
-
-def _bag_messages(bag):
-    with Reader(bag) as reader:
-        out = {}
-        for connection, _, data in reader.messages():
-            out.setdefault(connection.topic, []).append(bytes(data))
-    return out
 
 
 def _recorder_subscribed(node, topic):
@@ -109,7 +100,7 @@ def test_every_message_of_a_run_is_in_the_bag(tmp_path):
         rclpy.shutdown()
         for process in nodes + [recorder]:
             stop_node(process)
-    in_bag = _bag_messages(bag)
+    in_bag = bag_messages(bag)
     for topic in TOPICS:  # every message seen while both were listening is in the bag
         window = [data for t, data in received[topic] if t >= began]
         assert window, topic
@@ -190,4 +181,4 @@ def test_a_killed_recording_stays_readable(tmp_path, kill):
     else:
         assert code == 0, err
         assert complete
-        assert count == sum(len(m) for m in _bag_messages(bag).values())
+        assert count == sum(len(m) for m in bag_messages(bag).values())

@@ -20,6 +20,7 @@ from bspline_pnp.motion.planner import plan
 from bspline_pnp.motion.timing import CartesianLimits, PAPER_LIMITS
 from bspline_pnp.robots.config import load_robot
 from bspline_pnp.robots.model import cartesian_trajectory, check_branch, rotation_z
+from bspline_pnp.robots.plan import plan_for_robot
 import numpy as np
 import pytest
 
@@ -70,6 +71,42 @@ def test_scara_fk_inverts_ik_over_10000_workspace_points(scara):
     assert np.max(np.abs(back - position)) < 1e-9
     yaw_error = np.angle(np.exp(1j * (_yaw(back_rotation) - _yaw(rotation))))
     assert np.max(np.abs(yaw_error)) < 1e-9
+
+
+def test_scara_ik_returns_the_in_limit_branch_whenever_there_is_one(scara):
+    # Poses made from in-limit joint values on both elbows: the IK from the home seed (the
+    # elbow-left one) must return an in-limit solution for every one (before: 2 pi-shifted
+    # or other-elbow solutions outside the limits for about a quarter of them).
+    rng = np.random.default_rng(13)
+    limits = scara.limits.array('position')
+    q = rng.uniform(limits[:, 0], limits[:, 1], (400, 4))
+    q[:, 1] = np.sign(q[:, 1]) * np.maximum(np.abs(q[:, 1]), 0.3)
+    position, rotation = scara.forward_kinematics(q)
+    solved = scara.inverse_kinematics(position, rotation)
+    assert np.all(scara.within_limits(solved))
+    back, _ = scara.forward_kinematics(solved)
+    assert np.max(np.abs(back - position)) < 1e-9
+    # the robot's own branch is kept when it is seeded with it
+    own = scara.inverse_kinematics(position, rotation, seed=q[0])
+    np.testing.assert_allclose(own[0], q[0], atol=1e-7)
+
+
+def test_scara_plan_follows_an_in_limit_branch_and_starts_on_the_robots(scara):
+    # From home the path IK put joint_2 at 4.97 rad (beyond 2.5) for this move.
+    limits = CartesianLimits(3.0, 30.0)
+    result = plan_for_robot(scara, (0.45, 0.15, 0.02, -0.8), (-0.25, 0.35, 0.12, 0.8), 0.025,
+                            limits)
+    assert np.all(scara.within_limits(result.joints.position))
+    # a robot standing on the other elbow at the start plans from there (its own branch)
+    move = ((0.3, 0.3, 0.05, 0.0), (0.4, -0.2, 0.05, 0.0), 0.025, limits)
+    home = plan_for_robot(scara, *move).joints.position[0]
+    position, rotation = scara.forward_kinematics(home[None])
+    other = [b for b in scara.branches(position[0], rotation[0], home)
+             if abs(b[1] - home[1]) > 0.5]
+    assert other, 'the start pose has a second in-limit branch'
+    again = plan_for_robot(scara, *move, seed=other[0])
+    np.testing.assert_allclose(again.joints.position[0], other[0], atol=1e-7)
+    assert np.sign(again.joints.position[-1, 1]) == np.sign(other[0][1]) != np.sign(home[1])
 
 
 def _fd_jacobian(robot, q, step=1e-6):

@@ -22,7 +22,7 @@ from bspline_pnp.common.errors import ConfigurationError, InvalidRequestError, J
 from bspline_pnp.motion.timing import CartesianLimits, PAPER_LIMITS
 from bspline_pnp.robots.config import load_robot
 from bspline_pnp.robots.model import cartesian_trajectory, check_limits
-from bspline_pnp.robots.plan import plan_for_robot
+from bspline_pnp.robots.plan import plan_for_robot, TORQUE_HEADROOM
 from hypothesis import assume, given, HealthCheck, settings, strategies as st
 import numpy as np
 import pytest
@@ -45,7 +45,8 @@ def test_eac_on_the_delta_is_set_by_the_arm_torque(delta):
     assert both.binding_limit == 'arm_1.torque'
     assert both.T > paper_T
     peak = both.joints.peaks()['arm_1']['torque']
-    assert peak <= 100.0 and peak > 99.0  # the binding limit is reached, not exceeded
+    top = 100.0 * (1.0 - TORQUE_HEADROOM)  # the default keeps headroom for the feedback
+    assert peak <= top and peak > top - 1.0  # the binding limit is reached, not exceeded
     joint_only = _eac(delta, policy='joint')
     assert joint_only.T == pytest.approx(both.T, rel=1e-9)
     assert 'velocity' not in joint_only.cartesian.timing.bounds
@@ -53,10 +54,17 @@ def test_eac_on_the_delta_is_set_by_the_arm_torque(delta):
 
 def test_paper_policy_checks_every_joint_sample(delta):
     with pytest.raises(JointLimitError) as error:
-        _eac(delta, limits=PAPER_LIMITS, policy='paper')
+        _eac(delta, limits=PAPER_LIMITS, policy='paper', torque_headroom=0.0)
     assert error.value.joint == 'arm_1' and error.value.quantity == 'torque'
     assert abs(error.value.value) > 100.0 and error.value.limit == '100'
     assert 0.0 < error.value.t < 0.2
+    # the worst sample is named, with how many exceed: not the first one over the limit
+    plan = _eac(delta, limits=PAPER_LIMITS, policy='paper', enforce_limits=False,
+                torque_headroom=0.0)
+    torque = np.abs(plan.joints.effort[:, plan.joints.names.index('arm_1')])
+    assert abs(error.value.value) == pytest.approx(torque.max(), rel=1e-12)
+    assert error.value.count == int(np.sum(torque > 100.0 * (1 + 1e-9))) > 1
+    assert f'the worst of {error.value.count} samples' in str(error.value)
     slow = _eac(delta, limits=CartesianLimits(10.0, 60.0), policy='paper')
     assert slow.binding_limit == 'acceleration'
 

@@ -203,20 +203,40 @@ class BranchFlipError(RobotError):
 
 
 class JointLimitError(RobotError):
-    """A joint sample exceeds a limit.
+    """Joint samples exceed a limit; the worst one is named.
 
     Attributes:
         joint: Name of the joint.
         quantity: 'position', 'velocity', 'acceleration', 'jerk' or 'torque'.
-        value: The value found (SI units).
+        value: The worst value found (SI units), at time ``t``.
         limit: The limit, as text (a range for position, a bound otherwise).
+        count: How many samples of this joint exceed this limit (None: not counted).
     """
 
     def __init__(self, joint: str, quantity: str, value: float, limit: str,
-                 t: Optional[float] = None):
-        """Record which limit of which joint was exceeded, and by what value."""
+                 t: Optional[float] = None, count: Optional[int] = None):
+        """Record which limit of which joint was exceeded, by what value, how often."""
         self.joint = joint
         self.quantity = quantity
         self.value = value
         self.limit = limit
-        super().__init__(f'joint {joint} {quantity} {value:.6g} exceeds its limit {limit}', t)
+        self.count = count
+        message = f'joint {joint} {quantity} {value:.6g} exceeds its limit {limit}'
+        if count is not None:
+            message += f' (the worst of {count} samples over it)'
+        super().__init__(message, t)
+
+
+class RecordingError(BsplinePnpError):
+    """A recording stopped before it was asked to (a full disk, an unwritable file).
+
+    Attributes:
+        reason: What failed, with the error of the system.
+        bag: The bag folder; what was written before the failure stays readable.
+    """
+
+    def __init__(self, reason: str, bag: str):
+        """Record why the recording into ``bag`` stopped."""
+        self.reason = reason
+        self.bag = bag
+        super().__init__(f'the recording into {bag} stopped early: {reason}')

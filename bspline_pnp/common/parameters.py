@@ -49,6 +49,7 @@ class ParameterSpec:
         low: Lower bound (numbers).
         high: Upper bound (numbers).
         low_open: Whether the lower bound is excluded.
+        high_open: Whether the upper bound is excluded.
         choices: Allowed strings, or None for any non-empty string.
         read_only: Whether it can change only at start-up.
     """
@@ -63,6 +64,7 @@ class ParameterSpec:
     low_open: bool = False
     choices: Optional[tuple[str, ...]] = None
     read_only: bool = False
+    high_open: bool = False
 
     @property
     def allowed(self) -> str:
@@ -71,7 +73,8 @@ class ParameterSpec:
             return f'one of {list(self.choices)}' if self.choices else 'a string'
         low = '(' if self.low_open else '['
         kind = 'list of doubles' if self.kind == 'double_array' else self.kind
-        return f'{kind} in {low}{self.low:g}, {self.high:g}]' + (
+        high = ')' if self.high_open else ']'
+        return f'{kind} in {low}{self.low:g}, {self.high:g}{high}' + (
             f' [{self.unit}]' if self.unit else '')
 
     def check(self, value: Any, source: str) -> Any:
@@ -92,8 +95,8 @@ class ParameterSpec:
         if self.kind == 'integer' and not float(value).is_integer():
             raise ConfigurationError(source, self.name, whole, self.allowed)
         number = float(value)
-        inside = (number > self.low if self.low_open else number >= self.low) and \
-            number <= self.high
+        inside = (number > self.low if self.low_open else number >= self.low) and (
+            number < self.high if self.high_open else number <= self.high)
         if not (math.isfinite(number) and inside):
             raise ConfigurationError(source, self.name, whole, self.allowed)
         return int(number) if self.kind == 'integer' else number

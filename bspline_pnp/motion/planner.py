@@ -47,6 +47,8 @@ OUT_OF_DOMAIN = ('error', 'optimize')
 MAX_SAMPLES = 100_000
 #: Start and goal closer than this [m, rad] are the same pose (no motion).
 SAME_POSE_TOLERANCE = 1e-12
+#: Grid of the u-overshoot search of a profile that is not piecewise polynomial.
+OVERSHOOT_GRID = 20_001
 
 
 @dataclass(frozen=True)
@@ -101,6 +103,10 @@ class Plan:
         via_points: P1..P5 in the base frame [m], shape (5, 3).
         samples: The move sampled at the requested period, ending exactly at T.
         profile: The normalized motion profile, for evaluation at other times.
+        u_overshoot: How far the tool moves backwards along u before the pick or beyond
+            the place [m] (the largest of the two; 0 for a move without width). The
+            paper's via-point conditions put P2 and P4 at u = 0 and u = b with the tool
+            still moving along u, so its profile dips below 0 and rises above b.
     """
 
     method: str
@@ -119,6 +125,7 @@ class Plan:
     via_points: np.ndarray
     samples: Samples
     profile: Optional[MotionProfile] = field(repr=False, default=None)
+    u_overshoot: float = 0.0
 
     @property
     def T(self) -> float:  # noqa: N802 - the paper's symbol
@@ -148,7 +155,7 @@ class Plan:
                'peak_jerk': self.peaks[2], 'yaw_change': self.yaw_change,
                'via_times': [float(x) for x in self.via_times],
                'via_points': [[float(x) for x in p] for p in self.via_points],
-               'samples': int(self.samples.t.size)}
+               'samples': int(self.samples.t.size), 'u_overshoot': self.u_overshoot}
         out.update(self.indices.as_dict())
         return out
 
@@ -185,9 +192,11 @@ def _factors(frame: LocalFrame, table: LookupTable, k: Optional[tuple[float, flo
         if not in_table:
             return (*_online_optimum(round(frame.lam, 9), frame.eta, weight), 'optimized')
     elif frame.is_vertical:
+        kind = ('a pure tool turn (start and goal at the same position)' if frame.dz == 0.0
+                else 'a vertical-only move')
         raise InvalidRequestError(
             'lambda', 0.0, f'[{table.lambda_min:g}, {table.lambda_max:g}]',
-            'a vertical-only move (b = 0) is outside every table; pass k or enable online '
+            f'{kind} has b = 0, outside every table; pass k or enable online '
             'optimization (out_of_domain="optimize")')
     if w_a is not None and abs(weight - table.w_a) > 1e-9:
         raise InvalidRequestError('w_a', weight, f'{table.w_a:g} (the table {table.source})')
@@ -290,7 +299,20 @@ def plan(start: Sequence[float], goal: Sequence[float], height: float,
     peaks = tuple(float(p / duration ** r) for r, p in zip((1, 2, 3), peaks_tau))
     return Plan(method, frame, frame.lam, frame.eta, k1, k2, k_source, timing, indices, peaks,
                 yaw_start, yaw_change, readonly(profile.via_times * duration),
-                readonly(_via_points(profile, frame)), samples, profile)
+                readonly(_via_points(profile, frame)), samples, profile,
+                _u_overshoot(profile, frame))
+
+
+def _u_overshoot(profile: MotionProfile, frame: LocalFrame) -> float:
+    """Backward travel along u before 0 or beyond b [m] (exact for polynomial profiles)."""
+    if frame.b == 0.0:
+        return 0.0
+    if isinstance(profile, PolynomialMotion):
+        low, high = profile.curve.channel_range(0)
+    else:
+        s_u = profile.sample(np.linspace(0.0, 1.0, OVERSHOOT_GRID), 0)[:, 0, 0]
+        low, high = float(s_u.min()), float(s_u.max())
+    return frame.b * max(0.0, -low, high - 1.0)
 
 
 def sample_times(duration: float, period: float) -> np.ndarray:

@@ -106,6 +106,23 @@ class PiecewisePolynomial:
             result += c[:, j, :]
         return result.reshape(tau.shape + (self.coeffs.shape[2],))
 
+    def channel_range(self, channel: int) -> tuple[float, float]:
+        """Smallest and largest value of one coordinate over the whole curve (exact).
+
+        From the span ends and the real roots of the coordinate's derivative in each span.
+        """
+        low, high = math.inf, -math.inf
+        polynomial = np.polynomial.polynomial
+        for width, row in zip(np.diff(self.breaks), self.coeffs[:, :, channel]):
+            candidates = [0.0, float(width)]
+            derivative = np.trim_zeros(polynomial.polyder(row), 'b')
+            if derivative.size > 1:
+                candidates += [r.real for r in polynomial.polyroots(derivative)
+                               if abs(r.imag) < 1e-9 and 0.0 < r.real < width]
+            values = polynomial.polyval(candidates, row)
+            low, high = min(low, float(values.min())), max(high, float(values.max()))
+        return low, high
+
     def sample(self, tau: np.ndarray, max_order: int) -> np.ndarray:
         """Evaluate derivatives 0..max_order at once.
 

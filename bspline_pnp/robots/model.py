@@ -39,6 +39,8 @@ QUANTITIES = ('position', 'velocity', 'acceleration', 'jerk', 'torque')
 #: (trapezoid rule) before it counts as a branch flip, plus a share of the step.
 BRANCH_TOLERANCE = 1e-3
 BRANCH_RELATIVE = 0.1
+#: Sample spacing [s] above which the branch check of one grid is left to a denser one.
+BRANCH_MAX_STEP = 0.005
 
 
 @dataclass(frozen=True)
@@ -99,6 +101,8 @@ class CartesianTrajectory:
         yaw: Yaw about z and its first three derivatives, shape (N, 4).
         full_orientation: True when the orientation was given in full (start and goal
             rotations), False when it is the yaw alone (a tool rotation may then apply).
+        seed: Joint positions (n,) the path should start from where the IK has a choice
+            of branch (the robot's state), or None for the robot's home pose.
     """
 
     t: np.ndarray
@@ -110,6 +114,7 @@ class CartesianTrajectory:
     angular: np.ndarray
     yaw: np.ndarray
     full_orientation: bool = False
+    seed: Optional[np.ndarray] = None
 
 
 def rotation_z(yaw: np.ndarray) -> np.ndarray:
@@ -134,7 +139,8 @@ def _exp_rotation(vectors: np.ndarray) -> np.ndarray:
 
 
 def cartesian_trajectory(samples, rotation_start: Optional[np.ndarray] = None,
-                         rotation_goal: Optional[np.ndarray] = None) -> CartesianTrajectory:
+                         rotation_goal: Optional[np.ndarray] = None,
+                         seed: Optional[np.ndarray] = None) -> CartesianTrajectory:
     """Cartesian targets from the samples of a plan.
 
     Without rotations the orientation is the yaw of the samples about z. With both
@@ -146,6 +152,7 @@ def cartesian_trajectory(samples, rotation_start: Optional[np.ndarray] = None,
         samples: A plan's ``Samples``.
         rotation_start: Pick orientation in the base frame, shape (3, 3), or None.
         rotation_goal: Place orientation in the base frame, shape (3, 3), or None.
+        seed: Joint positions the path should start from (the robot's state), or None.
     """
     phase = np.asarray(samples.phase)
     yaw = np.stack([samples.yaw, samples.yaw_rate, samples.yaw_acceleration,
@@ -163,7 +170,8 @@ def cartesian_trajectory(samples, rotation_start: Optional[np.ndarray] = None,
     return CartesianTrajectory(np.asarray(samples.t), np.asarray(samples.position),
                                np.asarray(samples.velocity), np.asarray(samples.acceleration),
                                np.asarray(samples.jerk), rotation, angular, yaw,
-                               rotation_start is not None)
+                               rotation_start is not None,
+                               None if seed is None else np.asarray(seed, dtype=float))
 
 
 def check_orientations(rotation_start, rotation_goal) -> None:
@@ -363,9 +371,11 @@ def check_branch(names: Sequence[str], t: np.ndarray, q: np.ndarray, qd: np.ndar
     """Raise BranchFlipError where q changes between samples more than its motion explains.
 
     The change predicted from the derivatives at both ends (the corrected trapezoid rule,
-    exact for quintics up to O(dt^5)) is compared with the actual change.
+    exact for quintics up to O(dt^5)) is compared with the actual change. Samples further
+    apart than ``BRANCH_MAX_STEP`` are not compared (that error term grows with dt^5):
+    ``plan_for_robot`` checks such a plan on a grid of 1 ms as well.
     """
-    if len(t) < 2:
+    if len(t) < 2 or float(np.max(np.diff(t))) > BRANCH_MAX_STEP:
         return
     dt = np.diff(t)[:, None]
     step = dt * 0.5 * (qd[1:] + qd[:-1]) + dt * dt / 12.0 * (qdd[:-1] - qdd[1:])
@@ -380,7 +390,11 @@ def check_branch(names: Sequence[str], t: np.ndarray, q: np.ndarray, qd: np.ndar
 
 def check_limits(samples: JointSamples, limits: JointLimits,
                  quantities: Sequence[str] = QUANTITIES, slack: float = 1e-9) -> None:
-    """Raise JointLimitError for the first sample that exceeds a limit.
+    """Raise JointLimitError for the worst sample of the first quantity that exceeds a limit.
+
+    Quantities are checked in the order given; of the violations of one quantity the
+    error names the largest relative excess (its joint, value and time) and how many
+    samples of that joint exceed the limit.
 
     Args:
         samples: Joint samples.
@@ -393,15 +407,17 @@ def check_limits(samples: JointSamples, limits: JointLimits,
             bounds = limits.array('position')
             lo = bounds[:, 0] - slack * np.abs(bounds[:, 0])
             hi = bounds[:, 1] + slack * np.abs(bounds[:, 1])
-            bad = (samples.position < lo) | (samples.position > hi)
-            values, text = samples.position, [f'[{a:.6g}, {b:.6g}]' for a, b in bounds]
+            values = samples.position
+            span = np.maximum(bounds[:, 1] - bounds[:, 0], 1e-12)
+            excess = np.maximum(lo - values, values - hi) / span
+            text = [f'[{a:.6g}, {b:.6g}]' for a, b in bounds]
         else:
             values = getattr(samples, 'effort' if quantity == 'torque' else quantity)
             bound = limits.array(quantity)
-            bad = np.abs(values) > bound * (1.0 + slack)
+            excess = np.abs(values) / (bound * (1.0 + slack)) - 1.0
             text = [f'{b:.6g}' for b in bound]
-        hits = np.argwhere(bad)
-        if hits.size:
-            k, j = hits[0]
+        bad = excess > 0.0
+        if np.any(bad):
+            k, j = np.unravel_index(int(np.argmax(np.where(bad, excess, -np.inf))), bad.shape)
             raise JointLimitError(samples.names[j], quantity, float(values[k, j]), text[j],
-                                  float(samples.t[k]))
+                                  float(samples.t[k]), int(np.sum(bad[:, j])))

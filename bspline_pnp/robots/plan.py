@@ -43,6 +43,14 @@ POLICIES = ('paper', 'joint', 'both')
 TIMING_GRID = 401
 
 
+#: Fraction of each torque limit kept free for the drive's feedback: the one default of
+#: the planner node, ``plan --robot``, ``simulate`` and the studies.
+TORQUE_HEADROOM = 0.1
+#: Joint limits and branch continuity are checked on samples at most this far apart [s],
+#: whatever the output period.
+CHECK_PERIOD = 1e-3
+
+
 @dataclass(frozen=True)
 class RobotPlan:
     """A planned move for one robot.
@@ -83,8 +91,8 @@ def plan_for_robot(robot: Robot, start: Sequence[float], goal: Sequence[float], 
                    rotation_start: Optional[np.ndarray] = None,
                    rotation_goal: Optional[np.ndarray] = None,
                    T: Optional[float] = None,  # noqa: N803
-                   enforce_limits: bool = True, torque_headroom: float = 0.0,
-                   **options) -> RobotPlan:
+                   enforce_limits: bool = True, torque_headroom: float = TORQUE_HEADROOM,
+                   seed: Optional[np.ndarray] = None, **options) -> RobotPlan:
     """Plan a pick-and-place move for a robot, timed by its joint limits and/or Eq. 26.
 
     Args:
@@ -101,7 +109,9 @@ def plan_for_robot(robot: Robot, start: Sequence[float], goal: Sequence[float], 
             checked (positions always are); off for studies that run a given T anyway.
         torque_headroom: Fraction of each torque limit kept free for the feedback of the
             drive, in [0, 0.9]: the feed-forward torque stays within (1 - headroom) times
-            the limit.
+            the limit (default ``TORQUE_HEADROOM``).
+        seed: Joint positions of the robot at the start (its state), so that an arm with
+            several IK branches starts on the one it is on; None: the robot's home pose.
         **options: Passed to ``planner.plan`` (eta, period, method, table, k,
             out_of_domain, w_a).
 
@@ -122,7 +132,17 @@ def plan_for_robot(robot: Robot, start: Sequence[float], goal: Sequence[float], 
     orientation = (rotation_start, rotation_goal)
 
     def joints_of(move: Plan) -> JointSamples:
-        return robot.joint_samples(cartesian_trajectory(move.samples, *orientation),
+        samples = move.samples
+        if len(samples.t) > 1 and float(np.max(np.diff(samples.t))) > CHECK_PERIOD * 1.000001:
+            # A coarse output grid would miss peaks and branch flips between its samples:
+            # the limits and the branch are checked on a grid of CHECK_PERIOD first.
+            dense = move.evaluate(np.linspace(0.0, move.T, int(np.ceil(
+                move.T / CHECK_PERIOD)) + 1))
+            robot.joint_samples(cartesian_trajectory(dense, *orientation, seed), enforce_limits,
+                                limits_of_joints)
+            return robot.joint_samples(cartesian_trajectory(samples, *orientation, seed), False,
+                                       limits_of_joints)
+        return robot.joint_samples(cartesian_trajectory(samples, *orientation, seed),
                                    enforce_limits, limits_of_joints)
 
     if T is not None:
@@ -133,7 +153,7 @@ def plan_for_robot(robot: Robot, start: Sequence[float], goal: Sequence[float], 
     if reference.profile is None or policy == 'paper':
         return RobotPlan(robot.name, policy, reference, joints_of(reference))
     grid = reference.evaluate(np.linspace(0.0, reference.T, TIMING_GRID))
-    trajectory = cartesian_trajectory(grid, *orientation)
+    trajectory = cartesian_trajectory(grid, *orientation, seed)
     motion, torque, gravity = robot.motion_and_torques(trajectory)
     joint = joint_cycle_time(motion, torque - gravity, gravity, reference.T, limits_of_joints)
     bounds = dict(reference.timing.bounds) if cartesian_limits is not None else {}

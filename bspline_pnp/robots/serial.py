@@ -28,7 +28,12 @@ moving joints (the documented rule, overridable with ``task``):
 Inverse kinematics is damped least squares, :math:`\Delta q = J^T (J J^T +
 \mu I)^{-1} e` with :math:`\mu = \mu_0 + |e|^2` (quadratic convergence at the
 solution), seeded along the path by a second-order predictor from the previous
-sample, so that the solution stays on one branch. Velocities are
+sample, so that the solution stays on one branch. Revolute angles are wrapped by
+multiples of 2 pi into their limits. Where the seeded solution leaves the position
+limits, other branches are searched: the IK is solved from a fixed set of seeds spread
+over the limits, and the in-limit solutions are tried in order of their distance from the
+seed (for a path: the first whose whole path stays inside the limits), so that an
+in-limit solution is found whenever one exists. Velocities are
 :math:`\dot q = J^+ \dot x`, accelerations :math:`\ddot q = J^+(\ddot x - \dot J
 \dot q)` (Pinocchio's classical frame acceleration at zero joint acceleration gives
 :math:`\dot J \dot q`), jerk the second-order finite difference of those exact
@@ -51,6 +56,8 @@ import pinocchio as pin
 
 
 TASKS = {'position': 3, 'position_yaw': 4, 'pose': 6}
+#: Seeds spread over the joint limits that the branch search solves from.
+BRANCH_SEEDS = 32
 #: Samples of a path solved one after the other before the rest are solved together.
 PATH_NODES = 8
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -94,6 +101,15 @@ def _hermite(nodes: np.ndarray, values: np.ndarray, slopes: np.ndarray,
 
 def _wrap(angle: np.ndarray) -> np.ndarray:
     return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def _distinct(rows: np.ndarray, tolerance: float = 1e-6) -> np.ndarray:
+    """Rows (K, n) without near-duplicates, in their order."""
+    kept = []
+    for row in rows:
+        if all(np.max(np.abs(row - other)) > tolerance for other in kept):
+            kept.append(row)
+    return np.array(kept).reshape(-1, rows.shape[1])
 
 
 class SerialRobot(Robot):
@@ -167,6 +183,54 @@ class SerialRobot(Robot):
                                      'a frame fixed to the world (upstream of every joint)')
         self.tool_rotation = np.eye(3) if tool_rotation is None else np.asarray(tool_rotation)
         self.home = np.zeros(n) if home is None else np.asarray(home, dtype=float)
+        self._revolute = np.array([
+            self.model.joints[i].shortname().startswith(('JointModelR', 'JointModelRevolute'))
+            for i in range(1, self.model.njoints)])
+        bounds = limits.array('position')
+        finite = np.where(np.isfinite(bounds), bounds, np.array([-math.pi, math.pi]))
+        rng = np.random.default_rng(0)
+        self._branch_seeds = finite[:, 0] + rng.random((BRANCH_SEEDS, n)) * (
+            finite[:, 1] - finite[:, 0])
+
+    # Branches ---------------------------------------------------------------------------
+
+    def wrap_into_limits(self, q: np.ndarray) -> np.ndarray:
+        """Shift revolute angles (N, n) by multiples of 2 pi into their position limits.
+
+        An angle already inside stays; one outside moves to the inside representative
+        nearest to it, where there is one.
+        """
+        q = np.array(q, dtype=float)
+        bounds = self.limits.array('position')
+        for j in np.nonzero(self._revolute)[0]:
+            lo, hi = bounds[j]
+            column = q[..., j]
+            outside = (column < lo) | (column > hi)
+            if not np.any(outside):
+                continue
+            turns = np.ceil((lo - column) / (2.0 * math.pi))  # the lowest shift to >= lo
+            shifted = column + turns * 2.0 * math.pi
+            q[..., j] = np.where(outside & (shifted <= hi), shifted, column)
+        return q
+
+    def within_limits(self, q: np.ndarray) -> np.ndarray:
+        """Whether each row (N, n) lies inside every position limit, shape (N,)."""
+        bounds = self.limits.array('position')
+        slack = 1e-9 * np.abs(bounds)
+        return np.all((q >= bounds[:, 0] - slack[:, 0]) & (q <= bounds[:, 1] + slack[:, 1]),
+                      axis=-1)
+
+    def branches(self, position: np.ndarray, rotation: np.ndarray,
+                 preferred: np.ndarray) -> np.ndarray:
+        """In-limit IK solutions (K, n) of one pose, nearest to ``preferred`` first."""
+        seeds = np.vstack([preferred[None], self._branch_seeds])
+        q, _, converged = self._newton(np.repeat(position[None], len(seeds), 0),
+                                       np.repeat(rotation[None], len(seeds), 0), seeds, None,
+                                       strict=False)
+        q = self.wrap_into_limits(q[converged])
+        q = q[self.within_limits(q)]
+        order = np.argsort(np.max(np.abs(q - preferred), axis=1), kind='stable')
+        return _distinct(q[order])
 
     # Kinematics -------------------------------------------------------------------------
 
@@ -207,10 +271,11 @@ class SerialRobot(Robot):
         return np.concatenate(parts, axis=1)
 
     def _newton(self, position: np.ndarray, rotation: np.ndarray, q: np.ndarray,
-                t: Optional[np.ndarray]):
+                t: Optional[np.ndarray], strict: bool = True):
         """Damped least squares from the seeds q (N, n) for all samples at once.
 
-        Returns the solutions (N, n) and their task Jacobians (N, m, n).
+        Returns the solutions (N, n) and their task Jacobians (N, m, n); with ``strict``
+        off also whether each converged (N,) instead of raising IKConvergenceError.
         """
         q = np.array(q, dtype=float)
         jac = np.empty((len(q), len(self._rows), self.model.nv))
@@ -223,7 +288,11 @@ class SerialRobot(Robot):
             residual = np.max(np.abs(error), axis=1)
             open_ = residual > self.ik.tolerance
             if not np.any(open_):
-                return q, jac
+                return (q, jac) if strict else (q, jac, np.ones(len(q), dtype=bool))
+            if iteration == self.ik.max_iterations and not strict:
+                converged = np.ones(len(q), dtype=bool)
+                converged[todo[open_]] = False
+                return q, jac, converged
             if iteration == self.ik.max_iterations:
                 worst = int(np.argmax(residual))
                 raise IKConvergenceError(float(residual[worst]), self.ik.tolerance, iteration,
@@ -239,17 +308,60 @@ class SerialRobot(Robot):
     def inverse_kinematics(self, position: np.ndarray, rotation: np.ndarray,
                            t: Optional[np.ndarray] = None,
                            seed: Optional[np.ndarray] = None) -> np.ndarray:
-        """Joint positions (N, n) for independent tip poses, each solved from the seed."""
+        """Joint positions (N, n) for independent tip poses, each solved from the seed.
+
+        A solution outside the position limits is replaced by the in-limit branch nearest
+        to the seed where there is one (see the module docs).
+        """
         position = np.atleast_2d(np.asarray(position, dtype=float))
         rotation = np.asarray(rotation, dtype=float).reshape(-1, 3, 3)
         start = self.home if seed is None else np.asarray(seed, dtype=float)
-        q, jac = self._newton(position, rotation, np.tile(start, (len(position), 1)), t)
+        q, jac, converged = self._newton(position, rotation,
+                                         np.tile(start, (len(position), 1)), t, strict=False)
+        q = self.wrap_into_limits(q)
+        for k in np.nonzero(~(converged & self.within_limits(q)))[0]:
+            branches = self.branches(position[k], rotation[k], start)
+            if len(branches):
+                q[k] = branches[0]
+                converged[k] = True
+        if not np.all(converged):  # no branch at all: the error of the seeded solve
+            self._newton(position[~converged], rotation[~converged],
+                         np.tile(start, (int(np.sum(~converged)), 1)),
+                         None if t is None else t[~converged])
+        jac = self.jacobian(q)
         self._check_singularity(jac, t)
         return q
 
     def _path_ik(self, position: np.ndarray, rotation: np.ndarray, velocity: np.ndarray,
-                 t: np.ndarray):
-        """IK along a path: nodes solved in turn from the home pose, then all samples at once.
+                 t: np.ndarray, seed: Optional[np.ndarray] = None):
+        """IK along a path from ``seed`` (the robot's state), or from home with a branch search.
+
+        A given seed is the branch the robot is on: the path starts there, whatever
+        follows (the limit check names a sample that leaves the limits). From home, the
+        path is kept if it stays inside the position limits; otherwise each in-limit
+        solution of the start pose (nearest to home first) is followed along the path, and
+        the first that stays inside is returned (the one from home if none does).
+        """
+        preferred = self.home if seed is None else np.asarray(seed, dtype=float)
+        first = self._newton(position[:1], rotation[:1], preferred[None], t[:1])[0][0]
+        first = self.wrap_into_limits(first)
+        q, jac = self._follow(position, rotation, velocity, t, first)
+        if seed is not None or np.all(self.within_limits(q)):
+            return q, jac  # a robot's own branch (its state) is never left
+        for start in self.branches(position[0], rotation[0], preferred):
+            if np.max(np.abs(start - first)) <= 1e-6:
+                continue
+            try:
+                other = self._follow(position, rotation, velocity, t, start)
+            except IKConvergenceError:
+                continue
+            if np.all(self.within_limits(other[0])):
+                return other
+        return q, jac
+
+    def _follow(self, position: np.ndarray, rotation: np.ndarray, velocity: np.ndarray,
+                t: np.ndarray, start: np.ndarray):
+        """IK along a path from the start solution: nodes solved in turn, then all samples.
 
         Every few samples a node is solved from the solutions before it (linear
         extrapolation), which keeps the branch. The other samples start from the cubic
@@ -259,12 +371,12 @@ class SerialRobot(Robot):
         count = len(t)
         nodes = np.unique(np.append(np.arange(0, count, max(1, count // PATH_NODES)), count - 1))
         if len(nodes) == 1:
-            return self._newton(position, rotation, self.home[None], t)
+            return self._newton(position, rotation, start[None], t)
         solved = np.empty((len(nodes), self.model.nq))
         jac = np.empty((len(nodes), len(self._rows), self.model.nv))
         for i, k in enumerate(nodes):
             if i < 2:
-                seed = self.home if i == 0 else solved[0]
+                seed = start if i == 0 else solved[0]
             else:
                 ratio = (t[k] - t[nodes[i - 1]]) / (t[nodes[i - 1]] - t[nodes[i - 2]])
                 seed = solved[i - 1] + ratio * (solved[i - 1] - solved[i - 2])
@@ -302,7 +414,8 @@ class SerialRobot(Robot):
         t = trajectory.t
         rows = self._rows
         xd = np.concatenate([trajectory.velocity, trajectory.angular[:, 0]], axis=1)[:, rows]
-        q, jac = self._path_ik(trajectory.position, self.task_rotations(trajectory), xd, t)
+        q, jac = self._path_ik(trajectory.position, self.task_rotations(trajectory), xd, t,
+                               trajectory.seed)
         self._check_singularity(jac, t)
         xdd = np.concatenate([trajectory.acceleration, trajectory.angular[:, 1]], axis=1)[:, rows]
         qd = self._pseudo_solve(jac, xd)

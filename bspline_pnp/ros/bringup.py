@@ -21,7 +21,10 @@ configuration file, its namespace (``--namespace /cell1``) and the trajectory to
 simulator), and supervises them. The first SIGINT or SIGTERM (or a node that stops)
 stops them all with SIGINT; further signals while they stop are noted and ignored; a
 child still running after ``STOP_TIMEOUT`` gets SIGTERM, then SIGKILL. The exit status is
-0 if each stopped cleanly, else the first non-zero status.
+0 if each stopped cleanly, else the first non-zero status. With ``--record`` the recorder
+starts first and the planner offers its service only once the recorder is subscribed
+(``wait_for_recorder``); a recorder that stops (a full disk) is reported and the planner
+and the simulator go on.
 """
 
 from __future__ import annotations
@@ -30,22 +33,27 @@ import signal
 import subprocess
 import sys
 import time
-from typing import Optional
+from typing import Optional, Sequence
 
-#: (executable name, module) of every node that bring-up starts.
-NODES = (('planner_node', 'bspline_pnp.ros.planner_node'),
-         ('simulator_node', 'bspline_pnp.ros.simulator_node'))
+#: Executable names of the motion nodes bring-up starts (through ``bspline_pnp.ros.entry``,
+#: which notes a stop signal that arrives while a node is still importing).
+NODES = ('planner_node', 'simulator_node')
+ENTRY = 'bspline_pnp.ros.entry'
+RECORDER = 'recorder_node'
 STOP_TIMEOUT = 10.0
 #: Exit statuses that mean "stopped cleanly by our signal".
 CLEAN = (0, -signal.SIGINT, -signal.SIGTERM)
 
 
 def ros_arguments(config: Optional[str], namespace: str = '',
-                  trajectory_topic: Optional[str] = None) -> list:
-    """``--ros-args`` of a node: its config file, namespace and trajectory remap."""
+                  trajectory_topic: Optional[str] = None, parameters: Sequence[str] = ()
+                  ) -> list:
+    """``--ros-args`` of a node: its config file, parameters, namespace and remap."""
     args = []
     if config:
         args += ['-p', f'config_file:={config}']
+    for parameter in parameters:
+        args += ['-p', parameter]
     if namespace:
         args += ['-r', f'__ns:={namespace}']
     if trajectory_topic:
@@ -77,6 +85,22 @@ def _stop(children, echo) -> int:
     return status
 
 
+def _supervise(children, stopping: list, echo, record: Optional[str]) -> None:
+    """Return at a signal or when a motion node stops; a stopped recorder is only reported."""
+    reported = set()
+    while not stopping:
+        for name, child in children:
+            code = child.poll()
+            if code is None or name in reported:
+                continue
+            if name != RECORDER:
+                return
+            reported.add(name)
+            echo(f'bringup: {RECORDER} exited with status {code}; the planner and the '
+                 f'simulator keep running; the bag in {record} keeps what was written')
+        time.sleep(0.05)
+
+
 def bringup(planner_config: Optional[str] = None, simulator_config: Optional[str] = None,
             record: Optional[str] = None, echo=print, namespace: str = '',
             trajectory_topic: Optional[str] = None) -> int:
@@ -103,24 +127,29 @@ def bringup(planner_config: Optional[str] = None, simulator_config: Optional[str
     children = []
     try:
         configs = {'planner_node': planner_config, 'simulator_node': simulator_config}
-        commands = [(name, [sys.executable, '-m', module, *ros_arguments(
-            configs[name], namespace, trajectory_topic)]) for name, module in NODES]
-        if record:
+        # With a recording, the planner serves only once the recorder is subscribed.
+        extra = {'planner_node': [f'wait_for_recorder:={RECORDER}'] if record else []}
+        commands = []
+        if record:  # first, so that its subscriptions exist before the publishers
             from bspline_pnp.ros.recorder_node import DEFAULT_TOPICS
             topics = [trajectory_topic if t == 'joint_trajectory' and trajectory_topic else t
                       for t in DEFAULT_TOPICS]
-            commands.append(('recorder_node', [
-                sys.executable, '-m', 'bspline_pnp.ros.recorder_node', '--out', record,
-                '--topics', *topics, *ros_arguments(None, namespace)]))
+            commands.append((RECORDER, [
+                sys.executable, '-m', ENTRY, RECORDER, '--out', record, '--topics', *topics,
+                *ros_arguments(None, namespace)]))
+        commands += [(name, [sys.executable, '-m', ENTRY, name, *ros_arguments(
+            configs[name], namespace, trajectory_topic, extra.get(name, ()))])
+            for name in NODES]
         for name, command in commands:
             if stopping:
                 break
             child = subprocess.Popen(command)
             children.append((name, child))
             echo(f'bringup: started {name} (pid {child.pid})')
-        while not stopping and all(child.poll() is None for _, child in children):
-            time.sleep(0.05)
+        _supervise(children, stopping, echo, record)
         return _stop(children, echo)
     finally:
+        # After a stop by signal, later signals are ignored until the process exits (one
+        # arriving after a restored default handler would kill it with the wrong status).
         for signum, handler in previous.items():
-            signal.signal(signum, handler)
+            signal.signal(signum, signal.SIG_IGN if stopping else handler)

@@ -164,6 +164,7 @@ def success_report(outcome: PlanOutcome, robot: str, stamp_ns: int, start: str,
               ('binding_limit', result.binding_limit),
               ('peak_acceleration', f'{plan.peaks[1]:.6g}'),
               ('peak_jerk', f'{plan.peaks[2]:.6g}'),
+              ('u_overshoot', f'{plan.u_overshoot:.6g}'),
               ('plan_time', f'{outcome.plan_time:.6g}'),
               ('samples', str(len(result.joints.t))),
               ('start_source', outcome.start_source)]
@@ -216,18 +217,32 @@ def parameter_descriptor(spec) -> ParameterDescriptor:
 
 
 def reference_from_message(message: JointTrajectory):
-    """Build the simulator's Reference of a JointTrajectory (missing fields: zeros)."""
-    from bspline_pnp.simulation.closed_loop import Reference
+    """Build the simulator's Reference of a JointTrajectory.
+
+    Positions are required in every point; velocities, accelerations and effort are
+    either given in every point or in none (then zeros, and no effort).
+
+    Raises:
+        TrajectoryRejected: A point whose array has another length than joint_names
+            (naming the point, the field and both lengths), or no points.
+    """
+    from bspline_pnp.simulation.closed_loop import Reference, TrajectoryRejected
     points = message.points
     n = len(message.joint_names)
+    if not points:
+        raise TrajectoryRejected('points', 0, '[1, inf)')
 
     def column(field, default_zero=True):
-        rows = [list(getattr(p, field)) for p in points]
-        if all(len(r) == 0 for r in rows):
+        rows = [getattr(p, field) for p in points]
+        if field != 'positions' and all(len(r) == 0 for r in rows):
             return np.zeros((len(points), n)) if default_zero else None
-        if any(len(r) != n for r in rows):
-            return np.full((len(points), max(n, 1)), np.nan)
-        return np.array(rows, dtype=float).reshape(len(points), n)
+        for k, row in enumerate(rows):
+            if len(row) != n:
+                raise TrajectoryRejected(
+                    f'points[{k}].{field} length', len(row),
+                    f'{n} (one per joint_names)' + ('' if field == 'positions' else
+                                                    ', or empty in every point'))
+        return np.array([list(r) for r in rows], dtype=float).reshape(len(points), n)
 
     times = np.array([p.time_from_start.sec + p.time_from_start.nanosec * 1e-9
                       for p in points])
@@ -274,9 +289,9 @@ def move_report(summary: dict, robot: str, stamp_ns: int, node: str = '') -> Dia
 
 
 def rejection_report(error: Exception, robot: str, stamp_ns: int,
-                     node: str = '') -> DiagnosticArray:
-    """Build an ERROR report for a trajectory the simulator refused."""
+                     node: str = '', what: str = 'trajectory rejected') -> DiagnosticArray:
+    """Build an ERROR report for a trajectory the simulator refused (or a fault)."""
     values = [('node', node), ('error', type(error).__name__), ('reason', str(error))]
     return DiagnosticArray(header=Header(stamp=time_msg(stamp_ns)), status=[_status(
-        DiagnosticStatus.ERROR, f'trajectory rejected: {error}', robot, values,
+        DiagnosticStatus.ERROR, f'{what}: {error}', robot, values,
         SIMULATOR_DIAGNOSTIC)])

@@ -16,9 +16,10 @@
 
 from __future__ import annotations
 
+import difflib
 import signal
 import sys
-from typing import Callable, Sequence
+from typing import Callable, Optional, Sequence
 
 from bspline_pnp.common.errors import BsplinePnpError, ConfigurationError
 from bspline_pnp.common.parameters import ParameterSpec
@@ -31,6 +32,8 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 OVERRIDES = '<ros parameters>'
+#: Parameters every rclpy node may be given besides its own (``-p`` or a params file).
+STANDARD_PARAMETERS = ('use_sim_time', 'start_type_description_service')
 #: Longest wait of one executor turn [s]: how soon a stop signal is acted on.
 SPIN_TIMEOUT = 0.1
 
@@ -66,6 +69,29 @@ def declare_parameters(node: Node, specs: Sequence[ParameterSpec], values: dict)
     return overridden
 
 
+def check_overrides(node: Node, specs: Sequence[ParameterSpec]) -> None:
+    """Refuse ``-p`` or params-file overrides of parameters this node does not have.
+
+    rclpy ignores an override of an undeclared parameter, so a typo (``vmax`` for
+    ``v_max``) would silently leave the default in place.
+
+    Raises:
+        ConfigurationError: Naming the unknown parameter and the closest known names.
+    """
+    known = {spec.name for spec in specs} | {'config_file', *STANDARD_PARAMETERS}
+    # rclpy keeps the overrides of the command line and params files here (no public
+    # accessor); each is applied when its parameter is declared.
+    overrides = getattr(node, '_parameter_overrides', {}) or {}
+    for name in sorted(overrides):
+        if name in known or name.startswith('qos_overrides.'):
+            continue
+        close = difflib.get_close_matches(name, sorted(known), n=3)
+        hint = f' (did you mean {", ".join(close)}?)' if close else ''
+        raise ConfigurationError(OVERRIDES, name, overrides[name].value,
+                                 f'a parameter of {node.get_name()}{hint}; known: '
+                                 f'{sorted(known)}')
+
+
 def configure(node: Node, specs: Sequence[ParameterSpec], load: Callable, build: Callable,
               default_name: str):
     """Read the config_file parameter's file, declare the parameters, build the settings.
@@ -75,6 +101,7 @@ def configure(node: Node, specs: Sequence[ParameterSpec], load: Callable, build:
         from (the file, or ``<ros parameters>`` when command-line overrides changed any).
     """
     config_file = declare_config_file(node)
+    check_overrides(node, specs)
     values = load(config_file or None)
     source = config_file or f'{default_name} (package default)'
     settings = build(values, source)
@@ -84,21 +111,25 @@ def configure(node: Node, specs: Sequence[ParameterSpec], load: Callable, build:
     return settings, source
 
 
-def run_node(factory: Callable[[], Node], name: str, args=None) -> int:
+def run_node(factory: Callable[[], Node], name: str, args=None,
+             stops: Optional[list] = None) -> int:
     """Create a node and spin it until SIGINT or SIGTERM; exit status 1 if it cannot start.
 
     rclpy's own signal handler shuts the context down at once, while a timer callback may
     still be publishing (which then raises); here a signal only sets a flag, the executor
     finishes the callback it is in, and the node is destroyed before the context is shut
     down, so a stop by signal is always clean (status 0, no traceback). A second signal
-    while stopping changes nothing.
+    while stopping changes nothing. ``stops`` are the signals noted before (``entry``):
+    with any, the node is not started at all.
     """
-    stop = []
+    stop = stops if stops is not None else []
 
     def note(signum, frame):
         stop.append(signum)
 
     previous = {s: signal.signal(s, note) for s in (signal.SIGINT, signal.SIGTERM)}
+    if stop:
+        return 0
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     try:
@@ -123,6 +154,6 @@ def run_node(factory: Callable[[], Node], name: str, args=None) -> int:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
-        for signum, handler in previous.items():
-            signal.signal(signum, handler)
+        for signum, handler in previous.items():  # after a stop, later signals stay ignored
+            signal.signal(signum, signal.SIG_IGN if stop else handler)
     return 0

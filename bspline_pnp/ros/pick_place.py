@@ -221,8 +221,9 @@ def plan_request(settings: PlannerSettings, start: Optional[PoseRequest], goal: 
             _check_start_distance(settings, p0, r0, state)
     p1, r1 = check_pose('goal', goal, settings, warnings)
     for position, rotation in ((p0, r0), (p1, r1)):  # both ends reachable before planning
-        settings.robot.inverse_kinematics(position[None], rotation[None])
+        settings.robot.inverse_kinematics(position[None], rotation[None], seed=state)
     options = {'eta': settings.eta, 'period': settings.period, 'table': settings.table,
+               'seed': state,
                'out_of_domain': settings.out_of_domain,
                'w_a': settings.w_a if settings.w_a > 0.0 else None,
                'torque_headroom': settings.torque_headroom}

@@ -25,7 +25,13 @@ has gone out (the JointTrajectory message is built before the response, so a suc
 always has its trajectory); on failure only an ERROR report and a log line. Every
 ``status_period`` a status report (plans, failures, whether a joint state arrives) goes to
 ``/diagnostics`` as well. Requests are served one at a time (one mutually exclusive
-callback group on a single-threaded executor); the callback never raises.
+callback group on a single-threaded executor); up to ``service_queue_depth`` pipelined
+requests wait their turn; the callback never raises. With ``wait_for_recorder`` the
+service is offered only once that recorder is matched on every topic the planner
+publishes, so that no plan is missing from the bag. A second node serving the same
+service name stops the planner at start-up (or, if it appears later, is reported as an
+ERROR every ``status_period``). An override (``-p``) of a parameter the node does not have
+is refused at start-up.
 
 Configuration: the parameter ``config_file`` names a planner file (default
 ``share/bspline_pnp/config/planner.yaml``), read and checked before anything starts; the
@@ -40,12 +46,13 @@ from __future__ import annotations
 import collections
 import gc
 import sys
+import time
 import traceback
 
-from bspline_pnp.common.errors import BsplinePnpError
+from bspline_pnp.common.errors import BsplinePnpError, ConfigurationError
 from bspline_pnp.motion import planner
 from bspline_pnp.ros import conversions
-from bspline_pnp.ros.node_parameters import configure, run_node
+from bspline_pnp.ros.node_parameters import configure, OVERRIDES, run_node
 from bspline_pnp.ros.pick_place import NO_STATE, plan_request
 from bspline_pnp.ros.planner_settings import build_settings, load_values, NODE_NAME, PARAMETERS, \
     PlannerSettings, SPECS
@@ -57,6 +64,9 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
+
+#: How often the planner looks whether the recorder it waits for has subscribed [s].
+RECORDER_CHECK = 0.05
 
 
 class PlannerNode(Node):
@@ -75,7 +85,9 @@ class PlannerNode(Node):
         settings = self._settings
         durability = (DurabilityPolicy.TRANSIENT_LOCAL
                       if settings.durability == 'transient_local' else DurabilityPolicy.VOLATILE)
-        qos = QoSProfile(depth=settings.queue_depth, history=HistoryPolicy.KEEP_LAST,
+        # A late subscriber of transient_local gets the last plan only, never a backlog.
+        depth = 1 if durability == DurabilityPolicy.TRANSIENT_LOCAL else settings.queue_depth
+        qos = QoSProfile(depth=depth, history=HistoryPolicy.KEEP_LAST,
                          reliability=ReliabilityPolicy.RELIABLE, durability=durability)
         self._trajectory = self.create_publisher(JointTrajectory, 'joint_trajectory', qos)
         self._path = self.create_publisher(Path, 'planned_path', qos)
@@ -86,6 +98,8 @@ class PlannerNode(Node):
         self._state = None  # the robot's joint positions, in its joint order
         self._state_ns = 0
         self._counts = {'planned': 0, 'failed': 0, 'ignored_states': 0}
+        self._service = None
+        self._recorder_missing = []
         # Best effort takes a reliable publisher too (joint_state_broadcaster, the simulator).
         self.create_subscription(JointState, 'joint_states', self._on_state, QoSProfile(
             depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
@@ -93,16 +107,82 @@ class PlannerNode(Node):
         # Compiled kernels loaded (or, in a fresh install, compiled) before the first request.
         planner.warm_up()
         settings.robot.warm_up()
+        self._service_name = self.resolve_service_name('plan_pick_place')
+        others = self._other_servers()
+        if others:
+            raise ConfigurationError(OVERRIDES, 'plan_pick_place', self._service_name,
+                                     'a service name no other node serves; served by '
+                                     f'{", ".join(others)} (two planners would both answer '
+                                     'and both publish); use another namespace')
+        self._source = source
+        self._waiting_since = time.monotonic()
+        if settings.wait_for_recorder:
+            self._wait_timer = self.create_timer(RECORDER_CHECK, self._check_recorder)
+            self.get_logger().info(
+                f'waiting for {settings.wait_for_recorder} to subscribe before serving '
+                'plan_pick_place')
+        else:
+            self._offer_service()
+
+    def _offer_service(self) -> None:
+        settings = self._settings
         self._service = self.create_service(
             GetPlan, 'plan_pick_place', self._on_request, qos_profile=QoSProfile(
-                depth=settings.queue_depth, history=HistoryPolicy.KEEP_LAST,
+                depth=settings.service_queue_depth, history=HistoryPolicy.KEEP_LAST,
                 reliability=ReliabilityPolicy.RELIABLE))
         # What exists now lives as long as the node: keep it out of the collector's full
         # passes, which otherwise stall a request for tens of milliseconds now and then.
         gc.freeze()
         self.get_logger().info(
             f'serving plan_pick_place for {settings.robot.name} in {settings.base_frame} '
-            f'(policy {settings.policy}, {source})')
+            f'(policy {settings.policy}, {self._source})')
+
+    def _other_servers(self) -> list:
+        """Fully qualified names of other nodes that serve our plan_pick_place."""
+        own = 0 if self._service is None else 1
+        if self.count_services(self._service_name) <= own:
+            return []
+        me = self.get_fully_qualified_name()
+        out = []
+        for name, namespace in self.get_node_names_and_namespaces():
+            full = namespace.rstrip('/') + '/' + name
+            if full == me:
+                continue
+            try:
+                served = self.get_service_names_and_types_by_node(name, namespace)
+            except Exception:  # noqa: B902 - a node that left the graph meanwhile
+                continue
+            if any(service == self._service_name for service, _ in served):
+                out.append(full)
+        return out or [f'another node named {self.get_fully_qualified_name()}']
+
+    def _recorder_subscribed(self) -> list:
+        """Topics of ours the recorder has not yet been matched on (empty: all matched)."""
+        name = self._settings.wait_for_recorder
+        namespace = self.get_namespace()
+        wanted = name if name.startswith('/') else namespace.rstrip('/') + '/' + name
+        missing = []
+        for publisher in (self._trajectory, self._path, self._diagnostics):
+            infos = self.get_subscriptions_info_by_topic(publisher.topic_name)
+            present = any(i.node_namespace.rstrip('/') + '/' + i.node_name == wanted
+                          for i in infos)
+            # Every subscription the graph shows, the recorder's among them, is matched.
+            if not present or publisher.get_subscription_count() < len(infos):
+                missing.append(publisher.topic_name)
+        return missing
+
+    def _check_recorder(self) -> None:
+        missing = self._recorder_subscribed()
+        waited = time.monotonic() - self._waiting_since
+        if missing and waited < self._settings.recorder_timeout:
+            return
+        self.destroy_timer(self._wait_timer)
+        if missing:
+            self.get_logger().error(
+                f'{self._settings.wait_for_recorder} is not subscribed to {missing} after '
+                f'{waited:.3g} s: serving anyway, and what it misses is not in the bag')
+            self._recorder_missing = missing
+        self._offer_service()
 
     @property
     def settings(self) -> PlannerSettings:
@@ -141,6 +221,18 @@ class PlannerNode(Node):
         else:
             level = DiagnosticStatus.OK
             state = f'joint state {(now_ns - self._state_ns) * 1e-9:.3g} s old'
+        serving = 'serving plan_pick_place'
+        if self._service is None:
+            serving = f'waiting for {settings.wait_for_recorder}'
+        elif self._recorder_missing:
+            level = DiagnosticStatus.ERROR
+            serving += f'; {settings.wait_for_recorder} missing on {self._recorder_missing}'
+        others = self._other_servers() if self._service is not None else []
+        if others:
+            level = DiagnosticStatus.ERROR
+            serving += f'; also served by {", ".join(others)}: two planners answer'
+            self.get_logger().error(f'{self._service_name} is also served by '
+                                    f'{", ".join(others)}: every request gets two plans')
         values = [('robot', settings.robot.name), ('plans', str(self._counts['planned'])),
                   ('failures', str(self._counts['failed'])),
                   ('ignored_joint_states', str(self._counts['ignored_states'])),
@@ -148,7 +240,7 @@ class PlannerNode(Node):
         try:
             self._diagnostics.publish(conversions.status_report(
                 self.get_fully_qualified_name(), level,
-                f'serving plan_pick_place; {state}', settings.robot.name, now_ns, values))
+                f'{serving}; {state}', settings.robot.name, now_ns, values))
         except Exception:  # noqa: B902 - reporting must not take the node down
             self.get_logger().error('could not publish the status:\n' + traceback.format_exc())
 
@@ -211,9 +303,12 @@ class PlannerNode(Node):
                                     + traceback.format_exc())
 
 
-def main(args=None) -> int:
-    """Run the planner node until shutdown; exit status 1 on a configuration error."""
-    return run_node(PlannerNode, NODE_NAME, args)
+def main(args=None, stops=None) -> int:
+    """Run the planner node until shutdown; exit status 1 on a configuration error.
+
+    ``stops`` holds the stop signals noted before this module was imported (``entry``).
+    """
+    return run_node(PlannerNode, NODE_NAME, args, stops)
 
 
 if __name__ == '__main__':

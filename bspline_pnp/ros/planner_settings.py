@@ -36,11 +36,13 @@ import os
 from typing import Any, Optional
 
 from bspline_pnp.common.data_files import config_dir
-from bspline_pnp.common.errors import BsplinePnpError, ConfigurationError
+from bspline_pnp.common.errors import BsplinePnpError, ConfigurationError, DomainError, \
+    InvalidRequestError
 from bspline_pnp.common.parameters import ParameterSpec, read_parameter_file
 from bspline_pnp.motion.lookup import load_table, LookupTable
 from bspline_pnp.motion.timing import CartesianLimits
 from bspline_pnp.robots.model import Robot
+from bspline_pnp.robots.plan import TORQUE_HEADROOM
 
 
 NODE_NAME = 'planner_node'
@@ -53,14 +55,14 @@ PARAMETERS = (
     ParameterSpec('policy', 'string', 'both', '',
                   'cycle time from Eq. 26 (paper), the joint limits (joint) or the larger (both)',
                   choices=('paper', 'joint', 'both')),
-    ParameterSpec('torque_headroom', 'double', 0.1, '',
+    ParameterSpec('torque_headroom', 'double', TORQUE_HEADROOM, '',
                   'fraction of each torque limit kept free for the drive feedback', 0.0, 0.9),
     ParameterSpec('base_frame', 'string', '', '',
                   "frame of the request poses; empty: the robot's base frame"),
     ParameterSpec('v_max', 'double', 10.0, 'm/s', 'Cartesian speed limit [v]',
-                  0.0, 1e3, True),
+                  1e-3, 1e3),
     ParameterSpec('a_max', 'double', 160.0, 'm/s^2', 'Cartesian acceleration limit [a]',
-                  0.0, 1e5, True),
+                  1e-3, 1e5),
     ParameterSpec('j_max', 'double', 0.0, 'm/s^3', 'Cartesian jerk limit; 0: none',
                   0.0, 1e9),
     ParameterSpec('yaw_rate_max', 'double', 0.0, 'rad/s', 'tool yaw rate limit; 0: none',
@@ -69,7 +71,8 @@ PARAMETERS = (
                   'tool yaw acceleration limit; 0: none', 0.0, 1e6),
     ParameterSpec('height', 'double', 0.025, 'm',
                   'clearance h of the middle via point above the higher end', 0.0, 5.0, True),
-    ParameterSpec('eta', 'double', 0.5, '', 'lift-off ratio eta of Eq. 11', 0.0, 1.0, True),
+    ParameterSpec('eta', 'double', 0.5, '', 'lift-off ratio eta of Eq. 11', 0.0, 1.0, True,
+                  high_open=True),
     ParameterSpec('table', 'string', 'paper', '',
                   "look-up table of k1*, k2*: 'paper', a file name in config/ or a path"),
     ParameterSpec('out_of_domain', 'string', 'error', '',
@@ -77,8 +80,8 @@ PARAMETERS = (
                   choices=('error', 'optimize')),
     ParameterSpec('w_a', 'double', 0.0, '',
                   "weight of F_a for online optimization; 0: the table's", 0.0, 1.0),
-    ParameterSpec('period', 'double', 0.001, 's', 'sample period of the joint trajectory',
-                  0.0, 0.1, True),
+    ParameterSpec('period', 'double', 0.001, 's', 'sample period of the joint trajectory '
+                  '(limits are checked every 1 ms whatever it is)', 1e-4, 0.1),
     ParameterSpec('stamp_policy', 'string', 'zero', '',
                   'JointTrajectory header.stamp: zero (start on receipt) or now (plan time + '
                   'start_delay)', choices=('zero', 'now')),
@@ -90,8 +93,18 @@ PARAMETERS = (
                   "needs stamp_policy 'now')", choices=('volatile', 'transient_local'),
                   read_only=True),
     ParameterSpec('queue_depth', 'integer', 10, '',
-                  'queue depth of the service and of the published topics', 1, 1000,
-                  read_only=True),
+                  'queue depth of the published topics (joint_trajectory and planned_path '
+                  'keep the last 1 with transient_local)', 1, 1000, read_only=True),
+    ParameterSpec('service_queue_depth', 'integer', 100, '',
+                  'requests plan_pick_place queues while it is busy (pipelined requests '
+                  'beyond it are dropped by the middleware)', 1, 10000, read_only=True),
+    ParameterSpec('wait_for_recorder', 'string', '', '',
+                  'name of a recorder node (recorder_node): plan_pick_place is offered only '
+                  'once it is subscribed to joint_trajectory, planned_path and /diagnostics '
+                  "(or after recorder_timeout); '': do not wait", read_only=True),
+    ParameterSpec('recorder_timeout', 'double', 10.0, 's',
+                  'longest wait for the recorder; then the service is offered with an ERROR',
+                  0.0, 600.0, read_only=True),
     ParameterSpec('effort', 'string', 'none', '',
                   'feed-forward torque in the trajectory points: none (what a position or '
                   "velocity joint_trajectory_controller accepts) or feed_forward (an 'effort' "
@@ -176,5 +189,43 @@ def build_settings(values: dict, source: str) -> PlannerSettings:
     optional = {name: (checked[name] or None)
                 for name in ('j_max', 'yaw_rate_max', 'yaw_acc_max')}
     limits = CartesianLimits(checked['v_max'], checked['a_max'], **optional)
-    return PlannerSettings(checked, robot, table, limits,
-                           checked['base_frame'] or robot.base_frame)
+    if checked['out_of_domain'] == 'error':
+        for key, wanted, made in (('eta', checked['eta'], table.eta),
+                                  ('w_a', checked['w_a'] or table.w_a, table.w_a)):
+            if abs(wanted - made) > 1e-9:
+                raise ConfigurationError(
+                    source, key, checked[key], f"{made:g} (the table {checked['table']} was "
+                    "made for it), or out_of_domain 'optimize'")
+    settings = PlannerSettings(checked, robot, table, limits,
+                               checked['base_frame'] or robot.base_frame)
+    _check_reference_move(settings, source)
+    return settings
+
+
+def _check_reference_move(settings: PlannerSettings, source: str) -> None:
+    """Refuse settings that make no plan at all: tried on the robot's reference move.
+
+    Only a refusal of the settings themselves counts (too many samples for the limits
+    and the period, a bad option); a move the robot cannot make (a joint limit, the
+    workspace) or a lambda outside the table depends on the move and is not refused.
+    """
+    from bspline_pnp.robots.plan import plan_for_robot
+    move = settings.robot.reference_move
+    if move is None:
+        return
+    try:
+        plan_for_robot(settings.robot, move['start'], move['goal'], settings.height,
+                       settings.limits, settings.policy, eta=settings.eta,
+                       period=settings.period, table=settings.table,
+                       out_of_domain=settings.out_of_domain,
+                       w_a=settings.w_a if settings.w_a > 0.0 else None,
+                       torque_headroom=settings.torque_headroom)
+    except DomainError:
+        return
+    except InvalidRequestError as error:
+        raise ConfigurationError(source, 'settings', 'the reference move of '
+                                 f'{settings.robot.name}',
+                                 f'settings that can plan it ({type(error).__name__}: '
+                                 f'{error})') from None
+    except BsplinePnpError:  # the robot cannot make this move with them: not a refusal
+        return

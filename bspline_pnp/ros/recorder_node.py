@@ -15,10 +15,18 @@
 """The recorder node: raw subscriptions to the configured topics, written to a rosbag2 bag.
 
 Subscribes with ``raw=True`` (the exact CDR bytes, as rosbag2 records them) to each
-configured topic as soon as it appears in the graph (checked twice a second, so topics
-that appear late are picked up), with reliable, volatile QoS, and writes every message
-with its receipt time to an MCAP bag (``bag.BagWriter``). SIGINT and SIGTERM close the
-bag cleanly (last chunk, summary, metadata.yaml with the message counts).
+configured topic, with reliable, volatile QoS, and writes every message with its receipt
+time to an MCAP bag (``bag.BagWriter``). The package's own topics (``KNOWN_TYPES``, by
+their last name segment) are subscribed at once, before any publisher exists, so that
+nothing published after the planner has seen the recorder is lost; other topics as soon
+as they appear in the graph (checked twice a second). SIGINT and SIGTERM close the bag
+cleanly (last chunk, summary, metadata.yaml with the message counts).
+
+A failure to write (a full disk, a file-size limit, a folder that goes away) stops the
+recording, not the node: the bag is closed as far as the disk allows (every chunk
+written before stays readable; chunks are flushed every ``chunk_period``), the error is
+logged once, and the status report on ``/diagnostics`` turns ERROR with the reason and the
+count of messages dropped since. The motion nodes never depend on the recorder.
 """
 
 from __future__ import annotations
@@ -29,6 +37,7 @@ import sys
 import time
 from typing import Optional, Sequence
 
+from bspline_pnp.common.errors import BsplinePnpError
 from bspline_pnp.ros.bag import BagWriter
 from bspline_pnp.ros.conversions import status_report
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -41,6 +50,12 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 #: Relative names resolve in the recorder's namespace (``/cell1/joint_trajectory``).
 DEFAULT_TOPICS = ('joint_trajectory', 'joint_states', 'planned_path', '/diagnostics',
                   'end_effector_acceleration')
+#: Message types of the package's topics, by the last segment of the topic name.
+KNOWN_TYPES = {'joint_trajectory': 'trajectory_msgs/msg/JointTrajectory',
+               'joint_states': 'sensor_msgs/msg/JointState',
+               'planned_path': 'nav_msgs/msg/Path',
+               'diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
+               'end_effector_acceleration': 'geometry_msgs/msg/AccelStamped'}
 DISCOVERY_PERIOD = 0.5
 STATUS_PERIOD = 1.0
 
@@ -61,10 +76,18 @@ class RecorderNode(Node):
         self.bag = BagWriter(out, chunk_period)
         self._wanted = namespaced(topics, self.get_namespace())
         self._recording = {}
+        self._types = {}
+        self._mismatched = set()
+        self._failure = None  # why writing stopped
+        self._dropped = 0
+        self._out = out
         self._qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        for topic in self._wanted:
+            msgtype = KNOWN_TYPES.get(topic.rsplit('/', 1)[-1])
+            if msgtype is not None:
+                self._subscribe(topic, msgtype)
         self._discover()
         self.create_timer(DISCOVERY_PERIOD, self._discover)
-        self._out = out
         self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.create_timer(STATUS_PERIOD, self._report_status)
         self.get_logger().info(f'recording {self._wanted} to {out}')
@@ -74,37 +97,89 @@ class RecorderNode(Node):
         counts = self.bag.counts
         values = [('bag', self._out), ('messages', str(sum(counts.values())))]
         values += [(f'messages.{t}', str(counts.get(t, 0))) for t in self._wanted]
+        level = DiagnosticStatus.OK
         message = f'recording {len(self._recording)} of {len(self._wanted)} topics'
         if missing:
             message += f'; waiting for {", ".join(missing)}'
+        if self._failure is not None:
+            level = DiagnosticStatus.ERROR
+            message = (f'recording stopped: {self._failure}; {self._dropped} messages '
+                       'dropped since')
+            values.append(('dropped', str(self._dropped)))
         self._diagnostics.publish(status_report(
-            self.get_fully_qualified_name(), DiagnosticStatus.OK, message, 'recorder',
-            time.time_ns(), values))
+            self.get_fully_qualified_name(), level, message, 'recorder', time.time_ns(),
+            values))
 
-    def _discover(self) -> None:
-        for topic, types in self.get_topic_names_and_types():
-            if topic not in self._wanted or topic in self._recording or not types:
-                continue
-            msgtype = types[0]
+    @property
+    def failure(self) -> Optional[str]:
+        """Why the recording stopped, or None while it runs."""
+        return self._failure
+
+    def _subscribe(self, topic: str, msgtype: str) -> None:
+        try:
             module, _, name = msgtype.rpartition('/')
             package = module.split('/')[0]
             message_class = getattr(__import__(f'{package}.msg', fromlist=[name]), name)
             self.bag.add_topic(topic, msgtype)
-            self._recording[topic] = self.create_subscription(
-                message_class, topic, lambda data, topic=topic: self._on_message(topic, data),
-                self._qos, raw=True)
-            self.get_logger().info(f'recording {topic} ({msgtype})')
+        except Exception as error:  # noqa: B902 - a topic we cannot record is reported
+            self._fail(f'cannot record {topic} ({msgtype}): {type(error).__name__}: {error}')
+            return
+        self._types[topic] = msgtype
+        self._recording[topic] = self.create_subscription(
+            message_class, topic, lambda data, topic=topic: self._on_message(topic, data),
+            self._qos, raw=True)
+        self.get_logger().info(f'recording {topic} ({msgtype})')
+
+    def _discover(self) -> None:
+        for topic, types in self.get_topic_names_and_types():
+            if topic not in self._wanted or not types:
+                continue
+            if topic in self._recording:
+                if self._types[topic] not in types and topic not in self._mismatched:
+                    self._mismatched.add(topic)
+                    self.get_logger().warning(
+                        f'{topic} is published as {types}, recorded as {self._types[topic]}:'
+                        ' those messages are not recorded')
+                continue
+            if self._failure is None:
+                self._subscribe(topic, types[0])
 
     def _on_message(self, topic: str, data: bytes) -> None:
-        self.bag.write(topic, time.time_ns(), data)
+        if self._failure is not None:
+            self._dropped += 1
+            return
+        try:
+            self.bag.write(topic, time.time_ns(), data)
+        except Exception as error:  # noqa: B902 - a full disk must not stop the node
+            self._dropped += 1
+            self._fail(f'writing {topic} failed: {type(error).__name__}: {error}')
+
+    def _fail(self, reason: str) -> None:
+        """Stop recording: log once, close the bag as far as the disk allows."""
+        if self._failure is not None:
+            return
+        self._failure = reason
+        self.get_logger().error(f'recording stopped: {reason}; the bag keeps what was '
+                                'written before; the other nodes are not affected')
+        try:
+            self.bag.close()
+        except Exception as error:  # noqa: B902 - the disk may refuse the summary too
+            self.get_logger().error(f'closing the bag after the failure: {error}')
 
 
 def record(out: str, topics: Sequence[str] = DEFAULT_TOPICS, args: Optional[list] = None,
-           chunk_period: float = 0.5) -> dict:
-    """Record until SIGINT or SIGTERM; return the message counts per topic."""
+           chunk_period: float = 0.5, stops: Optional[list] = None
+           ) -> tuple[dict, Optional[str]]:
+    """Record until SIGINT or SIGTERM (or not at all if ``stops`` has one already).
+
+    Returns:
+        The message counts per topic, and why the recording stopped early (or None).
+    """
     rclpy.init(args=args)
     node = None
     try:
+        if stops:  # a signal arrived before rclpy's handlers were in place
+            return {}, None
         node = RecorderNode(out, topics, chunk_period)
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -115,23 +190,40 @@ def record(out: str, topics: Sequence[str] = DEFAULT_TOPICS, args: Optional[list
     finally:
         for stop in (signal.SIGINT, signal.SIGTERM):  # a second signal must not cut the close
             signal.signal(stop, signal.SIG_IGN)
-        counts = {}
+        counts, failure = {}, None
         if node is not None:
-            node.bag.close()
+            failure = node.failure
+            try:
+                node.bag.close()
+            except Exception as error:  # noqa: B902 - a full disk: say so, exit cleanly
+                print(f'recorder_node: closing the bag failed: {error}', file=sys.stderr)
             counts = dict(node.bag.counts)
             node.destroy_node()
         rclpy.try_shutdown()
-    return counts
+    return counts, failure
 
 
-def main(argv: Optional[list] = None) -> int:
-    """Entry point of ``recorder_node --out DIR [--topics T ...]``."""
+def main(argv: Optional[list] = None, stops: Optional[list] = None) -> int:
+    """Entry point of ``recorder_node --out DIR [--topics T ...]``.
+
+    ``stops`` holds the stop signals noted before this module was imported (``entry``):
+    with any, nothing is recorded and the exit status is 0.
+    """
     parser = argparse.ArgumentParser(prog='recorder_node', description=__doc__.splitlines()[0])
     parser.add_argument('--out', required=True, help='bag folder to create')
     parser.add_argument('--topics', nargs='+', default=list(DEFAULT_TOPICS))
     args, ros_args = parser.parse_known_args(argv)
-    counts = record(args.out, args.topics, ros_args)
+    if stops:
+        return 0
+    try:
+        counts, failure = record(args.out, args.topics, ros_args, stops=stops)
+    except (BsplinePnpError, OSError) as error:  # the bag cannot be created
+        print(f'recorder_node: cannot record to {args.out}: {error}', file=sys.stderr)
+        return 1
     print(f'recorder_node: wrote {sum(counts.values())} messages to {args.out}: {counts}')
+    if failure is not None:
+        print(f'recorder_node: the recording stopped early: {failure}', file=sys.stderr)
+        return 1
     return 0
 
 

@@ -24,10 +24,16 @@ RMS torque per joint, peak tracking error, residual vibration along u and v over
 Policies: a trajectory executes on receipt (header.stamp is not used); a new one during
 a move replaces it at once, as ros2_control's joint_trajectory_controller does, if it
 starts within ``start_tolerance`` of the simulated state. A trajectory with unknown or
-missing joints, non-finite values, times that do not increase or a far start is
-rejected with an ERROR report, and the simulation carries on unchanged. After a
-(re)start the robot holds the home pose. ``real_time_factor`` 1.0 runs at wall-clock
-speed, 0 as fast as possible.
+missing joints, arrays of the wrong length, non-finite values, times that do not
+increase, more than ``max_points`` points or longer than ``max_duration``, a point
+outside the robot's position or velocity limits, or a far start is rejected with an
+ERROR report naming the worst value, and the simulation carries on unchanged. Should the
+integration ever fail (non-finite values, the robot leaving the model's workspace), the
+move is stopped, the robot holds its last finite state at rest, and an ERROR report
+says so: ``joint_states`` is always finite. After a (re)start the robot holds the home
+pose. ``real_time_factor`` 1.0 runs at wall-clock speed, 0 as fast as possible.
+Parameters set at runtime apply at once (checked as a whole; the move under way keeps its
+feed-forward), except the read-only ones, which are refused.
 """
 
 from __future__ import annotations
@@ -40,9 +46,11 @@ from bspline_pnp.common.errors import BsplinePnpError
 from bspline_pnp.ros import conversions
 from bspline_pnp.ros.node_parameters import configure, run_node
 from bspline_pnp.simulation.closed_loop import Session
-from bspline_pnp.simulation.settings import build_config, load_values, NODE_NAME, PARAMETERS
+from bspline_pnp.simulation.settings import build_config, load_values, NODE_NAME, PARAMETERS, \
+    SPECS
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import AccelStamped
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -76,21 +84,52 @@ class SimulatorNode(Node):
                                                    qos)
         self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', qos)
         self.create_subscription(JointTrajectory, 'joint_trajectory', self._on_trajectory, qos)
-        dt = config.simulation.dt
-        rate = config.values['joint_state_rate']
-        self._steps = max(1, int(round(1.0 / (rate * dt))))
-        factor = config.values['real_time_factor']
-        period = self._steps * dt / factor if factor > 0.0 else 1e-4
-        if factor == 0.0:
-            self._steps = max(self._steps, FAST_TICK_STEPS)
-        self.create_timer(period, self._on_tick)
-        self._counts = {'moves': 0, 'rejected': 0}
+        self._tick = None
+        self._start_ticking()
+        self._counts = {'moves': 0, 'rejected': 0, 'faults': 0}
+        self._last_fault = ''
+        self.add_on_set_parameters_callback(self._on_set_parameters)
         self.create_timer(STATUS_PERIOD, self._report_status)
         gc.freeze()  # as in the planner node: no full collector passes over the set-up
         home = ', '.join(f'{float(v):.4g}' for v in config.home)
         self.get_logger().info(
-            f'simulating {config.robot.name} at {1 / dt:.0f} Hz, real-time factor '
-            f'{factor:g}, holding [{home}] ({source})')
+            f'simulating {config.robot.name} at {1 / config.simulation.dt:.0f} Hz, real-time '
+            f"factor {config.values['real_time_factor']:g}, holding [{home}] ({source})")
+
+    def _start_ticking(self) -> None:
+        """(Re)create the stepping timer for the current real-time factor."""
+        config = self._config
+        dt = config.simulation.dt
+        steps = max(1, int(round(1.0 / (config.values['joint_state_rate'] * dt))))
+        factor = config.values['real_time_factor']
+        period = steps * dt / factor if factor > 0.0 else 1e-4
+        self._steps = max(steps, FAST_TICK_STEPS) if factor == 0.0 else steps
+        if self._tick is not None:
+            self.destroy_timer(self._tick)
+        self._tick = self.create_timer(period, self._on_tick)
+
+    def _on_set_parameters(self, parameters) -> SetParametersResult:
+        """Apply a change at once (checked as a whole), or refuse it with the reason."""
+        values = dict(self._config.values)
+        for parameter in parameters:
+            if parameter.name in SPECS:
+                values[parameter.name] = (list(parameter.value)
+                                          if SPECS[parameter.name].kind == 'double_array'
+                                          else parameter.value)
+        try:
+            config = build_config(values, '<set_parameters>', self._config.robot)
+            self._session.update(config.simulation)
+        except BsplinePnpError as error:
+            return SetParametersResult(successful=False, reason=str(error))
+        except Exception as error:  # noqa: B902 - no parameter may stop the node
+            return SetParametersResult(successful=False,
+                                       reason=f'{type(error).__name__}: {error}')
+        rate_changed = (config.values['real_time_factor']
+                        != self._config.values['real_time_factor'])
+        self._config = config
+        if rate_changed:
+            self._start_ticking()
+        return SetParametersResult(successful=True)
 
     def _stamp(self) -> int:
         return self._start_ns + int(round(self._session.time * 1e9))
@@ -100,10 +139,15 @@ class SimulatorNode(Node):
         activity = 'executing a move' if session.executing else 'holding'
         values = [('simulated_time', f'{session.time:.6g}'),
                   ('moves', str(self._counts['moves'])),
-                  ('rejected', str(self._counts['rejected'])), ('activity', activity)]
+                  ('rejected', str(self._counts['rejected'])),
+                  ('faults', str(self._counts['faults'])), ('activity', activity)]
+        level, message = DiagnosticStatus.OK, activity
+        if self._counts['faults']:
+            level = DiagnosticStatus.WARN
+            message += f'; last integration fault: {self._last_fault}'
         self._diagnostics.publish(conversions.status_report(
-            self.get_fully_qualified_name(), DiagnosticStatus.OK, activity,
-            self._config.robot.name, self._stamp(), values))
+            self.get_fully_qualified_name(), level, message, self._config.robot.name,
+            self._stamp(), values))
 
     def _on_trajectory(self, message: JointTrajectory) -> None:
         try:
@@ -129,6 +173,13 @@ class SimulatorNode(Node):
             self.get_logger().error('simulation step failed:\n' + traceback.format_exc())
             return
         stamp = self._stamp()
+        for fault in chunk.faults:
+            self._counts['faults'] += 1
+            self._last_fault = fault
+            self.get_logger().error(f'simulation fault: {fault}')
+            self._diagnostics.publish(conversions.rejection_report(
+                RuntimeError(fault), self._config.robot.name, stamp,
+                self.get_fully_qualified_name(), 'simulation fault'))
         names = self._config.robot.joint_names
         self._states.publish(conversions.joint_state(
             names, stamp, chunk.position[-1], chunk.velocity[-1], chunk.torque[-1]))
@@ -143,9 +194,12 @@ class SimulatorNode(Node):
                 summary, self._config.robot.name, stamp, self.get_fully_qualified_name()))
 
 
-def main(args=None) -> int:
-    """Run the simulator node until shutdown; exit status 1 on a configuration error."""
-    return run_node(SimulatorNode, NODE_NAME, args)
+def main(args=None, stops=None) -> int:
+    """Run the simulator node until shutdown; exit status 1 on a configuration error.
+
+    ``stops`` holds the stop signals noted before this module was imported (``entry``).
+    """
+    return run_node(SimulatorNode, NODE_NAME, args, stops)
 
 
 if __name__ == '__main__':

@@ -33,7 +33,7 @@ r"""Closed-loop simulation of a robot executing a joint trajectory, with residua
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import functools
 import math
 from typing import Optional, Sequence
@@ -124,6 +124,8 @@ class SimulationSettings:
         start_tolerance: Largest joint distance of a trajectory's start from the current
             state [rad or m].
         backend: 'compiled' or 'pinocchio' (Delta only; serial chains always use Pinocchio).
+        max_duration: Longest trajectory accepted [s].
+        max_points: Most points a trajectory may have.
     """
 
     dt: float
@@ -135,6 +137,8 @@ class SimulationSettings:
     settle_threshold: float = 0.5
     start_tolerance: float = 0.01
     backend: str = 'compiled'
+    max_duration: float = 60.0
+    max_points: int = 100_000
 
 
 @dataclass(frozen=True)
@@ -291,22 +295,31 @@ class Simulator:
         if settings.backend not in BACKENDS:
             raise InvalidRequestError('backend', settings.backend, str(BACKENDS))
         self.robot = robot
-        self.settings = settings
         self.q = np.array(robot.home if q0 is None else q0, dtype=float)
         self.qd = np.zeros(n)
+        self._limits = robot.limits.array('torque')
+        self.update(settings)
+
+    def update(self, settings: SimulationSettings) -> None:
+        """Use other settings from the next step on (the same dt; the state is kept)."""
+        self.settings = settings
         self._kp = np.asarray(settings.kp, dtype=float)
         self._kd = np.asarray(settings.kd, dtype=float)
-        self._limits = robot.limits.array('torque')
-        self._compiled = settings.backend == 'compiled' and hasattr(robot, 'kernel_parameters')
+        compiled_form = hasattr(self.robot, 'kernel_parameters')
+        self._compiled = settings.backend == 'compiled' and compiled_form
 
     def check(self, reference: Reference) -> None:
         """Raise TrajectoryRejected for a trajectory this robot cannot start executing now.
 
-        Unknown or missing joints, sizes that do not match, non-finite values, times
-        that do not increase strictly, or a first point further than the start tolerance
-        from the current simulated state.
+        Unknown or missing joints, more points than ``max_points``, sizes that do not
+        match, non-finite values, times that do not increase strictly or go beyond
+        ``max_duration``, a point outside the robot's position or velocity limits, or a
+        first point further than the start tolerance from the current simulated state.
         """
         names = tuple(self.robot.joint_names)
+        if len(reference.t) > self.settings.max_points:
+            raise TrajectoryRejected('points', len(reference.t),
+                                     f'[1, {self.settings.max_points}] (max_points)')
         if tuple(reference.names) != names:
             if set(reference.names) != set(names):
                 raise TrajectoryRejected('joint_names', list(reference.names), str(list(names)))
@@ -315,23 +328,53 @@ class Simulator:
         t = np.asarray(reference.t, dtype=float)
         if t.ndim != 1 or len(t) == 0:
             raise TrajectoryRejected('points', len(t), '[1, inf)')
-        for field in ('position', 'velocity', 'acceleration', 'effort'):
-            value = getattr(reference, field)
-            if value is None and field == 'effort':
+        for name in ('position', 'velocity', 'acceleration', 'effort'):
+            value = getattr(reference, name)
+            if value is None and name == 'effort':
                 continue
             value = np.asarray(value, dtype=float)
             if value.shape != (len(t), len(names)):
-                raise TrajectoryRejected(f'{field} shape', value.shape,
+                raise TrajectoryRejected(f'{name} shape', value.shape,
                                          f'({len(t)}, {len(names)})')
             if not np.all(np.isfinite(value)):
-                raise TrajectoryRejected(field, 'non-finite values', 'finite numbers')
+                raise TrajectoryRejected(name, 'non-finite values', 'finite numbers')
         if not np.all(np.isfinite(t)) or t[0] < 0.0 or np.any(np.diff(t) <= 0.0):
             raise TrajectoryRejected('time_from_start', t.tolist()[:5],
                                      'finite, >= 0 and strictly increasing')
+        if t[-1] > self.settings.max_duration:
+            raise TrajectoryRejected('duration', float(t[-1]),
+                                     f'[0, {self.settings.max_duration:g}] s (max_duration)')
+        self._check_limits(reference)
         distance = float(np.max(np.abs(np.asarray(reference.position)[0] - self.q)))
         if distance > self.settings.start_tolerance:
             raise TrajectoryRejected('start distance from the current state', distance,
                                      f'[0, {self.settings.start_tolerance:g}]')
+
+    def _check_limits(self, reference: Reference) -> None:
+        """Refuse points outside the position or velocity limits (the worst one named)."""
+        bounds = self.robot.limits.array('position')
+        position = np.asarray(reference.position, dtype=float)
+        span = np.maximum(bounds[:, 1] - bounds[:, 0], 1e-12)
+        slack = 1e-9 * np.maximum(np.abs(bounds), 1.0)
+        excess = np.maximum(bounds[:, 0] - slack[:, 0] - position,
+                            position - bounds[:, 1] - slack[:, 1]) / span
+        self._refuse_worst(excess, position, reference, 'position',
+                           [f'[{a:.6g}, {b:.6g}]' for a, b in bounds])
+        limit = self.robot.limits.array('velocity')
+        velocity = np.asarray(reference.velocity, dtype=float)
+        self._refuse_worst(np.abs(velocity) / (limit * (1.0 + 1e-9)) - 1.0, velocity,
+                           reference, 'velocity', [f'{b:.6g}' for b in limit])
+
+    def _refuse_worst(self, excess: np.ndarray, values: np.ndarray, reference: Reference,
+                      quantity: str, allowed: list) -> None:
+        bad = excess > 0.0
+        if not np.any(bad):
+            return
+        k, j = np.unravel_index(int(np.argmax(np.where(bad, excess, -np.inf))), bad.shape)
+        raise TrajectoryRejected(
+            f'{self.robot.joint_names[j]} {quantity}', float(values[k, j]), allowed[j],
+            f'point {k} at {float(reference.t[k]):.6g} s, the worst of '
+            f'{int(np.sum(bad[:, j]))} points over the limit')
 
     def plan_steps(self, reference: Reference, window: Optional[float] = None):
         """Sample the reference on the step grid: (end times, q_ref, qd_ref, feed-forward, q_end).
@@ -424,6 +467,8 @@ class Chunk:
         position, velocity, torque: Joint state after each step and the torque during it.
         end_effector: End-effector acceleration in the base frame [m/s^2], (K, 3).
         summaries: Summaries of the moves that ended (their residual window closed) here.
+        faults: What went wrong in the integration here (the move was stopped and the
+            robot holds where it was before the failing steps); empty normally.
     """
 
     t: np.ndarray
@@ -432,6 +477,7 @@ class Chunk:
     torque: np.ndarray
     end_effector: np.ndarray
     summaries: list
+    faults: list = field(default_factory=list)
 
 
 class Session:
@@ -454,6 +500,27 @@ class Session:
         self._pending = []  # summaries of replaced moves, handed out by the next advance
         self._mode = np.zeros((2, 2))
         self._u = np.array([1.0, 0.0, 0.0])
+
+    def update(self, settings: SimulationSettings) -> None:
+        """Apply other settings at once: gains, compliance, tolerances, limits, backend.
+
+        The move being executed keeps the feed-forward and residual window it was sampled
+        with; the next trajectory uses the new ones. ``dt`` cannot change.
+
+        Raises:
+            InvalidRequestError: Another dt, or gains not one per joint.
+        """
+        if settings.dt != self.settings.dt:
+            raise InvalidRequestError('dt', settings.dt, f'{self.settings.dt:g} (read-only)')
+        n = len(self.robot.joint_names)
+        for name in ('kp', 'kd'):
+            if len(getattr(settings, name)) != n:
+                raise InvalidRequestError(f'{name} size', len(getattr(settings, name)),
+                                          f'{n} (one per joint)')
+        self.simulator.update(settings)
+        self.settings = settings
+        if self._move is None:
+            self._hold_effort = self._holding_torque(self._hold)
 
     @property
     def executing(self) -> bool:
@@ -507,7 +574,17 @@ class Session:
             else:
                 q_ref[k:], qd_ref[k:], feed_forward[k:] = self._hold, 0.0, self._hold_effort
                 k = steps
-        q, qd, tau, acc, saturated = self.simulator.step_many(q_ref, qd_ref, feed_forward)
+        saved = (self.simulator.q.copy(), self.simulator.qd.copy(), self._mode.copy())
+        try:
+            with np.errstate(all='ignore'):
+                q, qd, tau, acc, saturated = self.simulator.step_many(q_ref, qd_ref,
+                                                                      feed_forward)
+            finite = all(np.all(np.isfinite(a)) for a in (q, qd, tau, acc))
+            fault = None if finite else 'the integration gave non-finite values'
+        except (UnreachableError, ArithmeticError, np.linalg.LinAlgError, ValueError) as error:
+            fault = f'{type(error).__name__}: {error}'
+        if fault is not None:
+            return self._stop_after_fault(saved, steps, fault)
         excitation = np.column_stack([acc @ self._u, acc[:, 2]])
         response, self._mode = self.settings.compliance.respond(excitation, dt, self._mode)
         end_effector = (acc - np.outer(acc @ self._u, self._u) - np.outer(acc[:, 2], [0, 0, 1])
@@ -525,6 +602,24 @@ class Session:
         times = self.time + dt * np.arange(1, steps + 1)
         self.time = float(times[-1])
         return Chunk(times, q, qd, tau, end_effector, summaries)
+
+    def _stop_after_fault(self, saved, steps: int, fault: str) -> Chunk:
+        """Drop the move, restore the last finite state at rest and hold it for ``steps``."""
+        q, _, _ = saved
+        self.simulator.q, self.simulator.qd = q.copy(), np.zeros_like(q)
+        self._mode = np.zeros((2, 2))
+        stopped = 'the move was stopped' if self._move is not None else 'while holding'
+        self._move = None
+        self._hold = q.copy()
+        self._hold_effort = self._holding_torque(q)
+        dt = self.settings.dt
+        times = self.time + dt * np.arange(1, steps + 1)
+        self.time = float(times[-1])
+        summaries, self._pending = self._pending, []
+        return Chunk(times, np.tile(q, (steps, 1)), np.zeros((steps, len(q))),
+                     np.tile(self._hold_effort, (steps, 1)), np.zeros((steps, 3)), summaries,
+                     [f'{fault} at t = {self.time:.6g} s ({stopped}; holding the last '
+                      'finite state)'])
 
     def _finish(self, move) -> dict:
         parts = [np.concatenate(p) for p in zip(*move['parts'])]

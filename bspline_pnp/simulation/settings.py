@@ -67,6 +67,10 @@ PARAMETERS = (
     ParameterSpec('start_tolerance', 'double', 0.01, 'rad or m',
                   'largest distance of a trajectory start from the simulated state', 0.0,
                   10.0, True),
+    ParameterSpec('max_duration', 'double', 60.0, 's',
+                  'longest trajectory accepted (its last time_from_start)', 0.0, 3600.0, True),
+    ParameterSpec('max_points', 'integer', 100_000, '', 'most points a trajectory may have',
+                  1, 1_000_000),
     ParameterSpec('real_time_factor', 'double', 1.0, '',
                   'simulated seconds per wall second; 0: as fast as possible', 0.0, 1000.0),
     ParameterSpec('joint_state_rate', 'double', 100.0, 'Hz',
@@ -129,5 +133,6 @@ def build_config(values: dict, source: str, robot: Optional[Robot] = None) -> Si
     simulation = SimulationSettings(checked['dt'], tuple(checked['kp']), tuple(checked['kd']),
                                     checked['feed_forward'], compliance,
                                     checked['residual_window'], checked['settle_threshold'],
-                                    checked['start_tolerance'], checked['backend'])
+                                    checked['start_tolerance'], checked['backend'],
+                                    checked['max_duration'], checked['max_points'])
     return SimulatorConfig(checked, robot, simulation, home)

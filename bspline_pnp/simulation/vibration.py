@@ -26,7 +26,7 @@ from __future__ import annotations
 from typing import Optional, Sequence
 
 from bspline_pnp.motion.timing import CartesianLimits, PAPER_LIMITS
-from bspline_pnp.robots.plan import plan_for_robot
+from bspline_pnp.robots.plan import plan_for_robot, TORQUE_HEADROOM
 from bspline_pnp.simulation.closed_loop import Compliance, Reference, Simulator, summarize
 from bspline_pnp.simulation.settings import SimulatorConfig
 import numpy as np
@@ -40,12 +40,14 @@ METHODS = ('lame', 'piecewise', 'bspline')
 def simulate_move(config: SimulatorConfig, method: str = 'bspline', T: Optional[float] = None,
                   start: Optional[Sequence[float]] = None,
                   goal: Optional[Sequence[float]] = None, height: Optional[float] = None,
-                  limits: CartesianLimits = PAPER_LIMITS):
+                  limits: CartesianLimits = PAPER_LIMITS,
+                  torque_headroom: float = TORQUE_HEADROOM):
     """Plan a move (the robot's reference move by default) and simulate it.
 
     With T given, the move takes exactly T and joint limits are not enforced on the plan
     (the simulator clips torques at their limits and counts the clipped steps); without
-    it, T is the larger of Eq. 26 and the joint-limit T.
+    it, T is the larger of Eq. 26 and the joint-limit T with ``torque_headroom`` (the
+    planner node's default).
 
     Returns:
         (plan, record, summary dict).
@@ -56,7 +58,8 @@ def simulate_move(config: SimulatorConfig, method: str = 'bspline', T: Optional[
     goal = move['goal'] if goal is None else goal
     height = move['height'] if height is None else height
     if T is None:
-        plan = plan_for_robot(robot, start, goal, height, limits, method=method)
+        plan = plan_for_robot(robot, start, goal, height, limits, method=method,
+                              torque_headroom=torque_headroom)
     else:
         plan = plan_for_robot(robot, start, goal, height, limits, policy='paper', T=T,
                               method=method, enforce_limits=False)

@@ -148,6 +148,13 @@ def cmd_lut(args) -> dict:
             'seconds': data['made_by']['seconds']}
 
 
+def _headroom_argument(parser) -> None:
+    from bspline_pnp.robots.plan import TORQUE_HEADROOM
+    parser.add_argument('--torque-headroom', type=_finite, default=TORQUE_HEADROOM,
+                        help='fraction of each torque limit kept free for the drive feedback '
+                        '(default %(default)s, as the planner node)')
+
+
 def _limits(args) -> CartesianLimits:
     return CartesianLimits(v_max=args.vmax, a_max=args.amax, j_max=args.jmax,
                            yaw_rate_max=args.yaw_rate_max, yaw_acc_max=args.yaw_acc_max)
@@ -171,7 +178,8 @@ def cmd_plan(args) -> dict:
     else:
         from bspline_pnp.robots.plan import plan_for_robot
         result = plan_for_robot(robot, args.start, args.goal, args.height, _limits(args),
-                                policy=args.policy, **options)
+                                policy=args.policy, torque_headroom=args.torque_headroom,
+                                **options)
         cartesian, joints = result.cartesian, result.joints
     elapsed = time.perf_counter() - began
     if args.csv:
@@ -256,7 +264,7 @@ def cmd_simulate(args) -> dict:
     _, _, summary = simulate_move(config, args.trajectory, args.T,
                                   _pose_values('start', args.start) if args.start else None,
                                   _pose_values('goal', args.goal) if args.goal else None,
-                                  args.height, _limits(args))
+                                  args.height, _limits(args), args.torque_headroom)
     return summary
 
 
@@ -279,7 +287,10 @@ def cmd_record(args) -> dict:
     """Run `record`: record topics into a bag until SIGINT or SIGTERM."""
     from bspline_pnp.ros.recorder_node import DEFAULT_TOPICS, namespaced, record
     topics = args.topics or namespaced(DEFAULT_TOPICS, _namespace(args.namespace))
-    counts = record(args.out, topics)
+    from bspline_pnp.common.errors import RecordingError
+    counts, failure = record(args.out, topics)
+    if failure is not None:
+        raise RecordingError(failure, args.out)
     return {'out': args.out, 'messages': sum(counts.values()), 'counts': counts}
 
 
@@ -357,6 +368,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--csv', default=None, help='write the samples to this CSV file')
     p.add_argument('--robot', default=None, metavar='CONFIG',
                    help="joint trajectory for a robot: 'delta', 'scara' or a robot YAML file")
+    _headroom_argument(p)
     p.add_argument('--policy', default='both', choices=('paper', 'joint', 'both'),
                    help='with --robot: T from Eq. 26, from the joint limits, or the larger')
 
@@ -386,6 +398,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--robot', default=None, help="'delta', 'scara' or a robot file")
     p.add_argument('--config', default=None, help="simulator file (default: the package's)")
     p.add_argument('--trajectory', default='bspline', choices=('bspline', 'piecewise', 'lame'))
+    _headroom_argument(p)
     p.add_argument('--T', type=_finite, default=None,
                    help='cycle time [s]; default: Eq. 26 or the joint limits')
     p.add_argument('--start', type=_finite, nargs='+', default=None, metavar='X Y Z [YAW]')

@@ -1,0 +1,670 @@
+# Copyright 2026 The bspline_pnp Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Reliability: each defect of the hardening campaign, and seeded fuzz of both nodes.
+
+Every test here failed before its fix. The ROS tests start the nodes as child processes
+in the private network namespace of ``make test``; each is bounded in time.
+"""
+
+import math
+import os
+import resource
+import signal
+import subprocess
+import sys
+import time
+
+from bspline_pnp.common.errors import ConfigurationError, InvalidRequestError
+from bspline_pnp.motion.planner import plan
+from bspline_pnp.motion.timing import PAPER_LIMITS
+from bspline_pnp.robots.config import load_robot
+from bspline_pnp.ros import conversions
+from bspline_pnp.ros.conversions import SIMULATOR_DIAGNOSTIC
+from bspline_pnp.ros.planner_settings import build_settings, load_values
+from bspline_pnp.simulation.closed_loop import Reference, Session, TrajectoryRejected
+from bspline_pnp.simulation.settings import build_config, load_values as simulator_values
+from builtin_interfaces.msg import Duration
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import PoseStamped
+from mcap.exceptions import EndOfFile
+from mcap.records import Message
+from mcap.stream_reader import StreamReader
+from nav_msgs.msg import Path
+from nav_msgs.srv import GetPlan
+import numpy as np
+import pytest
+import rclpy
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+from ros_helpers import bag_messages, read_output, ROOT, spin_until, start_node, start_process, \
+    stop_node
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+EAC_START, EAC_GOAL = (-0.35, 0.0, -0.8), (0.35, 0.0, -0.8)
+RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+
+
+# Simulator, without ROS ---------------------------------------------------------------
+
+@pytest.fixture(scope='module')
+def simulator_config():
+    return build_config(simulator_values(), 'test')
+
+
+def _reference(robot, positions, times=None, velocity=None):
+    positions = np.asarray(positions, dtype=float)
+    times = np.linspace(0.0, 0.5, len(positions)) if times is None else np.asarray(times)
+    zeros = np.zeros_like(positions)
+    return Reference(tuple(robot.joint_names), times, positions,
+                     zeros if velocity is None else np.asarray(velocity), zeros, None)
+
+
+def test_simulator_refuses_points_beyond_the_joint_limits(simulator_config):
+    # Item 2: an arm driven to 1.67 and 2.6 rad against its 1.4 rad limit was executed.
+    robot = simulator_config.robot
+    session = Session(robot, simulator_config.simulation, simulator_config.home)
+    home = np.asarray(simulator_config.home)
+    far = np.array([home, home + [1.1, 0, 0, 0], home + [2.0, 0, 0, 0]])
+    with pytest.raises(TrajectoryRejected) as error:
+        session.submit(_reference(robot, far))
+    high = robot.limits.array('position')[0, 1]
+    assert error.value.name == 'arm_1 position' and error.value.value == pytest.approx(
+        home[0] + 2.0)
+    assert f'{high:.6g}' in error.value.allowed and 'the worst of 2 points' in str(error.value)
+    fast = np.array([home, home])
+    velocity = np.zeros((2, 4))
+    velocity[1, 2] = 2.0 * robot.limits.array('velocity')[2]
+    with pytest.raises(TrajectoryRejected, match='arm_3 velocity'):
+        session.submit(_reference(robot, fast, velocity=velocity))
+    assert not session.executing
+
+
+def test_simulator_state_never_becomes_non_finite(simulator_config, monkeypatch):
+    # Item 2: once NaN, the state stayed NaN and was published; now the move stops and the
+    # robot holds its last finite state, and the next trajectory executes normally.
+    robot = simulator_config.robot
+    session = Session(robot, simulator_config.simulation, simulator_config.home)
+    session.advance(10)
+    before = session.simulator.q.copy()
+    goal = np.asarray(simulator_config.home) + [0.05, 0.0, 0.0, 0.0]
+    session.submit(_reference(robot, np.linspace(simulator_config.home, goal, 50)))
+    original = session.simulator.step_many
+
+    def poisoned(q_ref, qd_ref, feed_forward):
+        q, qd, tau, acc, saturated = original(q_ref, qd_ref, feed_forward)
+        q[len(q) // 2:] = np.nan
+        return q, qd, tau, acc, saturated
+
+    monkeypatch.setattr(session.simulator, 'step_many', poisoned)
+    chunk = session.advance(20)
+    assert chunk.faults and 'non-finite' in chunk.faults[0] and 'stopped' in chunk.faults[0]
+    assert np.all(np.isfinite(chunk.position)) and not session.executing
+    np.testing.assert_array_equal(session.simulator.q, before)
+    monkeypatch.setattr(session.simulator, 'step_many', original)
+    chunk = session.advance(10)
+    assert not chunk.faults and np.all(np.isfinite(chunk.position))
+    session.submit(_reference(robot, np.linspace(session.simulator.q, goal, 50)))
+    assert session.executing
+
+
+def test_simulator_limits_the_duration_and_the_points(simulator_config):
+    # Item 3: one 1,000 s two-point trajectory froze joint_states for 5 s and took 580 MB.
+    robot = simulator_config.robot
+    session = Session(robot, simulator_config.simulation, simulator_config.home)
+    home = np.asarray(simulator_config.home)
+    with pytest.raises(TrajectoryRejected, match=r'duration = 1000\.0 .*\[0, 60\] s'):
+        session.submit(_reference(robot, [home, home], times=[0.0, 1000.0]))
+    many = simulator_config.simulation.max_points + 1
+    with pytest.raises(TrajectoryRejected, match=r'points = 100001 .*max_points'):
+        session.submit(_reference(robot, np.tile(home, (many, 1)),
+                                  times=np.arange(many) * 1e-4))
+    assert not session.executing
+
+
+def test_simulator_settings_apply_at_once_or_are_refused(simulator_config):
+    # Item 10: start_tolerance := 5.0 was accepted and ignored.
+    robot = simulator_config.robot
+    session = Session(robot, simulator_config.simulation, simulator_config.home)
+    away = np.asarray(simulator_config.home) + [0.05, 0.0, 0.0, 0.0]
+    with pytest.raises(TrajectoryRejected, match='start distance'):
+        session.submit(_reference(robot, [away, away]))
+    values = dict(simulator_config.values, start_tolerance=5.0)
+    session.update(build_config(values, 'test', robot).simulation)
+    session.submit(_reference(robot, [away, away]))
+    assert session.executing
+    with pytest.raises(InvalidRequestError, match='dt'):
+        session.update(build_config(dict(values, dt=0.0005), 'test', robot).simulation)
+
+
+# Planner settings and refusals, without ROS --------------------------------------------
+
+@pytest.mark.parametrize('key, value, needle', [
+    ('eta', 1.0, 'double in (0, 1)'),
+    ('eta', 0.4, 'the table paper was made for it'),
+    ('w_a', 0.3, 'the table paper was made for it'),
+    ('v_max', 1e-9, 'double in [0.001'),
+    ('v_max', 1e-3, 'samples (T / period)'),
+    ('period', 1e-9, 'double in [0.0001'),
+])
+def test_settings_that_can_never_plan_are_refused(key, value, needle):
+    # Item 11: these were accepted, and every plan failed afterwards.
+    values = dict(load_values(), **{key: value})
+    with pytest.raises(ConfigurationError) as error:
+        build_settings(values, 'test')
+    assert needle in str(error.value)
+    build_settings(dict(values, out_of_domain='optimize', **{key: load_values()[key]}), 'test')
+
+
+@pytest.mark.parametrize('robot', ['delta', 'scara'])
+@pytest.mark.parametrize('period', [0.02, 0.05, 0.1])
+def test_the_largest_periods_plan(robot, period):
+    # Item 11: periods of 0.05-0.1 s made every plan fail with a false branch flip; the
+    # joint limits are still checked at 1 ms between the coarse samples.
+    values = dict(load_values(), robot=robot, period=period)
+    settings = build_settings(values, 'test')
+    move = settings.robot.reference_move
+    from bspline_pnp.robots.plan import plan_for_robot
+    coarse = plan_for_robot(settings.robot, move['start'], move['goal'], move['height'],
+                            settings.limits, period=period)
+    fine = plan_for_robot(settings.robot, move['start'], move['goal'], move['height'],
+                          settings.limits)
+    assert coarse.T == pytest.approx(fine.T, rel=1e-12)
+    assert np.diff(coarse.joints.t).max() <= period * (1 + 1e-9)
+
+
+def test_refusals_say_what_is_wrong():
+    # Item 12: a pure tool turn was called "a vertical-only move"; a point array of the
+    # wrong length was called "non-finite values".
+    with pytest.raises(InvalidRequestError, match='a pure tool turn'):
+        plan((0.0, 0.0, -0.8, 0.0), (0.0, 0.0, -0.8, 1.0), 0.025, PAPER_LIMITS)
+    with pytest.raises(InvalidRequestError, match='a vertical-only move'):
+        plan((0.0, 0.0, -0.8), (0.0, 0.0, -0.7), 0.025, PAPER_LIMITS)
+    message = JointTrajectory(joint_names=['arm_1', 'arm_2', 'arm_3', 'tool_rotation'])
+    message.points = [JointTrajectoryPoint(positions=[0.5, 0.5, 0.5, 0.0]),
+                      JointTrajectoryPoint(positions=[0.5, 0.5, 0.5],
+                                           time_from_start=Duration(sec=1))]
+    with pytest.raises(TrajectoryRejected) as error:
+        conversions.reference_from_message(message)
+    assert error.value.name == 'points[1].positions length' and error.value.value == 3
+    assert '4 (one per joint_names)' in str(error.value)
+
+
+def test_limit_errors_name_the_worst_sample_and_how_many_exceed():
+    # Item 14: the EAC at the Eq. 26 T needs 116.98 N m on arm 1, over at 28 samples; the
+    # error named the first sample over the limit (100.8 N m).
+    from bspline_pnp.common.errors import JointLimitError
+    from bspline_pnp.robots.plan import plan_for_robot
+    robot = load_robot('delta')
+    with pytest.raises(JointLimitError) as error:
+        plan_for_robot(robot, EAC_START, EAC_GOAL, 0.025, PAPER_LIMITS, policy='paper',
+                       torque_headroom=0.0)
+    assert error.value.joint == 'arm_1' and error.value.count == 28
+    assert abs(error.value.value) == pytest.approx(116.98, abs=0.01)
+
+
+def test_the_cli_plans_and_simulates_with_the_nodes_torque_headroom():
+    # Item 16: `simulate` planned at the full torque limit and clipped 8 steps of the EAC.
+    import json
+    run = subprocess.run([sys.executable, '-m', 'bspline_pnp.tools.cli', 'simulate', '--json'],
+                         capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert run.returncode == 0, run.stderr
+    summary = json.loads(run.stdout)
+    assert summary['saturated_steps'] == 0
+    node = build_settings(load_values(), 'test')
+    move = node.robot.reference_move
+    from bspline_pnp.robots.plan import plan_for_robot
+    expected = plan_for_robot(node.robot, move['start'], move['goal'], move['height'],
+                              PAPER_LIMITS, torque_headroom=node.torque_headroom)
+    assert summary['T'] == pytest.approx(expected.T, rel=1e-12)
+
+
+# Over DDS ------------------------------------------------------------------------------
+
+def _pose(values, frame=''):
+    pose = PoseStamped()
+    pose.header.frame_id = frame
+    (pose.pose.position.x, pose.pose.position.y, pose.pose.position.z,
+     pose.pose.orientation.x, pose.pose.orientation.y, pose.pose.orientation.z,
+     pose.pose.orientation.w) = (float(v) for v in values)
+    return pose
+
+
+class Probe:
+    """A test node: service client with a deep queue, reports, trajectories."""
+
+    def __init__(self, name, namespace='/'):
+        self.node = rclpy.create_node(name, namespace=namespace)
+        self.client = self.node.create_client(GetPlan, 'plan_pick_place', qos_profile=RELIABLE)
+        self.reports, self.trajectories, self.paths = [], [], []
+        self.node.create_subscription(DiagnosticArray, '/diagnostics',
+                                      lambda m: self.reports.extend(m.status), RELIABLE)
+        self.node.create_subscription(JointTrajectory, 'joint_trajectory',
+                                      self.trajectories.append, RELIABLE)
+        self.node.create_subscription(Path, 'planned_path', self.paths.append, RELIABLE)
+
+    def ready(self, topics=('joint_trajectory', 'planned_path')):
+        assert self.client.wait_for_service(timeout_sec=60.0)
+        assert spin_until(self.node, lambda: all(
+            self.node.count_publishers(t) >= 1 for t in topics), 30.0)
+
+    def call(self, start, goal, timeout=20.0):
+        future = self.client.call_async(GetPlan.Request(start=start, goal=goal))
+        assert spin_until(self.node, future.done, timeout)
+        return future.result().plan
+
+    def named(self, suffix):
+        return [s for s in self.reports if s.name.endswith(suffix)]
+
+    def close(self):
+        self.node.destroy_node()
+
+
+@pytest.fixture
+def ros():
+    rclpy.init()
+    try:
+        yield
+    finally:
+        rclpy.try_shutdown()
+
+
+def _stopped_cleanly(process):
+    code, out, err = stop_node(process, timeout=30)
+    assert code == 0, out + err
+    assert 'Traceback' not in err, err
+    return out, err
+
+
+#: Pose values (x, y, z, qx, qy, qz, qw) that no plan may accept: each a start or a goal.
+BAD_VALUES = [math.nan, math.inf, -math.inf, 1e308, -1e308, 1e9, 5.0, -5.0]
+
+
+def _malformed(rng):
+    """One request that must be refused (its start or goal, or both, is bad)."""
+    good_start = [*EAC_START, 0.0, 0.0, 0.0, 1.0]
+    good_goal = [*EAC_GOAL, 0.0, 0.0, 0.0, 1.0]
+    kind = int(rng.integers(6))
+    pose = list(good_goal)
+    if kind == 0:  # a non-finite or absurd coordinate
+        pose[int(rng.integers(3))] = float(rng.choice(BAD_VALUES))
+    elif kind == 1:  # a non-finite quaternion component
+        pose[3 + int(rng.integers(4))] = float(rng.choice(BAD_VALUES[:3]))
+    elif kind == 2:  # a quaternion far from unit norm
+        pose[3:] = list(rng.normal(size=4) * float(rng.choice([1e-3, 3.0, 100.0])))
+    elif kind == 3:  # tilted tool for a yaw-only robot
+        angle = float(rng.uniform(0.1, 3.0))
+        pose[3:] = [math.sin(angle / 2), 0.0, 0.0, math.cos(angle / 2)]
+    elif kind == 4:  # outside the workspace
+        pose[:3] = list(rng.uniform(-3.0, 3.0, 3) + [0.0, 0.0, 2.0])
+    frame = 'not_the_base' if kind == 5 else ''
+    return _pose(good_start), _pose(pose, frame)
+
+
+@pytest.mark.ros
+def test_planner_fuzz_pipelined_burst_and_transient_local(ros, tmp_path):
+    # 300 malformed requests (seeded) each get an empty plan and an ERROR report and no
+    # trajectory; item 5: 64 pipelined requests are all answered; correct requests work
+    # throughout.
+    planner = start_node('bspline_pnp.ros.planner_node')
+    probe = Probe('reliability_probe')
+    try:
+        probe.ready()
+        rng = np.random.default_rng(2026)
+        before = len(probe.trajectories)
+        for k in range(300):
+            start, goal = _malformed(rng)
+            assert len(probe.call(start, goal).poses) == 0, (k, goal)
+            if k % 100 == 99:
+                assert len(probe.call(_pose([*EAC_START, 0, 0, 0, 1]),
+                                      _pose([*EAC_GOAL, 0, 0, 0, 1])).poses) == 5, \
+                    read_output(planner)[1][-3000:]
+        assert spin_until(probe.node, lambda: len(probe.named('plan_pick_place')) >= 303, 20.0)
+        reports = probe.named('plan_pick_place')
+        assert sum(r.level == DiagnosticStatus.ERROR for r in reports) == 300
+        unclear = [r.message for r in reports if r.level == DiagnosticStatus.ERROR and not (
+            'is outside the allowed range' in r.message or 'unreachable' in r.message)]
+        assert not unclear, unclear[:3]
+        assert spin_until(probe.node, lambda: len(probe.trajectories) >= before + 3, 10.0)
+        assert len(probe.trajectories) == before + 3  # only the correct requests published
+        goals = [(0.3 * math.cos(a), 0.3 * math.sin(a), -0.8) for a in np.linspace(0, 6, 64)]
+        futures = [probe.client.call_async(GetPlan.Request(
+            start=_pose([0, 0, -0.8, 0, 0, 0, 1]), goal=_pose([*g, 0, 0, 0, 1])))
+            for g in goals]
+        assert spin_until(probe.node, lambda: all(f.done() for f in futures), 60.0), \
+            sum(f.done() for f in futures)
+        assert all(len(f.result().plan.poses) == 5 for f in futures)
+        # Item 1: a robot file that is not UTF-8, set at runtime, made the planner exit 1.
+        broken = tmp_path / 'robot.yaml'
+        broken.write_bytes(b'format: bspline_pnp.robot/1\nname: \xff\xfe\n')
+        parameters = AsyncParameterClient(probe.node, 'planner_node')
+        future = parameters.set_parameters([Parameter('robot', value=str(broken))])
+        assert spin_until(probe.node, future.done, 10.0)
+        result = future.result().results[0]
+        assert not result.successful and str(broken) in result.reason, result.reason
+        assert len(probe.call(_pose([*EAC_START, 0, 0, 0, 1]),
+                              _pose([*EAC_GOAL, 0, 0, 0, 1])).poses) == 5
+        assert planner.poll() is None
+    finally:
+        probe.close()
+        _stopped_cleanly(planner)
+    # Item 6: a late subscriber of transient_local gets the last plan, not the last ten.
+    planner = start_node('bspline_pnp.ros.planner_node', '-p', 'durability:=transient_local',
+                         '-p', 'stamp_policy:=now')
+    probe = Probe('reliability_late')
+    try:
+        probe.ready()
+        for x in (0.1, 0.2, 0.3):
+            assert len(probe.call(_pose([*EAC_START, 0, 0, 0, 1]),
+                                  _pose([x, 0.1, -0.8, 0, 0, 0, 1])).poses) == 5
+        late = []
+        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        probe.node.create_subscription(JointTrajectory, 'joint_trajectory', late.append, qos)
+        assert spin_until(probe.node, lambda: late, 10.0)
+        spin_until(probe.node, lambda: len(late) > 1, 1.0)  # a replay would come at once
+        assert len(late) == 1
+        planned = probe.trajectories[-1]
+        assert late[0].points[-1].positions == planned.points[-1].positions
+    finally:
+        probe.close()
+        _stopped_cleanly(planner)
+
+
+@pytest.mark.ros
+def test_planner_refuses_mistyped_overrides_and_a_second_server(ros):
+    # Item 12: `-p vmax:=3.0` was accepted silently (v_max stayed 10); a second planner on
+    # the same service made one request give two trajectories.
+    typo = start_node('bspline_pnp.ros.planner_node', '-p', 'vmax:=3.0')
+    assert typo.wait(timeout=60) == 1
+    _, err = read_output(typo)
+    assert 'vmax = 3.0 is invalid' in err and 'did you mean v_max' in err
+    assert 'Traceback' not in err
+    first = start_node('bspline_pnp.ros.planner_node')
+    probe = Probe('reliability_second')
+    second = None
+    try:
+        probe.ready()
+        second = start_node('bspline_pnp.ros.planner_node', '-r', '__node:=planner_two')
+
+        def noticed():
+            # Refused at start-up when the graph already shows the first planner, or (if
+            # discovery was slower than the start-up) an ERROR status of either one.
+            return second.poll() is not None or any(
+                s.level == DiagnosticStatus.ERROR and 'also served by' in s.message
+                for s in probe.reports if s.name.endswith(': status'))
+        assert spin_until(probe.node, noticed, 60.0)
+        if second.poll() is not None:
+            _, err = read_output(second)
+            assert second.returncode == 1, err
+            assert '/plan_pick_place' in err and 'served by /planner_node' in err, err
+        else:
+            message = next(s.message for s in probe.reports if s.name.endswith(': status')
+                           and 'also served by' in s.message)
+            assert '/planner_node' in message or '/planner_two' in message
+        assert len(probe.call(_pose([*EAC_START, 0, 0, 0, 1]),
+                              _pose([*EAC_GOAL, 0, 0, 0, 1])).poses) == 5
+    finally:
+        probe.close()
+        if second is not None:
+            stop_node(second)
+        _stopped_cleanly(first)
+
+
+def _trajectory(names, points, times):
+    message = JointTrajectory(joint_names=list(names))
+    for positions, t in zip(points, times):
+        sec = int(math.floor(t)) if math.isfinite(t) else 0
+        nanosec = int(round((t - sec) * 1e9)) if math.isfinite(t) else 0
+        message.points.append(JointTrajectoryPoint(
+            positions=[float(v) for v in positions],
+            time_from_start=Duration(sec=sec, nanosec=min(max(nanosec, 0), 999_999_999))))
+    return message
+
+
+def _malformed_trajectory(rng, names, home):
+    """One JointTrajectory the simulator must reject."""
+    count = int(rng.integers(2, 6))
+    points = np.tile(home, (count, 1)) + rng.normal(scale=1e-3, size=(count, len(home)))
+    points[0] = home
+    times = list(np.arange(1, count + 1) * 0.1)
+    names = list(names)
+    kind = int(rng.integers(7))
+    if kind == 0:  # an unknown or missing joint
+        names[int(rng.integers(len(names)))] = 'elbow'
+    elif kind == 1:  # a point array of the wrong length
+        message = _trajectory(names, points, times)
+        message.points[int(rng.integers(count))].positions = [0.1] * int(rng.integers(0, 3))
+        return message
+    elif kind == 2:  # non-finite positions
+        points[int(rng.integers(1, count)), int(rng.integers(len(home)))] = float(
+            rng.choice([math.nan, math.inf]))
+    elif kind == 3:  # times that do not increase
+        times[int(rng.integers(1, count))] = times[0]
+    elif kind == 4:  # beyond the position limits
+        points[1:, 0] = float(rng.choice([3.5, -3.5, 10.0]))
+    elif kind == 5:  # far from the simulated state
+        points[:, 1] += 0.5
+    else:  # longer than max_duration
+        times[-1] = float(rng.uniform(61.0, 10_000.0))
+    return _trajectory(names, points, times)
+
+
+def _rejected(probe):
+    return [s for s in probe.reports if s.name == SIMULATOR_DIAGNOSTIC
+            and s.level == DiagnosticStatus.ERROR]
+
+
+def _moves(probe):
+    return [s for s in probe.reports if s.name == SIMULATOR_DIAGNOSTIC
+            and s.level != DiagnosticStatus.ERROR]
+
+
+@pytest.mark.ros
+def test_simulator_fuzz_and_runtime_parameters(ros, tmp_path):
+    # 100 malformed trajectories (seeded) each get an ERROR report and change nothing;
+    # item 10: runtime parameters apply at once (start_tolerance) or are refused (dt).
+    config = tmp_path / 'simulator.yaml'
+    config.write_text('simulator_node:\n  ros__parameters:\n    residual_window: 0.2\n'
+                      '    real_time_factor: 0.0\n')
+    simulator = start_node('bspline_pnp.ros.simulator_node', '-p', f'config_file:={config}')
+    probe = Probe('reliability_simulator')
+    states = []
+    probe.node.create_subscription(JointState, 'joint_states', states.append, RELIABLE)
+    publisher = probe.node.create_publisher(JointTrajectory, 'joint_trajectory', RELIABLE)
+    parameters = AsyncParameterClient(probe.node, 'simulator_node')
+    robot = load_robot('delta')
+    try:
+        assert spin_until(probe.node, lambda: states and publisher.get_subscription_count(),
+                          60.0)
+        home = np.array(states[-1].position)
+        rng = np.random.default_rng(7)
+        for _ in range(100):
+            publisher.publish(_malformed_trajectory(rng, robot.joint_names, home))
+        assert spin_until(probe.node, lambda: len(_rejected(probe)) >= 100, 30.0)
+        rejected = _rejected(probe)
+        assert len(rejected) == 100
+        assert all('trajectory rejected' in r.message for r in rejected)
+        states.clear()
+        spin_until(probe.node, lambda: len(states) > 10, 10.0)
+        assert np.all(np.isfinite([s.position for s in states]))
+        np.testing.assert_allclose(states[-1].position, home, atol=1e-3)
+        # a correct trajectory still executes: the move report comes
+        away = home + [0.05, 0.0, 0.0, 0.0]
+        publisher.publish(_trajectory(robot.joint_names, [states[-1].position, away],
+                                      [0.0, 0.5]))
+        assert spin_until(probe.node, lambda: _moves(probe), 30.0), \
+            [r.message for r in probe.reports[-3:]]
+        far = np.array(states[-1].position) + [0.2, 0.0, 0.0, 0.0]
+        future = parameters.set_parameters([Parameter('start_tolerance', value=5.0)])
+        assert spin_until(probe.node, future.done, 10.0)
+        assert future.result().results[0].successful
+        count = len(_moves(probe))
+        publisher.publish(_trajectory(robot.joint_names, [far, far], [0.0, 0.2]))
+        assert spin_until(probe.node, lambda: len(_moves(probe)) > count, 30.0)
+        assert len(_rejected(probe)) == 100  # no rejection this time
+        future = parameters.set_parameters([Parameter('dt', value=0.0005),
+                                            Parameter('kp', value=[1.0, 2.0])])
+        assert spin_until(probe.node, future.done, 10.0)
+        results = future.result().results
+        assert not results[0].successful and 'read-only' in results[0].reason
+        assert not results[1].successful and 'one per joint' in results[1].reason
+    finally:
+        probe.close()
+        _stopped_cleanly(simulator)
+
+
+def _limit_file_size(limit):
+    def apply():
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # write() fails with EFBIG instead
+    return apply
+
+
+@pytest.mark.ros
+def test_a_full_disk_stops_the_recording_not_the_recorder(ros, tmp_path):
+    # Item 4: the recorder crashed when its disk filled (and bring-up then stopped the
+    # planner and the simulator). A file-size limit stands in for the full disk.
+    bag = tmp_path / 'bag'
+    command = [sys.executable, '-m', 'bspline_pnp.ros.recorder_node', '--out', str(bag),
+               '--topics', '/joint_states']
+    recorder = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.DEVNULL,
+                                stderr=subprocess.PIPE, text=True, start_new_session=True,
+                                preexec_fn=_limit_file_size(200_000))
+    probe = Probe('reliability_recorder')
+    publisher = probe.node.create_publisher(JointState, '/joint_states', RELIABLE)
+    try:
+        assert spin_until(probe.node, lambda: publisher.get_subscription_count() >= 1, 60.0)
+        names = [f'joint_{k}' for k in range(50)]
+        sent = 0
+
+        def failed():
+            return any(s.level == DiagnosticStatus.ERROR
+                       for s in probe.named('recorder_node: status'))
+        # About 75 kB/s: several chunks reach the disk (every 0.5 s) before the limit.
+        while not failed() and sent < 2000:
+            publisher.publish(JointState(name=names, position=[float(sent)] * 50))
+            sent += 1
+            spin_until(probe.node, lambda: False, 0.02)
+        assert spin_until(probe.node, failed, 10.0), sent
+        error = [s for s in probe.named('recorder_node: status')
+                 if s.level == DiagnosticStatus.ERROR][-1]
+        assert 'recording stopped' in error.message and 'File too large' in error.message
+        assert recorder.poll() is None  # still up, still reporting
+    finally:
+        probe.close()
+        recorder.send_signal(signal.SIGINT)
+        _, err = recorder.communicate(timeout=30)
+    assert recorder.returncode == 1 and 'stopped early' in err and 'Traceback' not in err
+    with open(next(bag.glob('*.mcap')), 'rb') as stream:  # the chunks before are readable
+        readable = 0
+        try:
+            for record in StreamReader(stream).records:
+                readable += isinstance(record, Message)
+        except EndOfFile:  # the record cut by the limit ends the file
+            pass
+    assert readable > 10, readable
+
+
+def _bringup(*args):
+    return start_process([sys.executable, '-m', 'bspline_pnp.tools.cli', 'bringup', *args])
+
+
+@pytest.mark.ros
+def test_with_record_no_plan_is_missing_from_the_bag(ros, tmp_path):
+    # Item 9: a request sent as soon as the service answered could reach joint_trajectory
+    # before the recorder had subscribed.
+    bag = tmp_path / 'bag'
+    planner = tmp_path / 'planner.yaml'  # plans from the given starts, wherever the robot is
+    planner.write_text('planner_node:\n  ros__parameters:\n    state_tolerance: 0.0\n')
+    cell = _bringup('--record', str(bag), '--planner-config', str(planner))
+    probe = Probe('reliability_bag')
+    try:
+        assert probe.client.wait_for_service(timeout_sec=60.0)
+        # At once, no wait for anything else; from given starts, so that each plans
+        # whether or not a joint state has arrived.
+        robot = load_robot('delta')
+        home = robot.forward_kinematics(robot.home[None])[0][0]
+        plans = [probe.call(_pose([*home, 0, 0, 0, 1]), _pose([x, 0.1, -0.8, 0, 0, 0, 1]),
+                            30.0) for x in (0.3, -0.25, 0.35)]
+        assert [len(p.poses) for p in plans] == [5, 5, 5]
+        assert spin_until(probe.node, lambda: len(probe.named('plan_pick_place')) >= 3, 10.0)
+    finally:
+        probe.close()
+        _stopped_cleanly(cell)
+    counts = bag_messages(bag)
+    assert len(counts.get('/joint_trajectory', [])) == 3
+    assert len(counts.get('/planned_path', [])) == 3
+    # the planner's three reports are in the bag as well
+    reports = [s for data in counts['/diagnostics']
+               for s in deserialize_message(data, DiagnosticArray).status
+               if s.name.endswith('plan_pick_place')]
+    assert len(reports) == 3
+
+
+@pytest.mark.ros
+def test_a_recorder_that_fails_does_not_stop_the_cell(ros, tmp_path):
+    # Item 4: bring-up stopped the planner and the simulator when the recorder died.
+    blocker = tmp_path / 'file'
+    blocker.write_text('not a folder')
+    planner = tmp_path / 'planner.yaml'
+    planner.write_text('planner_node:\n  ros__parameters:\n    recorder_timeout: 1.0\n')
+    cell = _bringup('--record', str(blocker / 'bag'), '--planner-config', str(planner))
+    probe = Probe('reliability_no_bag')
+    try:
+        probe.ready()
+        assert len(probe.call(_pose([*EAC_START, 0, 0, 0, 0]),
+                              _pose([*EAC_GOAL, 0, 0, 0, 1])).poses) == 5
+        assert spin_until(probe.node, lambda: any(
+            s.level == DiagnosticStatus.ERROR and 'recorder_node missing' in s.message
+            for s in probe.named('planner_node: status')), 10.0)
+        assert cell.poll() is None
+    finally:
+        probe.close()
+        code, out, err = stop_node(cell, timeout=30)
+    assert 'recorder_node exited with status 1' in out and 'keep running' in out
+    assert 'cannot record to' in err and 'Traceback' not in err
+    assert code == 1  # the recorder did not stop cleanly: bring-up says so
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize('sequence', [
+    (signal.SIGTERM, signal.SIGINT), (signal.SIGTERM, signal.SIGTERM),
+    (signal.SIGINT, signal.SIGINT, signal.SIGTERM)], ids=['term-int', 'term-term', 'int-int-term'])
+def test_bringup_stops_every_child_for_any_signal_sequence(ros, sequence):
+    # Item 7: SIGTERM then SIGINT 100 ms apart made bring-up exit 130 with a traceback; two
+    # SIGTERMs made it exit while its children still ran.
+    cell = _bringup()
+    probe = Probe('reliability_signals')
+    try:
+        probe.ready()
+    finally:
+        probe.close()
+    for k, signum in enumerate(sequence):
+        if k:
+            time.sleep(0.1)  # the stimulus: signals 100 ms apart, as in the campaign
+        cell.send_signal(signum)
+    code = cell.wait(timeout=60)
+    out, err = read_output(cell)
+    pids = [int(line.rsplit('pid ', 1)[1].rstrip(')')) for line in out.splitlines()
+            if 'started' in line and '(pid ' in line]
+    assert len(pids) == 2
+    for pid in pids:
+        with pytest.raises(ProcessLookupError):
+            os.kill(pid, 0)
+    assert code == 0, out + err
+    assert 'Traceback' not in err
