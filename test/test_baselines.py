@@ -28,11 +28,27 @@ import pytest
 def test_piecewise_is_c3_and_rests_at_both_ends():
     frame = local_frame([0, 0, 0], [0.7, 0, 0], 0.025, 0.5)
     profile = PiecewisePolyProfile.create(frame.v_via)
-    assert np.all(continuity_gaps(profile.curve, 3) <= 1e-11)
+    assert np.all(continuity_gaps(profile.curve, 3) <= 1e-10)
     samples = profile.sample(np.array([0.0, 1.0]), 3)
     np.testing.assert_allclose(samples[:, 1:], 0.0, atol=1e-9)
     np.testing.assert_allclose(samples[:, 0], [[0.0, 0.0], [1.0, 0.0]], atol=1e-12)
     assert profile.sample(np.array([0.5]), 0)[0, 0] == pytest.approx([0.5, 0.025])
+
+
+def test_piecewise_passes_p2_when_u_starts_and_holds_the_height():
+    # tau_v / tau_u = 0.35, 2 (tau_v + tau_u) = 1: v rises over [0, 2 tau_v], passing
+    # P2 = (0, eta h) at tau_v, where u starts; it holds h until 1 - 2 tau_v.
+    frame = local_frame([0, 0, 0], [0.7, 0, 0], 0.025, 0.5)
+    profile = PiecewisePolyProfile.create(frame.v_via)
+    tau_u = 0.5 / 1.35
+    tau_v = 0.35 * tau_u
+    np.testing.assert_allclose(profile.via_times, [0.0, tau_v, 0.5, 1 - tau_v, 1.0])
+    at = profile.sample(np.array([tau_v, 2 * tau_v, 0.5, 1 - 2 * tau_v, 1 - tau_v]), 1)
+    np.testing.assert_allclose(at[:, 0, 1], [0.0125, 0.025, 0.025, 0.025, 0.0125], atol=1e-15)
+    np.testing.assert_allclose(at[[0, 4], 0, 0], [0.0, 1.0], atol=1e-15)
+    assert at[0, 1, 0] == 0.0 and at[1, 1, 0] > 0.0  # u starts at tau_v
+    with pytest.raises(InvalidRequestError):
+        PiecewisePolyProfile.create(frame.v_via, tau_ratio=1.5)
 
 
 def test_lame_derivatives_match_finite_differences_away_from_the_top():

@@ -25,7 +25,7 @@ import pytest
 
 @pytest.mark.parametrize('method, k, a_max, j_max, tolerance', [
     ('bspline', (0.31, 0.12), 9.0, 84.0, 0.01),
-    ('piecewise', None, 13.7, 132.5, 0.03),
+    ('piecewise', None, 13.69, 132.48, 0.005),  # issue: within 0.5 % (was 129.2 with v over T/2)
     ('lame', None, 7.8, 242.1, 0.03),
 ])
 def test_table1_indices(eac, method, k, a_max, j_max, tolerance):

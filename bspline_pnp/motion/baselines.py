@@ -15,11 +15,14 @@
 
 r"""The paper's two comparison trajectories (Section 3.2), behind the profile interface.
 
-``PiecewisePolyProfile`` ("Piecewise poly"): a 4-5-6-7 polynomial law on each axis.
-v rises from 0 to v3 over [0, 1/2] and falls to dz over [1/2, 1]; u goes from 0 to 1
-over [tau_v, 1 - tau_v], with tau_v / tau_u = 0.35 and 2 (tau_v + tau_u) = 1
-(tau_v: time from P1 to P2, where u starts; tau_u: time from P2 to P3). The lift-off
-point is therefore where u starts to move, not at eta times the height.
+``PiecewisePolyProfile`` ("Piecewise poly"): 4-5-6-7 polynomial laws on each axis, with
+tau_v / tau_u = 0.35 and 2 (tau_v + tau_u) = 1 (the paper: tau_v is the time from P1 to
+P2, tau_u from P2 to P3). v rises from 0 to v3 over [0, 2 tau_v], so that it passes P2
+(half way up, v3 / 2, which is eta h for eta = 1/2) at tau_v, when u starts; it holds v3
+and sets down symmetrically over [1 - 2 tau_v, 1]; u goes from 0 to 1 over
+[tau_v, 1 - tau_v]. This reading reproduces the paper's Table 1 (normalized a_max 13.69,
+j_max 132.48 on the EAC); the other one, v rising over [0, 1/2], gives j_max 129.2 and
+leaves the tool 2 mm high when u starts.
 
 ``LameProfile`` ("Lame curve"): the upper half of the Lame curve
 :math:`|2u/b - 1|^n + |v/h|^n = 1` (n = 3) from P1 over P3 to P5, with a 4-5-6-7 law
@@ -35,6 +38,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 import functools
 import math
+from typing import Union
 
 from bspline_pnp.common.errors import InvalidRequestError, require_open_unit, require_positive
 from bspline_pnp.motion.indices import PolynomialMotion
@@ -52,24 +56,25 @@ PAPER_TAU_RATIO = 0.35
 LAME_EXPONENT = 3.0
 
 
-def _law_on(t0: float, t1: float, a0: float, a1: float) -> np.ndarray:
-    """Global-tau coefficients of a0 + (a1 - a0) L((tau - t0) / (t1 - t0))."""
-    inner = np.array([-t0 / (t1 - t0), 1.0 / (t1 - t0)])
+def _law_piece(law: Union[tuple, float], start: float) -> np.ndarray:
+    """Local coefficients (8,) in x = tau - start of a 4-5-6-7 law, or of a constant.
+
+    ``law`` is (t0, t1, a0, a1): a0 + (a1 - a0) L((tau - t0) / (t1 - t0)), composed
+    directly in the local variable (no expansion about tau = 0, whose cancellation would
+    cost digits); a float is a constant piece.
+    """
+    out = np.zeros(8)
+    if not isinstance(law, tuple):
+        out[0] = float(law)
+        return out
+    t0, t1, a0, a1 = law
+    inner = np.array([(start - t0) / (t1 - t0), 1.0 / (t1 - t0)])
     result = np.zeros(1)
     for coefficient in LAW_4567[::-1]:
         result = npoly.polyadd(npoly.polymul(result, inner), [coefficient])
     result = result * (a1 - a0)
     result[0] += a0
-    return result
-
-
-def _taylor_at(coefficients: np.ndarray, point: float, degree: int) -> np.ndarray:
-    """Coefficients of p(point + x) in x, padded to the given degree."""
-    out = np.zeros(degree + 1)
-    derivative = np.asarray(coefficients, dtype=float)
-    for k in range(degree + 1):
-        out[k] = npoly.polyval(point, derivative) / math.factorial(k)
-        derivative = npoly.polyder(derivative) if derivative.size > 1 else np.zeros(1)
+    out[:len(result)] = result
     return out
 
 
@@ -94,25 +99,30 @@ class PiecewisePolyProfile(PolynomialMotion):
                ) -> 'PiecewisePolyProfile':
         """Build the profile for the v via values of a path (see path.LocalFrame)."""
         tau_ratio = require_positive('tau_ratio', tau_ratio)
+        if tau_ratio > 1.0:  # the rise over [0, 2 tau_v] must end by the middle
+            raise InvalidRequestError('tau_ratio', tau_ratio, '(0, 1]')
         tau_u = 0.5 / (1.0 + tau_ratio)
         tau_v = tau_ratio * tau_u
         v3, dz = float(v_via[2]), float(v_via[4])
-        breaks = np.array([0.0, tau_v, 0.5, 1.0 - tau_v, 1.0])
-        u_move = _law_on(tau_v, 1.0 - tau_v, 0.0, 1.0)
-        pieces_u = [np.zeros(1), u_move, u_move, np.ones(1)]
-        rise, fall = _law_on(0.0, 0.5, 0.0, v3), _law_on(0.5, 1.0, v3, dz)
-        pieces_v = [rise, rise, fall, fall]
-        coeffs = np.zeros((4, 8, 2))
-        for i in range(4):
-            coeffs[i, :, 0] = _taylor_at(pieces_u[i], breaks[i], 7)
-            coeffs[i, :, 1] = _taylor_at(pieces_v[i], breaks[i], 7)
+        breaks = np.unique([0.0, tau_v, 2.0 * tau_v, 1.0 - 2.0 * tau_v, 1.0 - tau_v, 1.0])
+        u_move = (tau_v, 1.0 - tau_v, 0.0, 1.0)
+        rise, fall = (0.0, 2.0 * tau_v, 0.0, v3), (1.0 - 2.0 * tau_v, 1.0, v3, dz)
+        count = len(breaks) - 1
+        coeffs = np.zeros((count, 8, 2))
+        for i in range(count):
+            middle = 0.5 * (breaks[i] + breaks[i + 1])
+            u = 0.0 if middle < tau_v else 1.0 if middle > 1.0 - tau_v else u_move
+            v = rise if middle < 2.0 * tau_v else fall if middle > 1.0 - 2.0 * tau_v else v3
+            coeffs[i, :, 0] = _law_piece(u, breaks[i])
+            coeffs[i, :, 1] = _law_piece(v, breaks[i])
         return cls(tau_ratio, readonly(np.array(v_via, dtype=float)),
                    PiecewisePolynomial.from_arrays(breaks, coeffs))
 
     @property
     def via_times(self) -> np.ndarray:
         """Times of P1, lift-off (u starts), P3, set-down (u stops), P5."""
-        return np.array(self.curve.breaks)
+        tau_v = self.tau_ratio * 0.5 / (1.0 + self.tau_ratio)
+        return np.array([0.0, tau_v, 0.5, 1.0 - tau_v, 1.0])
 
 
 @dataclass(frozen=True)

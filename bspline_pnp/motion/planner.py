@@ -23,7 +23,7 @@ period in the base frame.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import functools
 import math
 from typing import Optional, Sequence
@@ -37,6 +37,7 @@ from bspline_pnp.motion.indices import Indices, MotionProfile, PolynomialMotion
 from bspline_pnp.motion.lookup import LookupTable, paper_table
 from bspline_pnp.motion.path import checked_frame, LocalFrame, shortest_yaw_change, U_VIA
 from bspline_pnp.motion.ppoly import readonly
+from bspline_pnp.motion.shaping import Mode, shape_profile, shaper
 from bspline_pnp.motion.timing import CartesianLimits, cycle_time, CycleTime, PAPER_LIMITS
 import numpy as np
 
@@ -49,6 +50,12 @@ MAX_SAMPLES = 100_000
 SAME_POSE_TOLERANCE = 1e-12
 #: Grid of the u-overshoot search of a profile that is not piecewise polynomial.
 OVERSHOOT_GRID = 20_001
+#: Most fixed-point steps of a shaped move's cycle time.
+SHAPING_STEPS = 8
+#: A shaped move's T is kept when its peaks would allow at most this much less.
+SHAPING_TOLERANCE = 1e-4
+#: Points of the shaped path compared with the unshaped one (path_deviation).
+DEVIATION_GRID = 201
 
 
 @dataclass(frozen=True)
@@ -107,6 +114,9 @@ class Plan:
             the place [m] (the largest of the two; 0 for a move without width). The
             paper's via-point conditions put P2 and P4 at u = 0 and u = b with the tool
             still moving along u, so its profile dips below 0 and rises above b.
+        shaping: The shapers the move was convolved with ('none', 'zv', 'zvd', 'ei', or
+            two joined by '/' when the axes differ).
+        shaper_delay: How much longer the shaping made the move [s].
     """
 
     method: str
@@ -126,6 +136,14 @@ class Plan:
     samples: Samples
     profile: Optional[MotionProfile] = field(repr=False, default=None)
     u_overshoot: float = 0.0
+    shaping: str = 'none'
+    shaper_delay: float = 0.0
+
+    @functools.cached_property
+    def path_deviation(self) -> float:
+        """Largest distance of the shaped path from the unshaped one [m] (0 unshaped)."""
+        base = getattr(self.profile, 'base', None)
+        return 0.0 if base is None else _path_deviation(base, self.profile, self.frame)
 
     @property
     def T(self) -> float:  # noqa: N802 - the paper's symbol
@@ -155,7 +173,9 @@ class Plan:
                'peak_jerk': self.peaks[2], 'yaw_change': self.yaw_change,
                'via_times': [float(x) for x in self.via_times],
                'via_points': [[float(x) for x in p] for p in self.via_points],
-               'samples': int(self.samples.t.size), 'u_overshoot': self.u_overshoot}
+               'samples': int(self.samples.t.size), 'u_overshoot': self.u_overshoot,
+               'shaping': self.shaping, 'shaper_delay': self.shaper_delay,
+               'path_deviation': self.path_deviation}
         out.update(self.indices.as_dict())
         return out
 
@@ -222,7 +242,8 @@ def plan(start: Sequence[float], goal: Sequence[float], height: float,
          limits: Optional[CartesianLimits], eta: float = 0.5, period: float = 1e-3,
          method: str = 'bspline', table: Optional[LookupTable] = None,
          k: Optional[tuple[float, float]] = None, T: Optional[float] = None,  # noqa: N803
-         out_of_domain: str = 'error', w_a: Optional[float] = None) -> Plan:
+         out_of_domain: str = 'error', w_a: Optional[float] = None,
+         shapers: Optional[tuple] = None) -> Plan:
     """Plan a pick-and-place move.
 
     Args:
@@ -240,6 +261,11 @@ def plan(start: Sequence[float], goal: Sequence[float], height: float,
         out_of_domain: 'error' (default) refuses a lambda, eta or w_a the table does not
             cover; 'optimize' then solves Eqs. 20-22 online (about 0.3 s, cached).
         w_a: Weight of F_a for online optimization (default: the table's).
+        shapers: (horizontal, vertical) ``shaping.Shaper`` to convolve the motion with
+            (beyond the paper; see ``shaping``), or None. T is then the shaped move's,
+            from its own exact peaks (the unshaped duration plus the shaper delay; with
+            ``T`` given, that total), and the v profile is raised so that the shaped
+            move keeps ``height`` above the higher end at mid-move.
 
     Returns:
         The frozen plan. Start equal to goal gives a no-motion plan: T = 0, a single
@@ -286,7 +312,12 @@ def plan(start: Sequence[float], goal: Sequence[float], height: float,
         timing = CycleTime(T, 'given', {})
     else:
         timing = cycle_time(tuple(peaks_tau), yaw_peaks, limits)
-    if T is not None and limits is not None:
+    shaping = 'none'
+    if shapers is not None and max(s.delay for s in shapers) > 0.0:
+        profile, timing, peaks_tau, rms_tau = _shaped(
+            profile, frame, method, k1, k2, shapers, limits, T, yaw_change, timing)
+        shaping = '/'.join(dict.fromkeys(s.kind for s in shapers if s.delay > 0.0))
+    elif T is not None and limits is not None:
         if T < timing.T / (1.0 + 1e-9):
             raise InvalidRequestError('T', T, f'[{timing.T:.6g}, inf) s',
                                       f'the {timing.binding_limit} limit needs at least that')
@@ -300,7 +331,89 @@ def plan(start: Sequence[float], goal: Sequence[float], height: float,
     return Plan(method, frame, frame.lam, frame.eta, k1, k2, k_source, timing, indices, peaks,
                 yaw_start, yaw_change, readonly(profile.via_times * duration),
                 readonly(_via_points(profile, frame)), samples, profile,
-                _u_overshoot(profile, frame))
+                _u_overshoot(profile, frame), shaping, getattr(profile, 'delay', 0.0))
+
+
+def _shaped(profile: MotionProfile, frame: LocalFrame, method: str, k1: float, k2: float,
+            shapers: tuple, limits: Optional[CartesianLimits], T: Optional[float],  # noqa: N803
+            yaw_change: float, unshaped: CycleTime):
+    """Shape the profile and time it by the shaped move's own exact peaks.
+
+    The shaped move's shape depends on T (the impulse times are absolute), so T is the
+    fixed point of "the shortest total duration its peaks allow", found from the unshaped
+    T in a few steps; the shortest feasible one found is kept.
+
+    Returns:
+        (shaped profile, cycle time, peaks and RMS of the normalized derivatives).
+    """
+    if not isinstance(profile, PolynomialMotion):
+        raise InvalidRequestError('shaping', method, "the 'bspline' or 'piecewise' method")
+    unit_frame = replace(frame, v_via=readonly(np.array([0.0, frame.eta, 1.0, frame.eta,
+                                                         0.0])))
+    unit = _build_profile(method, unit_frame, k1, k2)
+    delay = max(s.delay for s in shapers)
+    clearance = float(frame.v_via[2])
+    scale = (frame.b, 1.0)
+
+    def timed(duration: float):
+        shaped = shape_profile(profile, unit, shapers, duration, clearance)
+        peaks_tau, rms_tau = shaped.stats(scale, (1, 2, 3))
+        if limits is None:
+            return shaped, peaks_tau, rms_tau, None
+        yaw_peaks = (0.0, 0.0)
+        if yaw_change != 0.0 and (limits.yaw_rate_max or limits.yaw_acc_max):
+            yaw_peaks = tuple(abs(yaw_change) * shaped.peaks((1.0, 0.0), (1, 2)))
+        return shaped, peaks_tau, rms_tau, cycle_time(tuple(peaks_tau), yaw_peaks, limits)
+
+    if T is not None:
+        if not T > delay:
+            raise InvalidRequestError('T', T, f'({delay:.6g}, inf) s',
+                                      'longer than the shaper delay')
+        shaped, peaks_tau, rms_tau, need = timed(T - delay)
+        if need is not None and T < need.T / (1.0 + 1e-9):
+            raise InvalidRequestError('T', T, f'[{need.T:.6g}, inf) s',
+                                      f'the {need.binding_limit} limit needs at least that')
+        return shaped, CycleTime(T, 'given', need.bounds if need else {}), peaks_tau, rms_tau
+    duration, best = unshaped.T, None
+    for _ in range(SHAPING_STEPS):
+        shaped, peaks_tau, rms_tau, need = timed(duration)
+        total = duration + delay
+        feasible = need.T <= total * (1.0 + 1e-9)
+        if feasible and (best is None or total < best[0]):
+            best = (total, shaped, peaks_tau, rms_tau, need)
+        if feasible and need.T >= total * (1.0 - SHAPING_TOLERANCE):
+            break
+        duration = need.T - delay if need.T > delay else 0.5 * duration
+        if not feasible:
+            duration *= 1.0 + 1e-6
+    if best is None:
+        raise InvalidRequestError('shaping', ', '.join(s.kind for s in shapers),
+                                  'a shaper whose move meets the limits',
+                                  f'no feasible cycle time found in {SHAPING_STEPS} steps')
+    total, shaped, peaks_tau, rms_tau, need = best
+    return shaped, CycleTime(total, need.binding_limit, need.bounds), peaks_tau, rms_tau
+
+
+def _path_deviation(unshaped: MotionProfile, shaped: MotionProfile, frame: LocalFrame,
+                    count: int = DEVIATION_GRID) -> float:
+    """Largest distance [m] of the shaped path from the unshaped one (in the u-v plane).
+
+    Each of ``count`` points of the shaped path is compared with the unshaped path's
+    polyline of 4 ``count`` points (nearest segment); geometric, so the time the shaped
+    move takes along the path does not count.
+    """
+    tau = np.linspace(0.0, 1.0, count)
+    a = unshaped.sample(np.linspace(0.0, 1.0, 4 * count), 0)[:, 0, :] * (frame.b, 1.0)
+    p = shaped.sample(tau, 0)[:, 0, :] * (frame.b, 1.0)
+    start, segment = a[:-1], np.diff(a, axis=0)
+    length = np.maximum(np.sum(segment * segment, axis=1), 1e-30)
+    worst = 0.0
+    for chunk in np.array_split(np.arange(count), max(1, count // 64)):
+        rel = p[chunk, None, :] - start[None]
+        s = np.clip(np.sum(rel * segment[None], axis=2) / length[None], 0.0, 1.0)
+        gap = rel - s[..., None] * segment[None]
+        worst = max(worst, float(np.sqrt(np.min(np.sum(gap * gap, axis=2), axis=1)).max()))
+    return worst
 
 
 def _u_overshoot(profile: MotionProfile, frame: LocalFrame) -> float:
@@ -386,7 +499,11 @@ def warm_up() -> None:
     peaks), so that no request pays for compilation; called at installation and by the
     planner node before it offers its service.
     """
+    shapers = (shaper('zvd', Mode('horizontal', 20.0, 0.03)),
+               shaper('zvd', Mode('vertical', 30.0, 0.03)))
     for method in ('bspline', 'piecewise'):
+        plan((0.0, 0.0, 0.0), (0.7, 0.0, 0.0), 0.025, PAPER_LIMITS, method=method,
+             shapers=shapers)
         result = plan((0.0, 0.0, 0.0), (0.7, 0.0, 0.0), 0.025, PAPER_LIMITS, method=method)
         curve = result.profile.curve
         curve.sample(np.linspace(0.0, 1.0, 3), 3)

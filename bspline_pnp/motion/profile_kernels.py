@@ -464,3 +464,46 @@ def sample_move(breaks, coeffs, t, duration, axes, origin, yaw_start, yaw_change
         for c in range(3):
             cartesian[0, k, c] += origin[c]
         yaw[0, k] += yaw_start
+
+
+@numba.njit(cache=True, error_model='numpy')
+def shape_pieces(old, coeffs, new, amplitudes, shifts, scale, axis, out):
+    """Add one shaper's delayed copies of coordinate ``axis`` to the shaped pieces ``out``.
+
+    ``old`` (m + 1,) and ``coeffs`` (m, k + 1, d) are the unshaped motion over [0, 1];
+    each copy with amplitude ``amplitudes[i]`` runs over [shifts[i], shifts[i] + scale]
+    of the new normalized time, holding its first value before and its last after;
+    ``new`` (M + 1,) holds every break of every copy, and ``out`` (M, k + 1, d) the local
+    power coefficients, by the binomial expansion of p(offset + x / scale).
+    """
+    m = coeffs.shape[0]
+    degree = coeffs.shape[1] - 1
+    first = coeffs[0, 0, axis]
+    last = 0.0
+    width = old[m] - old[m - 1]
+    for j in range(degree, -1, -1):
+        last = last * width + coeffs[m - 1, j, axis]
+    gain = 1.0 / scale
+    for i in range(amplitudes.shape[0]):
+        amplitude, shift = amplitudes[i], shifts[i]
+        for piece in range(new.shape[0] - 1):
+            middle = 0.5 * (new[piece] + new[piece + 1])
+            local = (middle - shift) / scale
+            if local <= 0.0:
+                out[piece, 0, axis] += amplitude * first
+                continue
+            if local >= 1.0:
+                out[piece, 0, axis] += amplitude * last
+                continue
+            span = _span(old, local)
+            offset = (new[piece] - shift) / scale - old[span]
+            for k in range(degree + 1):
+                c = coeffs[span, k, axis]
+                if c == 0.0:
+                    continue
+                # c (offset + g x)^k = c sum_j C(k, j) offset^(k - j) g^j x^j
+                binomial = 1.0
+                for j in range(k + 1):
+                    out[piece, j, axis] += amplitude * c * binomial * (
+                        offset ** (k - j)) * gain ** j
+                    binomial = binomial * (k - j) / (j + 1)
