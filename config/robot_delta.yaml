@@ -44,3 +44,11 @@ reference_move:
   start: [-0.35, 0.0, -0.8, 0.0]
   goal: [0.35, 0.0, -0.8, 0.0]
   height: 0.025
+# The end effector's lightly damped modes, one per axis: horizontal (along the move) and
+# vertical. Assumed values of the order reported for lightweight parallel pick-and-place
+# robots (lowest modes in the tens of Hz), not measurements: identify yours from an
+# accelerometer recording and write them here. Shaped plans (`shaping`) and the
+# simulator's plant (unless its file sets other modes) use them.
+modes:
+  - {axis: horizontal, frequency: 20.0, damping: 0.03}
+  - {axis: vertical, frequency: 30.0, damping: 0.03}

@@ -27,3 +27,8 @@ reference_move:
   start: [-0.35, 0.3, 0.05, 0.0]
   goal: [0.35, 0.3, 0.05, 0.0]
   height: 0.025
+# Lightly damped modes of the tool, one per axis (assumed, not measured; see
+# robot_delta.yaml).
+modes:
+  - {axis: horizontal, frequency: 12.0, damping: 0.03}
+  - {axis: vertical, frequency: 25.0, damping: 0.03}

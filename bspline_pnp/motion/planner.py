@@ -38,7 +38,8 @@ from bspline_pnp.motion.lookup import LookupTable, paper_table
 from bspline_pnp.motion.path import checked_frame, LocalFrame, shortest_yaw_change, U_VIA
 from bspline_pnp.motion.ppoly import readonly
 from bspline_pnp.motion.shaping import Mode, shape_profile, shaper
-from bspline_pnp.motion.timing import CartesianLimits, cycle_time, CycleTime, PAPER_LIMITS
+from bspline_pnp.motion.timing import CartesianLimits, cycle_time, CycleTime, PAPER_LIMITS, \
+    shortest_feasible
 import numpy as np
 
 
@@ -110,10 +111,6 @@ class Plan:
         via_points: P1..P5 in the base frame [m], shape (5, 3).
         samples: The move sampled at the requested period, ending exactly at T.
         profile: The normalized motion profile, for evaluation at other times.
-        u_overshoot: How far the tool moves backwards along u before the pick or beyond
-            the place [m] (the largest of the two; 0 for a move without width). The
-            paper's via-point conditions put P2 and P4 at u = 0 and u = b with the tool
-            still moving along u, so its profile dips below 0 and rises above b.
         shaping: The shapers the move was convolved with ('none', 'zv', 'zvd', 'ei', or
             two joined by '/' when the axes differ).
         shaper_delay: How much longer the shaping made the move [s].
@@ -135,9 +132,18 @@ class Plan:
     via_points: np.ndarray
     samples: Samples
     profile: Optional[MotionProfile] = field(repr=False, default=None)
-    u_overshoot: float = 0.0
     shaping: str = 'none'
     shaper_delay: float = 0.0
+
+    @functools.cached_property
+    def u_overshoot(self) -> float:
+        """How far the tool moves backwards along u before the pick or beyond the place [m].
+
+        The larger of the two; 0 for a move without width. The paper's via-point
+        conditions put P2 and P4 at u = 0 and u = b with the tool still moving along u,
+        so its profile dips below 0 and rises above b. Exact for polynomial profiles.
+        """
+        return 0.0 if self.profile is None else _u_overshoot(self.profile, self.frame)
 
     @functools.cached_property
     def path_deviation(self) -> float:
@@ -331,7 +337,7 @@ def plan(start: Sequence[float], goal: Sequence[float], height: float,
     return Plan(method, frame, frame.lam, frame.eta, k1, k2, k_source, timing, indices, peaks,
                 yaw_start, yaw_change, readonly(profile.via_times * duration),
                 readonly(_via_points(profile, frame)), samples, profile,
-                _u_overshoot(profile, frame), shaping, getattr(profile, 'delay', 0.0))
+                shaping, getattr(profile, 'delay', 0.0))
 
 
 def _shaped(profile: MotionProfile, frame: LocalFrame, method: str, k1: float, k2: float,
@@ -374,23 +380,17 @@ def _shaped(profile: MotionProfile, frame: LocalFrame, method: str, k1: float, k
             raise InvalidRequestError('T', T, f'[{need.T:.6g}, inf) s',
                                       f'the {need.binding_limit} limit needs at least that')
         return shaped, CycleTime(T, 'given', need.bounds if need else {}), peaks_tau, rms_tau
-    duration, best = unshaped.T, None
-    for _ in range(SHAPING_STEPS):
-        shaped, peaks_tau, rms_tau, need = timed(duration)
-        total = duration + delay
-        feasible = need.T <= total * (1.0 + 1e-9)
-        if feasible and (best is None or total < best[0]):
-            best = (total, shaped, peaks_tau, rms_tau, need)
-        if feasible and need.T >= total * (1.0 - SHAPING_TOLERANCE):
-            break
-        duration = need.T - delay if need.T > delay else 0.5 * duration
-        if not feasible:
-            duration *= 1.0 + 1e-6
-    if best is None:
+
+    def evaluate(total: float):
+        built = timed(total - delay)
+        return built[3].T, built
+
+    found = shortest_feasible(evaluate, unshaped.T + delay, SHAPING_TOLERANCE, SHAPING_STEPS)
+    if found is None:
         raise InvalidRequestError('shaping', ', '.join(s.kind for s in shapers),
                                   'a shaper whose move meets the limits',
                                   f'no feasible cycle time found in {SHAPING_STEPS} steps')
-    total, shaped, peaks_tau, rms_tau, need = best
+    total, (shaped, peaks_tau, rms_tau, need) = found
     return shaped, CycleTime(total, need.binding_limit, need.bounds), peaks_tau, rms_tau
 
 

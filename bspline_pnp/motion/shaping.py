@@ -41,6 +41,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 import functools
 import math
+from typing import Optional
 
 from bspline_pnp.common.errors import InvalidRequestError
 from bspline_pnp.motion import profile_kernels as kernels
@@ -245,3 +246,23 @@ def shape_profile(base: PolynomialMotion, lift_unit: PolynomialMotion, shapers: 
     return ShapedProfile(PiecewisePolynomial.from_arrays(breaks, out), tuple(shapers),
                          duration, total - duration, float(lift), readonly(via), base,
                          base.max_order)
+
+
+def shapers_for(kind: str, modes: tuple) -> Optional[tuple]:
+    """(horizontal, vertical) shapers of ``kind`` for the modes (an axis without one: none).
+
+    Returns None for ``kind`` 'none'.
+
+    Raises:
+        InvalidRequestError: An unknown kind, or a shaping asked for without any mode.
+    """
+    if kind not in SHAPINGS:
+        raise InvalidRequestError('shaping', kind, str(list(SHAPINGS)))
+    if kind == 'none':
+        return None
+    if not modes:
+        raise InvalidRequestError('shaping', kind, "'none' for a robot without modes",
+                                  'add modes to the robot file (axis, frequency, damping)')
+    by_axis = {mode.axis: mode for mode in modes}
+    return tuple(shaper(kind, by_axis[axis]) if axis in by_axis else IDENTITY
+                 for axis in AXES)

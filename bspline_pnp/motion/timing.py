@@ -107,3 +107,35 @@ def cycle_time(peaks: tuple[float, float, float], yaw_peaks: tuple[float, float]
     if bounds[binding] <= 0.0:
         return CycleTime(0.0, 'none', bounds)
     return CycleTime(bounds[binding] * (1.0 + MARGIN), binding, bounds)
+
+
+def shortest_feasible(evaluate, start: float, tolerance: float, steps: int):
+    """Find the shortest duration x a shape built for x allows (secant steps on need - x).
+
+    For motions whose shape depends on their duration (a shaped move): ``evaluate(x)``
+    builds the motion for duration x and returns (need, payload), need being the shortest
+    duration its peaks allow. x is feasible when need <= x. The steps aim a little inside
+    the feasible side (x - need = tolerance x / 2) and stop once a feasible x is within
+    ``tolerance`` (relative) of its need.
+
+    Returns:
+        (x, payload) of the shortest feasible x seen, or None if none was.
+    """
+    best, previous = None, None
+    x = start
+    for _ in range(steps):
+        need, payload = evaluate(x)
+        residual = need - x
+        if residual <= 1e-12 * x and (best is None or x < best[0]):
+            best = (x, payload)
+            if -residual <= tolerance * x:
+                break
+        target = residual + 0.5 * tolerance * x  # zero a little inside the feasible side
+        step = target  # fixed-point step: x <- need + tolerance x / 2
+        if previous is not None and x != previous[0]:
+            slope = (residual - previous[1]) / (x - previous[0])
+            if slope < -0.1:  # h(x) = need - x falls with x: a secant step on h
+                step = target / -slope
+        previous = (x, residual)
+        x = max(x + step, 0.5 * x)
+    return best

@@ -31,6 +31,7 @@ from typing import Any, Optional
 from bspline_pnp.common.data_files import config_dir
 from bspline_pnp.common.errors import ConfigurationError
 from bspline_pnp.common.yaml_files import read_yaml
+from bspline_pnp.motion.shaping import AXES, Mode
 from bspline_pnp.robots.delta import DeltaGeometry, DeltaInertia, DeltaRobot
 from bspline_pnp.robots.model import JointLimit, JointLimits, Robot
 from bspline_pnp.robots.serial import IKSettings, SerialRobot, TASKS
@@ -213,8 +214,33 @@ def load_robot(spec: str = DEFAULT_ROBOT) -> Robot:
     else:
         raise ConfigurationError(path, 'type', kind, "'delta' or 'serial'")
     robot.reference_move = _reference_move(reader)
+    robot.modes = _modes(reader)
     robot.config_file = path
     return robot
+
+
+def _modes(reader: _Reader) -> tuple:
+    """Read the optional ``modes``: at most one per axis (horizontal, vertical)."""
+    entries = reader.raw('modes', [])
+    if not isinstance(entries, list):
+        raise ConfigurationError(reader.file, 'modes', entries,
+                                 'a list of {axis, frequency, damping}')
+    modes = []
+    for index, entry in enumerate(entries):
+        mode = _Reader(reader.file, entry, f'modes[{index}]')
+        unknown = sorted(set(entry) - {'axis', 'frequency', 'damping'})
+        if unknown:
+            raise ConfigurationError(reader.file, mode.key(unknown[0]), entry[unknown[0]],
+                                     'one of axis, frequency, damping')
+        axis = mode.text('axis')
+        if axis not in AXES:
+            raise ConfigurationError(reader.file, mode.key('axis'), axis, str(list(AXES)))
+        if any(m.axis == axis for m in modes):
+            raise ConfigurationError(reader.file, mode.key('axis'), axis,
+                                     'one mode per axis (this axis is given twice)')
+        damping = mode.number('damping', high=0.99, low_open=False)
+        modes.append(Mode(axis, mode.number('frequency', high=1000.0), damping))
+    return tuple(modes)
 
 
 def _reference_move(reader: _Reader) -> dict:

@@ -249,10 +249,13 @@ class Robot(abc.ABC):
         home: Home joint positions, shape (n,).
         yaw_axis: Whether the robot turns its tool about z (4-DOF) or holds it (3-DOF).
         reference_move: The configuration's demonstration move (start, goal, height).
+        modes: The end effector's lightly damped modes (``shaping.Mode``), at most one
+            per axis, from the robot file's ``modes``; empty if it has none.
         config_file: The configuration file the robot was loaded from.
     """
 
     reference_move: Optional[dict] = None
+    modes: tuple = ()
     config_file: Optional[str] = None
     name: str
     limits: JointLimits

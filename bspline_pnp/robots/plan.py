@@ -32,7 +32,8 @@ from typing import Optional, Sequence
 
 from bspline_pnp.common.errors import InvalidRequestError, require_finite
 from bspline_pnp.motion.planner import Plan, plan
-from bspline_pnp.motion.timing import CartesianLimits, CycleTime
+from bspline_pnp.motion.shaping import shapers_for
+from bspline_pnp.motion.timing import CartesianLimits, CycleTime, shortest_feasible
 from bspline_pnp.robots.joint_timing import joint_cycle_time
 from bspline_pnp.robots.model import cartesian_trajectory, check_orientations, JointSamples, Robot
 import numpy as np
@@ -49,6 +50,9 @@ TORQUE_HEADROOM = 0.1
 #: Joint limits and branch continuity are checked on samples at most this far apart [s],
 #: whatever the output period.
 CHECK_PERIOD = 1e-3
+#: Fixed-point steps and relative tolerance of a shaped move's joint-limit T.
+SHAPED_JOINT_STEPS = 8
+SHAPED_JOINT_TOLERANCE = 1e-4
 
 
 @dataclass(frozen=True)
@@ -92,7 +96,8 @@ def plan_for_robot(robot: Robot, start: Sequence[float], goal: Sequence[float], 
                    rotation_goal: Optional[np.ndarray] = None,
                    T: Optional[float] = None,  # noqa: N803
                    enforce_limits: bool = True, torque_headroom: float = TORQUE_HEADROOM,
-                   seed: Optional[np.ndarray] = None, **options) -> RobotPlan:
+                   seed: Optional[np.ndarray] = None, shaping: str = 'none',
+                   modes: Optional[tuple] = None, **options) -> RobotPlan:
     """Plan a pick-and-place move for a robot, timed by its joint limits and/or Eq. 26.
 
     Args:
@@ -112,6 +117,10 @@ def plan_for_robot(robot: Robot, start: Sequence[float], goal: Sequence[float], 
             the limit (default ``TORQUE_HEADROOM``).
         seed: Joint positions of the robot at the start (its state), so that an arm with
             several IK branches starts on the one it is on; None: the robot's home pose.
+        shaping: 'none', 'zv', 'zvd' or 'ei': shape the move for the modes (see
+            ``motion.shaping``); the joint-limit T of a shaped move is the fixed point of
+            the time scaling (its shape depends on T), checked on every sample.
+        modes: The modes to shape for (default: the robot file's ``modes``).
         **options: Passed to ``planner.plan`` (eta, period, method, table, k,
             out_of_domain, w_a).
 
@@ -130,6 +139,9 @@ def plan_for_robot(robot: Robot, start: Sequence[float], goal: Sequence[float], 
         raise InvalidRequestError('limits', None, f'CartesianLimits for the {policy} policy')
     check_orientations(rotation_start, rotation_goal)
     orientation = (rotation_start, rotation_goal)
+    shapers = shapers_for(shaping, robot.modes if modes is None else tuple(modes))
+    if shapers is not None:
+        options['shapers'] = shapers
 
     def joints_of(move: Plan) -> JointSamples:
         samples = move.samples
@@ -152,10 +164,32 @@ def plan_for_robot(robot: Robot, start: Sequence[float], goal: Sequence[float], 
                      T=None if cartesian_limits is not None else 1.0, **options)
     if reference.profile is None or policy == 'paper':
         return RobotPlan(robot.name, policy, reference, joints_of(reference))
-    grid = reference.evaluate(np.linspace(0.0, reference.T, TIMING_GRID))
-    trajectory = cartesian_trajectory(grid, *orientation, seed)
-    motion, torque, gravity = robot.motion_and_torques(trajectory)
-    joint = joint_cycle_time(motion, torque - gravity, gravity, reference.T, limits_of_joints)
+
+    def joint_timing(move: Plan) -> CycleTime:
+        grid = move.evaluate(np.linspace(0.0, move.T, TIMING_GRID))
+        trajectory = cartesian_trajectory(grid, *orientation, seed)
+        motion, torque, gravity = robot.motion_and_torques(trajectory)
+        return joint_cycle_time(motion, torque - gravity, gravity, move.T, limits_of_joints)
+
+    joint = joint_timing(reference)
+    if shapers is not None and joint.T > reference.T:
+        # A shaped move does not scale uniformly with T (its impulse times are absolute):
+        # T is the shortest at which the time scaling of the move built for it asks for
+        # no more time.
+        coarse = dict(options, period=max(options.get('period', 1e-3), joint.T / 16))
+
+        def evaluate(duration: float):
+            timing = joint_timing(plan(start, goal, height, cartesian_limits, T=duration,
+                                       **coarse))
+            return timing.T, timing
+
+        found = shortest_feasible(evaluate, joint.T, SHAPED_JOINT_TOLERANCE,
+                                  SHAPED_JOINT_STEPS)
+        if found is None:
+            raise InvalidRequestError('shaping', shaping, 'a shaping whose move keeps the '
+                                      'joint limits', f'no feasible T in {SHAPED_JOINT_STEPS}'
+                                      ' steps')
+        joint = CycleTime(found[0], found[1].binding_limit, found[1].bounds)
     bounds = dict(reference.timing.bounds) if cartesian_limits is not None else {}
     bounds.update(joint.bounds)
     if policy == 'both' and joint.T <= reference.T:
