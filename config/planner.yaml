@@ -6,6 +6,7 @@ planner_node:
     robot: delta                 # 'delta', 'scara' or a robot YAML file
     policy: both                 # paper | joint | both
     torque_headroom: 0.1         # plan within 90 % of each torque limit (feedback margin)
+    shaping: none                # none | zv | zvd | ei: shape for the robot file's modes
     base_frame: ''               # empty: the robot's base frame (base_link)
     v_max: 10.0                  # [m/s]    the paper's EAC limits
     a_max: 160.0                 # [m/s^2]

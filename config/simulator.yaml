@@ -3,11 +3,14 @@
 # 0.25 kg m^2, kp = 3000 N m/rad and kd = 40 N m s/rad give a joint loop of about 17 Hz
 # with a damping ratio near 0.8; the tool axis (0.001 kg m^2) gets the same bandwidth.
 #
-# The end-effector mode (frequency_*, damping_*) is an assumption, not a measurement: the
-# lowest natural frequencies of lightweight parallel pick-and-place robots are reported in
-# the tens of Hz (e.g. Hoevenaars, Krut & Herder, Mech. Mach. Theory 148 (2020) 103775,
-# model and measure them for the Heli4 robot), and carbon-fibre structures have damping
-# ratios of a few per cent. `bspline-pnp vibration` shows how the results depend on them.
+# The plant's end-effector modes default to the robot file's `modes` (frequency_* = 0);
+# set frequency_* (and damping_*) here to run a plan made with the robot file's (believed)
+# modes on a plant whose modes differ. The built-in modes are assumptions, not
+# measurements: the lowest natural frequencies of lightweight parallel pick-and-place
+# robots are reported in the tens of Hz (e.g. Hoevenaars, Krut & Herder, Mech. Mach.
+# Theory 148 (2020) 103775, model and measure them for the Heli4 robot), and carbon-fibre
+# structures have damping ratios of a few per cent. `bspline-pnp vibration` shows how the
+# results depend on them.
 simulator_node:
   ros__parameters:
     robot: delta
@@ -16,10 +19,10 @@ simulator_node:
     kd: [40.0, 40.0, 40.0, 0.06]
     feed_forward: trajectory     # trajectory | inverse_dynamics | none
     backend: compiled            # compiled | pinocchio
-    frequency_u: 20.0            # [Hz]
-    frequency_v: 30.0            # [Hz]
-    damping_u: 0.03
-    damping_v: 0.03
+    frequency_u: 0.0             # [Hz] 0: the robot file's horizontal mode
+    frequency_v: 0.0             # [Hz] 0: the robot file's vertical mode
+    damping_u: 0.03              # used with frequency_u > 0
+    damping_v: 0.03              # used with frequency_v > 0
     residual_window: 2.0         # [s]
     settle_threshold: 0.5        # [m/s^2]
     start_tolerance: 0.01        # [rad]

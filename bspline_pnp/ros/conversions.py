@@ -165,6 +165,8 @@ def success_report(outcome: PlanOutcome, robot: str, stamp_ns: int, start: str,
               ('peak_acceleration', f'{plan.peaks[1]:.6g}'),
               ('peak_jerk', f'{plan.peaks[2]:.6g}'),
               ('u_overshoot', f'{plan.u_overshoot:.6g}'),
+              ('shaping', plan.shaping), ('shaper_delay', f'{plan.shaper_delay:.6g}'),
+              ('path_deviation', f'{plan.path_deviation:.6g}'),
               ('plan_time', f'{outcome.plan_time:.6g}'),
               ('samples', str(len(result.joints.t))),
               ('start_source', outcome.start_source)]

@@ -226,7 +226,7 @@ def plan_request(settings: PlannerSettings, start: Optional[PoseRequest], goal: 
                'seed': state,
                'out_of_domain': settings.out_of_domain,
                'w_a': settings.w_a if settings.w_a > 0.0 else None,
-               'torque_headroom': settings.torque_headroom}
+               'torque_headroom': settings.torque_headroom, 'shaping': settings.shaping}
     if _pose_task(settings):
         # The orientation turns about one axis; its angle plays the part of the yaw change.
         angle = math.acos(max(-1.0, min(1.0, (np.trace(r1 @ r0.T) - 1.0) / 2.0)))

@@ -40,6 +40,7 @@ from bspline_pnp.common.errors import BsplinePnpError, ConfigurationError, Domai
     InvalidRequestError
 from bspline_pnp.common.parameters import ParameterSpec, read_parameter_file
 from bspline_pnp.motion.lookup import load_table, LookupTable
+from bspline_pnp.motion.shaping import SHAPINGS
 from bspline_pnp.motion.timing import CartesianLimits
 from bspline_pnp.robots.model import Robot
 from bspline_pnp.robots.plan import TORQUE_HEADROOM
@@ -57,6 +58,9 @@ PARAMETERS = (
                   choices=('paper', 'joint', 'both')),
     ParameterSpec('torque_headroom', 'double', TORQUE_HEADROOM, '',
                   'fraction of each torque limit kept free for the drive feedback', 0.0, 0.9),
+    ParameterSpec('shaping', 'string', 'none', '',
+                  "shape every move for the robot file's modes: none, zv, zvd or ei (longer by "
+                  'the shaper delay; see README)', choices=SHAPINGS),
     ParameterSpec('base_frame', 'string', '', '',
                   "frame of the request poses; empty: the robot's base frame"),
     ParameterSpec('v_max', 'double', 10.0, 'm/s', 'Cartesian speed limit [v]',
@@ -219,7 +223,7 @@ def _check_reference_move(settings: PlannerSettings, source: str) -> None:
                        period=settings.period, table=settings.table,
                        out_of_domain=settings.out_of_domain,
                        w_a=settings.w_a if settings.w_a > 0.0 else None,
-                       torque_headroom=settings.torque_headroom)
+                       torque_headroom=settings.torque_headroom, shaping=settings.shaping)
     except DomainError:
         return
     except InvalidRequestError as error:

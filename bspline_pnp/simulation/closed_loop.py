@@ -245,8 +245,9 @@ def summarize(record: MoveRecord, names: Sequence[str], settings: SimulationSett
 
     Keys: ``peak_torque``, ``rms_torque`` (per joint), ``tracking_error_max`` [rad or m]
     over the move, ``residual_u``, ``residual_v`` (largest |end-effector acceleration| in
-    (T, T + window]) [m/s^2], ``settle_time`` (from T until the end-effector acceleration
-    stays below the threshold; None if not within the window), ``saturated_steps``,
+    (T, T + window]) [m/s^2], ``settle_time`` (from the start of the move until the
+    end-effector acceleration stays below the threshold for good: when the gripper can
+    release; None if not within the window), ``saturated_steps``,
     ``feed_forward_error_max`` (largest |torque - feed-forward| during the move, N m).
     """
     moving = record.t <= record.duration + 1e-12
@@ -267,15 +268,15 @@ def summarize(record: MoveRecord, names: Sequence[str], settings: SimulationSett
         'window': float(record.t[-1] - record.duration),
     }
     magnitude = np.hypot(record.end_effector[:, 0], record.end_effector[:, 1])
-    above = np.nonzero(after & (magnitude >= settings.settle_threshold))[0]
+    above = np.nonzero(magnitude >= settings.settle_threshold)[0]
     if not np.any(after):
         out['settle_time'] = None
     elif above.size == 0:
         out['settle_time'] = 0.0
     elif above[-1] == len(magnitude) - 1:
         out['settle_time'] = None
-    else:
-        out['settle_time'] = float(record.t[above[-1] + 1] - record.duration)
+    else:  # from the start of the move: the time a gripper can release at
+        out['settle_time'] = float(record.t[above[-1] + 1])
     return out
 
 

@@ -52,14 +52,16 @@ PARAMETERS = (
     ParameterSpec('backend', 'string', 'compiled', '',
                   'Delta dynamics: compiled closed form or Pinocchio (about 100x slower)',
                   choices=BACKENDS),
-    ParameterSpec('frequency_u', 'double', 20.0, 'Hz', 'end-effector mode along u', 0.0,
-                  500.0, True),
-    ParameterSpec('frequency_v', 'double', 30.0, 'Hz', 'end-effector mode along v', 0.0,
-                  500.0, True),
-    ParameterSpec('damping_u', 'double', 0.03, '', 'damping ratio of the u mode', 0.0, 1.0,
-                  True),
-    ParameterSpec('damping_v', 'double', 0.03, '', 'damping ratio of the v mode', 0.0, 1.0,
-                  True),
+    ParameterSpec('frequency_u', 'double', 0.0, 'Hz', 'plant mode along u (horizontal); 0: '
+                  "the robot file's horizontal mode (frequency and damping)", 0.0, 500.0),
+    ParameterSpec('frequency_v', 'double', 0.0, 'Hz', 'plant mode along v (vertical); 0: '
+                  "the robot file's vertical mode", 0.0, 500.0),
+    ParameterSpec('damping_u', 'double', 0.03, '',
+                  'damping ratio of the u plant mode (with frequency_u > 0)', 0.0, 1.0, True,
+                  high_open=True),
+    ParameterSpec('damping_v', 'double', 0.03, '',
+                  'damping ratio of the v plant mode (with frequency_v > 0)', 0.0, 1.0, True,
+                  high_open=True),
     ParameterSpec('residual_window', 'double', 2.0, 's',
                   'window after the end of a move for residual vibration', 0.0, 10.0, True),
     ParameterSpec('settle_threshold', 'double', 0.5, 'm/s^2',
@@ -110,6 +112,28 @@ def load_values(path: Optional[str] = None) -> dict:
     return read_parameter_file(path or default_file(), NODE_NAME, PARAMETERS)
 
 
+def plant_compliance(robot: Robot, values: dict, source: str) -> Compliance:
+    """Return the plant's modes: the file's where its frequency is set, else the robot's.
+
+    Raises:
+        ConfigurationError: A frequency left at 0 for an axis the robot file has no mode on.
+    """
+    by_axis = {mode.axis: mode for mode in robot.modes}
+    out = []
+    for suffix, axis in (('u', 'horizontal'), ('v', 'vertical')):
+        frequency = values[f'frequency_{suffix}']
+        if frequency > 0.0:
+            out.append((frequency, values[f'damping_{suffix}']))
+        elif axis in by_axis:
+            out.append((by_axis[axis].frequency, by_axis[axis].damping))
+        else:
+            raise ConfigurationError(source, f'frequency_{suffix}', frequency,
+                                     f'(0, 500] Hz: the robot {robot.name} has no {axis} mode '
+                                     'in its file')
+    (frequency_u, damping_u), (frequency_v, damping_v) = out
+    return Compliance(frequency_u, frequency_v, damping_u, damping_v)
+
+
 def build_config(values: dict, source: str, robot: Optional[Robot] = None) -> SimulatorConfig:
     """Check every value (gains and home sized to the robot) and freeze the result.
 
@@ -128,8 +152,7 @@ def build_config(values: dict, source: str, robot: Optional[Robot] = None) -> Si
     if len(home) != n:
         raise ConfigurationError(source, 'home', checked['home'],
                                  f'empty or {n} values, one per joint of {robot.name}')
-    compliance = Compliance(checked['frequency_u'], checked['frequency_v'],
-                            checked['damping_u'], checked['damping_v'])
+    compliance = plant_compliance(robot, checked, source)
     simulation = SimulationSettings(checked['dt'], tuple(checked['kp']), tuple(checked['kd']),
                                     checked['feed_forward'], compliance,
                                     checked['residual_window'], checked['settle_threshold'],

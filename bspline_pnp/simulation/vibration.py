@@ -41,7 +41,7 @@ def simulate_move(config: SimulatorConfig, method: str = 'bspline', T: Optional[
                   start: Optional[Sequence[float]] = None,
                   goal: Optional[Sequence[float]] = None, height: Optional[float] = None,
                   limits: CartesianLimits = PAPER_LIMITS,
-                  torque_headroom: float = TORQUE_HEADROOM):
+                  torque_headroom: float = TORQUE_HEADROOM, shaping: str = 'none'):
     """Plan a move (the robot's reference move by default) and simulate it.
 
     With T given, the move takes exactly T and joint limits are not enforced on the plan
@@ -59,15 +59,16 @@ def simulate_move(config: SimulatorConfig, method: str = 'bspline', T: Optional[
     height = move['height'] if height is None else height
     if T is None:
         plan = plan_for_robot(robot, start, goal, height, limits, method=method,
-                              torque_headroom=torque_headroom)
+                              torque_headroom=torque_headroom, shaping=shaping)
     else:
         plan = plan_for_robot(robot, start, goal, height, limits, policy='paper', T=T,
-                              method=method, enforce_limits=False)
+                              method=method, enforce_limits=False, shaping=shaping)
     reference = Reference.from_samples(plan.joints)
     simulator = Simulator(robot, config.simulation, reference.position[0])
     record = simulator.execute(reference)
     summary = summarize(record, robot.joint_names, config.simulation)
-    summary.update({'method': method, 'robot': robot.name,
+    summary.update({'method': method, 'robot': robot.name, 'shaping': shaping,
+                    'shaper_delay': plan.cartesian.shaper_delay,
                     'frequency_u': config.simulation.compliance.frequency_u,
                     'frequency_v': config.simulation.compliance.frequency_v})
     return plan, record, summary

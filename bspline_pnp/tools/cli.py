@@ -149,10 +149,13 @@ def cmd_lut(args) -> dict:
 
 
 def _headroom_argument(parser) -> None:
+    from bspline_pnp.motion.shaping import SHAPINGS
     from bspline_pnp.robots.plan import TORQUE_HEADROOM
     parser.add_argument('--torque-headroom', type=_finite, default=TORQUE_HEADROOM,
                         help='fraction of each torque limit kept free for the drive feedback '
                         '(default %(default)s, as the planner node)')
+    parser.add_argument('--shaping', default='none', choices=SHAPINGS,
+                        help="shape the move for the robot file's modes (default none)")
 
 
 def _limits(args) -> CartesianLimits:
@@ -173,13 +176,17 @@ def cmd_plan(args) -> dict:
         robot = load_robot(args.robot)
     began = time.perf_counter()
     if robot is None:
+        if args.shaping != 'none':
+            from bspline_pnp.common.errors import InvalidRequestError
+            raise InvalidRequestError('--shaping', args.shaping, "'none' without --robot",
+                                      'the modes come from the robot file: add --robot')
         result = plan(args.start, args.goal, args.height, _limits(args), **options)
         cartesian, joints = result, None
     else:
         from bspline_pnp.robots.plan import plan_for_robot
         result = plan_for_robot(robot, args.start, args.goal, args.height, _limits(args),
                                 policy=args.policy, torque_headroom=args.torque_headroom,
-                                **options)
+                                shaping=args.shaping, **options)
         cartesian, joints = result.cartesian, result.joints
     elapsed = time.perf_counter() - began
     if args.csv:
@@ -264,7 +271,8 @@ def cmd_simulate(args) -> dict:
     _, _, summary = simulate_move(config, args.trajectory, args.T,
                                   _pose_values('start', args.start) if args.start else None,
                                   _pose_values('goal', args.goal) if args.goal else None,
-                                  args.height, _limits(args), args.torque_headroom)
+                                  args.height, _limits(args), args.torque_headroom,
+                                  args.shaping)
     return summary
 
 
