@@ -11,7 +11,7 @@ PIP := $(BIN)/pip --disable-pip-version-check
 ISOLATED := unshare -n sh -c 'ip link set lo up && exec "$$@"' sh \
 	env ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=$$(shuf -i 0-101 -n 1)
 
-.PHONY: setup test demo bench peers lint clean
+.PHONY: setup test demo bench peers settling lint clean
 
 setup: $(STAMP)
 
@@ -37,6 +37,9 @@ demo: $(STAMP)
 
 peers: $(STAMP)
 	$(ISOLATED) $(BIN)/python bench/bench_peers.py
+
+settling: $(STAMP)
+	$(ISOLATED) $(BIN)/python bench/bench_settling.py
 
 bench: $(STAMP)
 	$(ISOLATED) $(BIN)/python bench/bench_plan.py

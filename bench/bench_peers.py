@@ -22,7 +22,8 @@ Piecewise-poly and Lame-curve baselines, TOPP-RA (time-optimal on our path) and 
 shortest T, and all methods at one equal T (the longest own T of the move, so that every
 method keeps the limits). Figures of merit from samples at 0.1 ms; peak joint torque and
 residual vibration from the closed-loop simulator on the default Delta
-(config/simulator.yaml: 20 Hz / 30 Hz end-effector modes, zeta 0.03, 2 s window);
+(the robot file's modes: 20 Hz / 30 Hz, zeta 0.03, 2 s window; a run whose torque was
+clipped is marked and not ranked);
 planning time of each method at 1 kHz sampling, median and p99.
 
 Writes docs/peers.md (all tables), docs/figures/peers_*.png and the README section
@@ -30,14 +31,10 @@ between the peers markers. Usage: ``make peers`` (or ``python bench/bench_peers.
 [--quick]``; --quick runs three moves with few repeats, to try it out).
 """
 
-import argparse
-import datetime
 import os
-import platform
-import subprocess
 import sys
 
-from benchtools import timed
+from benchtools import arguments, replace_between, stamp, timed
 from bspline_pnp.motion.planner import plan
 from bspline_pnp.motion.timing import PAPER_LIMITS
 from bspline_pnp.robots.model import cartesian_trajectory
@@ -45,11 +42,12 @@ from bspline_pnp.robots.plan import plan_for_robot
 from bspline_pnp.simulation.closed_loop import Reference, Simulator, summarize
 from bspline_pnp.simulation.settings import build_config, load_values
 from bspline_pnp.tools import peers
+from bspline_pnp.tools.settling import benchmark_moves
 import numpy as np
-import ruckig
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BEGIN, END = '<!-- peers:begin -->', '<!-- peers:end -->'
+SETTLING_BEGIN, SETTLING_END = '<!-- settling:begin -->', '<!-- settling:end -->'
 OPTIONS = {'out_of_domain': 'optimize'}
 DENSE, RATE = 1e-4, 1e-3
 OWN = ('bspline', 'bspline_joint', 'piecewise', 'lame', 'toppra', 'ruckig')
@@ -64,13 +62,7 @@ REPEATS = {'bspline': 200, 'bspline_joint': 30, 'piecewise': 100, 'lame': 10,
 
 def moves(quick: bool) -> list:
     """(name, start, goal, height): the EAC and a grid of pick-and-place moves."""
-    out = [('EAC', (-0.35, 0.0, -0.8), (0.35, 0.0, -0.8), 0.025)]
-    grid = [(w, h, 0.0, -0.85) for w in (0.1, 0.3, 0.5) for h in (0.02, 0.05, 0.2)]
-    grid += [(1.0, h, 0.0, -0.7) for h in (0.02, 0.05, 0.1)]
-    grid += [(0.3, 0.05, 0.05, -0.85), (0.5, 0.05, -0.1, -0.8), (0.7, 0.1, 0.1, -0.85)]
-    for width, height, dz, z in grid:
-        name = f'w{width:g} h{height:g}' + (f' dz{dz:+g}' if dz else '')
-        out.append((name, (-width / 2, 0.0, z), (width / 2, 0.0, z + dz), height))
+    out = benchmark_moves()
     return out[:3] if quick else out
 
 
@@ -88,7 +80,9 @@ def simulate(config, move) -> dict:
     robot = config.robot
     joints = robot.joint_samples(cartesian_trajectory(move.samples()), False)
     reference = Reference.from_samples(joints)
-    record = Simulator(robot, config.simulation, reference.position[0]).execute(reference)
+    # The peers' own T keeps the Cartesian limits only: the joints may exceed theirs.
+    record = Simulator(robot, config.simulation, reference.position[0]).execute(
+        reference, limits=False)
     summary = summarize(record, robot.joint_names, config.simulation)
     return {'torque': max(summary['peak_torque'].values()), 'residual_u': summary['residual_u'],
             'residual_v': summary['residual_v'], 'clipped': summary['saturated_steps']}
@@ -145,30 +139,6 @@ def run(quick: bool) -> list:
     return rows
 
 
-def machine() -> str:
-    """One line naming the CPU, the core count and the software."""
-    model = platform.processor() or platform.machine()
-    try:
-        with open('/proc/cpuinfo') as handle:
-            model = next(line.split(':', 1)[1].strip() for line in handle
-                         if line.startswith('model name'))
-    except (OSError, StopIteration):
-        pass
-    return (f'{model}, {os.cpu_count()} cores, Python {platform.python_version()}, '
-            f'ruckig {ruckig.__version__ if hasattr(ruckig, "__version__") else "0.19.4"}, '
-            f'toppra 0.6.10')
-
-
-def commit() -> str:
-    """Name the commit of the working tree, marked when it has uncommitted changes."""
-    def git(*args):
-        return subprocess.run(['git', *args], cwd=ROOT, capture_output=True, text=True,
-                              check=False).stdout.strip()
-    head = git('rev-parse', '--short', 'HEAD') or 'unknown'
-    return head + (' (with uncommitted changes)' if git('status', '--porcelain', '--',
-                                                        'bspline_pnp', 'bench') else '')
-
-
 def _table(header, lines) -> list:
     out = ['| ' + ' | '.join(header) + ' |', '|' + '---|' * len(header)]
     return out + ['| ' + ' | '.join(str(cell) for cell in line) + ' |' for line in lines]
@@ -180,16 +150,25 @@ def claims(rows) -> list:
     n = len(rows)
     for key, label in (('j_max', 'peak jerk'), ('residual_u', 'residual vibration along u'),
                        ('residual_v', 'residual vibration along v')):
-        wins = [r['move'] for r in rows
-                if all(r['equal']['bspline'][key] < f[key] * (1 - 1e-9)
-                       for m, f in r['equal'].items() if m != 'bspline')]
-        losers = {}
+        # A run whose torque was clipped is invalid for vibration: it is not ranked.
+        simulated = key != 'j_max'
+        wins, losers, invalid = [], {}, 0
         for r in rows:
-            best = min(r['equal'], key=lambda m: r['equal'][m][key])
-            if best != 'bspline':
+            valid = {m: f for m, f in r['equal'].items()
+                     if not simulated or f['clipped'] == 0}
+            invalid += len(r['equal']) - len(valid)
+            if 'bspline' not in valid:
+                continue
+            best = min(valid, key=lambda m: valid[m][key])
+            if all(valid['bspline'][key] < f[key] * (1 - 1e-9)
+                   for m, f in valid.items() if m != 'bspline'):
+                wins.append(r['move'])
+            elif best != 'bspline':
                 losers[LABELS[best]] = losers.get(LABELS[best], 0) + 1
         verdict = 'holds' if len(wins) == n else ('holds on some moves' if wins else 'fails')
         detail = ', '.join(f'{k} lower on {v}' for k, v in sorted(losers.items()))
+        if simulated and invalid:
+            detail += (', ' if detail else '') + f'{invalid} clipped runs not ranked'
         out.append(f'- At equal T, the lowest {label} of all methods: **{verdict}** '
                    f'({len(wins)} of {n} moves' + (f'; {detail}' if detail else '') + ').')
     for method, label in (('bspline_joint', 'joint-limit T'), ('bspline', 'Eq. 26 T')):
@@ -211,6 +190,14 @@ def claims(rows) -> list:
     return out
 
 
+def _cell(figures, key, scale) -> str:
+    """One table cell; a simulated figure of a clipped run is marked invalid."""
+    text = f'{figures[key] * scale:.2f}'
+    if key.startswith('residual') and figures['clipped']:
+        return f'({text}, clipped)'
+    return text
+
+
 def markdown(rows, stamp) -> tuple:
     """(README section, full docs/peers.md) as text."""
     summary = [f'Generated by `make peers` ({stamp}).', '']
@@ -226,9 +213,11 @@ def markdown(rows, stamp) -> tuple:
             ('residual_u', 'm/s^2', 1.0, 'Residual vibration along u at equal T'),
             ('residual_v', 'm/s^2', 1.0, 'Residual vibration along v at equal T')):
         lines = [[r['move'], f'{r["T_equal"] * 1e3:.1f}'] + [
-            f'{r["equal"][m][key] * scale:.2f}' if m in r['equal'] else '-' for m in EQUAL]
+            _cell(r['equal'][m], key, scale) if m in r['equal'] else '-' for m in EQUAL]
             for r in rows]
-        summary += ['', f'{title} [{unit}]:', '']
+        note = (' (a run whose torque the simulator clipped is shown in parentheses and not '
+                'ranked)') if key.startswith('residual') else ''
+        summary += ['', f'{title} [{unit}]{note}:', '']
         summary += _table(['move', 'T [ms]'] + [EQUAL_LABELS[m] for m in EQUAL], lines)
     lines = [[r['move']] + [f'{r["time"][m][0] * 1e3:.3f} / {r["time"][m][1] * 1e3:.3f}'
                             if m in r['time'] else '-' for m in OWN] for r in rows]
@@ -304,37 +293,28 @@ def plots(rows, folder) -> None:
     pyplot.close(figure)
 
 
-def replace_section(path, text) -> None:
-    """Put text between the peers markers of the README."""
-    with open(path) as handle:
-        content = handle.read()
-    if BEGIN not in content or END not in content:
-        raise SystemExit(f'{path}: the markers {BEGIN} / {END} are missing')
-    head, rest = content.split(BEGIN, 1)
-    _, tail = rest.split(END, 1)
-    with open(path, 'w') as handle:
-        handle.write(f'{head}{BEGIN}\n{text}\n{END}{tail}')
-
-
 def main():
     """Run the comparison, print it and write the README section, docs and figures."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--quick', action='store_true', help='three moves, few repeats')
-    parser.add_argument('--no-write', action='store_true', help='print only')
-    args = parser.parse_args()
+    args = arguments(__doc__, 'three moves, few repeats')
     rows = run(args.quick)
-    stamp = (f'commit {commit()}, {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d}, '
-             f'{machine()}')
-    section, full = markdown(rows, stamp)
+    section, full = markdown(rows, stamp(ROOT))
     print(section)
     if args.no_write or args.quick:
         return
     folder = os.path.join(ROOT, 'docs', 'figures')
     os.makedirs(folder, exist_ok=True)
     plots(rows, folder)
-    with open(os.path.join(ROOT, 'docs', 'peers.md'), 'w') as handle:
-        handle.write(full)
-    replace_section(os.path.join(ROOT, 'README.md'), section)
+    path = os.path.join(ROOT, 'docs', 'peers.md')
+    kept = ''
+    if os.path.exists(path):  # the settling section of bench_settling.py stays
+        with open(path) as handle:
+            content = handle.read()
+        if SETTLING_BEGIN in content and SETTLING_END in content:
+            kept = SETTLING_BEGIN + content.split(SETTLING_BEGIN, 1)[1].split(
+                SETTLING_END, 1)[0] + SETTLING_END + '\n'
+    with open(path, 'w') as handle:
+        handle.write(full + ('\n' + kept if kept else ''))
+    replace_between(os.path.join(ROOT, 'README.md'), section, BEGIN, END)
     print(f'wrote README.md, docs/peers.md and 3 figures in {folder}', file=sys.stderr)
 
 

@@ -14,8 +14,15 @@
 
 """Shared timing helper of the benchmarks."""
 
+import argparse
+import datetime
+import os
+import platform
 import statistics
+import subprocess
 import time
+
+import ruckig
 
 
 def timed(function, repeats):
@@ -28,3 +35,55 @@ def timed(function, repeats):
         times.append(time.perf_counter() - began)
     times.sort()
     return statistics.median(times), times[int(0.99 * (len(times) - 1))]
+
+
+def replace_between(path, text, begin, end, create=False) -> None:
+    """Put text between the markers begin and end of a file (appended first if create)."""
+    with open(path) as handle:
+        content = handle.read()
+    if begin not in content or end not in content:
+        if not create:
+            raise SystemExit(f'{path}: the markers {begin} / {end} are missing')
+        content += f'\n{begin}\n{end}\n'
+    head, rest = content.split(begin, 1)
+    _, tail = rest.split(end, 1)
+    with open(path, 'w') as handle:
+        handle.write(f'{head}{begin}\n{text}\n{end}{tail}')
+
+
+def arguments(doc: str, quick: str):
+    """Parse the common options of a benchmark that writes its results: --quick, --no-write."""
+    parser = argparse.ArgumentParser(description=doc.splitlines()[0])
+    parser.add_argument('--quick', action='store_true', help=quick)
+    parser.add_argument('--no-write', action='store_true', help='print only')
+    return parser.parse_args()
+
+
+def stamp(root: str) -> str:
+    """Name the commit, the date and the machine of a run, for generated documents."""
+    return (f'commit {commit(root)}, {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d}, '
+            f'{machine()}')
+
+
+def machine() -> str:
+    """One line naming the CPU, the core count and the software."""
+    model = platform.processor() or platform.machine()
+    try:
+        with open('/proc/cpuinfo') as handle:
+            model = next(line.split(':', 1)[1].strip() for line in handle
+                         if line.startswith('model name'))
+    except (OSError, StopIteration):
+        pass
+    return (f'{model}, {os.cpu_count()} cores, Python {platform.python_version()}, '
+            f'ruckig {ruckig.__version__ if hasattr(ruckig, "__version__") else "0.19.4"}, '
+            f'toppra 0.6.10')
+
+
+def commit(root: str) -> str:
+    """Name the commit of the working tree, marked when it has uncommitted changes."""
+    def git(*args):
+        return subprocess.run(['git', *args], cwd=root, capture_output=True, text=True,
+                              check=False).stdout.strip()
+    head = git('rev-parse', '--short', 'HEAD') or 'unknown'
+    return head + (' (with uncommitted changes)' if git('status', '--porcelain', '--',
+                                                        'bspline_pnp', 'bench') else '')

@@ -134,7 +134,7 @@ def _bench():
 
 
 def _row(name, jerk, joint_t, toppra_t, times):
-    figures = {m: {'j_max': j, 'residual_u': 1.0, 'residual_v': 1.0}
+    figures = {m: {'j_max': j, 'residual_u': 1.0, 'residual_v': 1.0, 'clipped': 0}
                for m, j in zip(('bspline', 'ruckig'), jerk)}
     own = {'bspline': {'T': 0.2}, 'bspline_joint': {'T': joint_t}, 'toppra': {'T': toppra_t}}
     return {'move': name, 'equal': figures, 'own': own,
@@ -155,6 +155,17 @@ def test_bench_claims_follow_the_numbers(row, verdicts):
     assert 'at least 10x faster than TOPP-RA: ' + toppra in lines[5]
     assert "no higher than Ruckig's with the same 1 kHz sampling: " + chained in lines[6]
     assert math.isfinite(float(lines[3].split('median ')[1].rstrip(').')))
+
+
+def test_a_clipped_run_is_not_ranked():
+    row = _row('c', (1.0, 2.0), 0.21, 0.2, (1e-4, 2e-3, 2e-4))
+    row['equal']['bspline']['residual_u'] = 2.0  # worse than Ruckig's ...
+    row['equal']['ruckig']['clipped'] = 12  # ... whose torque was clipped: invalid
+    lines = _bench().claims([row])
+    assert 'lowest residual vibration along u of all methods: **holds** (1 of 1' in lines[1]
+    assert '1 clipped runs not ranked' in lines[1]
+    row['equal']['ruckig']['clipped'] = 0
+    assert '**fails**' in _bench().claims([row])[1]
 
 
 def test_make_peers_runs_end_to_end_on_three_moves():

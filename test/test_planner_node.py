@@ -301,6 +301,24 @@ def test_effort_is_sent_only_when_asked_for(planner):
     assert harness.set_parameters(effort='torque') == [False]
 
 
+def test_shaping_is_a_parameter_and_the_report_says_so(planner):
+    harness, _ = planner
+    _, plain, report = _expect_success(harness, _pose(EAC_START), _pose(EAC_GOAL))
+    assert harness.set_parameters(shaping='zvd') == [True]
+    try:
+        _, shaped, report = _expect_success(harness, _pose(EAC_START), _pose(EAC_GOAL))
+    finally:
+        assert harness.set_parameters(shaping='none') == [True]
+    values = {kv.key: kv.value for kv in report.values}
+    assert values['shaping'] == 'zvd' and float(values['shaper_delay']) == pytest.approx(
+        0.05, rel=1e-3)
+    assert 0.0 < float(values['path_deviation']) < 0.02
+    duration = shaped.points[-1].time_from_start
+    assert duration.sec + duration.nanosec * 1e-9 > float(values['T']) - 1e-9 > 0.2
+    assert len(shaped.points) > len(plain.points)
+    assert harness.set_parameters(shaping='zvdd') == [False]
+
+
 def test_status_is_reported_every_period(planner):
     harness, _ = planner
     before = len(harness.statuses)

@@ -179,6 +179,8 @@ def plan_for_robot(robot: Robot, start: Sequence[float], goal: Sequence[float], 
         coarse = dict(options, period=max(options.get('period', 1e-3), joint.T / 16))
 
         def evaluate(duration: float):
+            # never shorter than the Cartesian limits allow (the reference's T)
+            duration = max(duration, reference.T)
             timing = joint_timing(plan(start, goal, height, cartesian_limits, T=duration,
                                        **coarse))
             return timing.T, timing

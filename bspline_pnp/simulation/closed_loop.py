@@ -309,7 +309,7 @@ class Simulator:
         compiled_form = hasattr(self.robot, 'kernel_parameters')
         self._compiled = settings.backend == 'compiled' and compiled_form
 
-    def check(self, reference: Reference) -> None:
+    def check(self, reference: Reference, limits: bool = True) -> None:
         """Raise TrajectoryRejected for a trajectory this robot cannot start executing now.
 
         Unknown or missing joints, more points than ``max_points``, sizes that do not
@@ -345,7 +345,8 @@ class Simulator:
         if t[-1] > self.settings.max_duration:
             raise TrajectoryRejected('duration', float(t[-1]),
                                      f'[0, {self.settings.max_duration:g}] s (max_duration)')
-        self._check_limits(reference)
+        if limits:
+            self._check_limits(reference)
         distance = float(np.max(np.abs(np.asarray(reference.position)[0] - self.q)))
         if distance > self.settings.start_tolerance:
             raise TrajectoryRejected('start distance from the current state', distance,
@@ -439,9 +440,14 @@ class Simulator:
             return qdd, self.robot.tip_acceleration(q, qd, qdd)
         return self.robot.dynamics(q, qd, tau)
 
-    def execute(self, reference: Reference, window: Optional[float] = None) -> MoveRecord:
-        """Run a whole move and the residual window after it (batch mode)."""
-        self.check(reference)
+    def execute(self, reference: Reference, window: Optional[float] = None,
+                limits: bool = True) -> MoveRecord:
+        """Run a whole move and the residual window after it (batch mode).
+
+        ``limits`` off lets a study run a move beyond the joint position or velocity limits
+        (the torque is still clipped at its limit, and counted); the node never does.
+        """
+        self.check(reference, limits)
         times, q_ref, qd_ref, feed_forward, q_end = self.plan_steps(reference, window)
         q, qd, tau, acc, saturated = self.step_many(q_ref, qd_ref, feed_forward)
         u_axis = move_axis(self.robot, reference)

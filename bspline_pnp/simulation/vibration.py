@@ -65,7 +65,7 @@ def simulate_move(config: SimulatorConfig, method: str = 'bspline', T: Optional[
                               method=method, enforce_limits=False, shaping=shaping)
     reference = Reference.from_samples(plan.joints)
     simulator = Simulator(robot, config.simulation, reference.position[0])
-    record = simulator.execute(reference)
+    record = simulator.execute(reference, limits=T is None)
     summary = summarize(record, robot.joint_names, config.simulation)
     summary.update({'method': method, 'robot': robot.name, 'shaping': shaping,
                     'shaper_delay': plan.cartesian.shaper_delay,
@@ -90,15 +90,35 @@ def residual_sweep(record, compliance: Compliance, frequencies: np.ndarray,
 
 def compare_trajectories(config: SimulatorConfig, T: float = 0.25,
                          frequencies: Sequence[float] = tuple(range(10, 61, 2))) -> dict:
-    """Run the paper's Table 3 comparison on the robot's EAC, and the frequency sweep."""
+    """Run the paper's Table 3 comparison on the robot's EAC, and the frequency sweep.
+
+    Two runs per method: at the paper's T (0.25 s), where a method whose torque the
+    simulator clips is marked invalid (``valid`` False) rather than ranked; and at one
+    equal T at which every method keeps the torque limits (``equal``): the longest of
+    their own joint-limit T with the planner's torque headroom, so that the drive's
+    feedback also stays inside the limit.
+    """
     frequencies = np.asarray(frequencies, dtype=float)
     out = {'T': T, 'robot': config.robot.name, 'frequencies': frequencies.tolist(),
            'compliance': vars(config.simulation.compliance), 'methods': {}}
+    move = config.robot.reference_move
+    own = {m: plan_for_robot(config.robot, move['start'], move['goal'], move['height'],
+                             PAPER_LIMITS, method=m).T for m in METHODS}
+    equal_T = max(own.values())
+    out['equal'] = {'T': equal_T, 'own_T': own, 'methods': {}}
+    for method in METHODS:
+        _, record, summary = simulate_move(config, method, equal_T)
+        sweep = residual_sweep(record, config.simulation.compliance, frequencies,
+                               config.simulation.dt)
+        out['equal']['methods'][method] = {**summary, 'valid': summary['saturated_steps'] == 0,
+                                           'sweep_u': sweep[:, 0].tolist(),
+                                           'sweep_v': sweep[:, 1].tolist()}
     for method in METHODS:
         _, record, summary = simulate_move(config, method, T)
         sweep = residual_sweep(record, config.simulation.compliance, frequencies,
                                config.simulation.dt)
-        out['methods'][method] = {**summary, 'sweep_u': sweep[:, 0].tolist(),
+        out['methods'][method] = {**summary, 'valid': summary['saturated_steps'] == 0,
+                                  'sweep_u': sweep[:, 0].tolist(),
                                   'sweep_v': sweep[:, 1].tolist(),
                                   't': record.t.tolist(),
                                   'end_effector': record.end_effector.tolist(),
@@ -115,21 +135,42 @@ def table_text(result: dict) -> str:
              f'{"":>22}' + ''.join(f'{m:>12}' for m in METHODS) + f'{"B/Lame":>9}'
              f'{"B/Piece":>9}']
 
-    def row(label, values, ratios=True):
-        text = f'{label:>22}' + ''.join(f'{v:12.2f}' for v in values)
-        return text + (f'{values[2] / values[0]:9.0%}{values[2] / values[1]:9.0%}'
-                       if ratios else '')
+    def row(label, values, valid=(True,) * 3, ratios=True):
+        text = f'{label:>22}' + ''.join(f'{v:11.2f}' + (' ' if ok else '*')
+                                        for v, ok in zip(values, valid))
+        if not ratios:
+            return text
+        for other in (0, 1):  # B-spline against Lame and Piecewise; invalid runs: n/a
+            ok = valid[2] and valid[other]
+            text += f'{values[2] / values[other]:9.0%}' if ok else f'{"n/a":>9}'
+        return text
 
-    for axis, key in ((0, 'residual_u'), (1, 'residual_v')):
-        ours = [methods[m][key] for m in METHODS]
-        name = 'uv'[axis]
-        lines.append(row(f'ours {name} [m/s^2]', ours))
-        lines.append(row(f'ours {name} [g]', [v / G for v in ours], ratios=False))
-        lines.append(row(f'paper {name} [g]', [PAPER_TABLE_3[m][axis] for m in METHODS]))
-    peaks = [max(methods[m]['peak_torque'].values()) for m in METHODS]
-    lines.append(f'{"peak torque [N m]":>22}' + ''.join(f'{v:12.1f}' for v in peaks))
-    clipped = [methods[m]['saturated_steps'] for m in METHODS]
-    lines.append(f'{"clipped steps":>22}' + ''.join(f'{v:12d}' for v in clipped))
+    def block(runs):
+        valid = [runs[m].get('valid', True) for m in METHODS]
+        for axis, key in ((0, 'residual_u'), (1, 'residual_v')):
+            ours = [runs[m][key] for m in METHODS]
+            name = 'uv'[axis]
+            lines.append(row(f'ours {name} [m/s^2]', ours, valid))
+            lines.append(row(f'ours {name} [g]', [v / G for v in ours], valid, ratios=False))
+            if runs is methods:
+                lines.append(row(f'paper {name} [g]', [PAPER_TABLE_3[m][axis]
+                                                       for m in METHODS]))
+        peaks = [max(runs[m]['peak_torque'].values()) for m in METHODS]
+        lines.append(f'{"peak torque [N m]":>22}' + ''.join(f'{v:12.1f}' for v in peaks))
+        clipped = [runs[m]['saturated_steps'] for m in METHODS]
+        lines.append(f'{"clipped steps":>22}' + ''.join(f'{v:12d}' for v in clipped))
+        settle = [runs[m]['settle_time'] for m in METHODS]
+        lines.append(f'{"time to settle [s]":>22}' + ''.join(
+            f'{v:12.3f}' if v is not None else f'{"-":>12}' for v in settle))
+
+    block(methods)
+    equal = result.get('equal')
+    if equal:
+        own = ', '.join(f'{m} {equal["own_T"][m]:.4f}' for m in METHODS)
+        lines.append(f'At equal T = {equal["T"]:.4f} s, where every method keeps the torque '
+                     f'limits (own joint-limit T: {own} s):')
+        block(equal['methods'])
+    lines.append('* = the simulator clipped the torque of that run: invalid, not ranked')
     return '\n'.join(lines)
 
 

@@ -288,7 +288,8 @@ def cmd_vibration(args) -> dict:
         return {}
     return {'T': result['T'], 'robot': result['robot'], 'figures': paths,
             **{m: {k: v for k, v in d.items() if k not in ('t', 'end_effector', 'torque')}
-               for m, d in result['methods'].items()}, 'frequencies': result['frequencies']}
+               for m, d in result['methods'].items()}, 'frequencies': result['frequencies'],
+            'equal': result['equal']}
 
 
 def cmd_record(args) -> dict:

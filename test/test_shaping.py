@@ -1,0 +1,171 @@
+# Copyright 2026 The bspline_pnp Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Motions that arrive settled: shapers, shaped plans, modes in the robot file, settling."""
+
+import json
+import subprocess
+import sys
+
+from bspline_pnp.common.errors import ConfigurationError, InvalidRequestError
+from bspline_pnp.motion.planner import plan
+from bspline_pnp.motion.ppoly import PiecewisePolynomial
+from bspline_pnp.motion.shaping import Mode, shape_curve, shaper, shapers_for
+from bspline_pnp.motion.timing import PAPER_LIMITS
+from bspline_pnp.robots.config import load_robot
+from bspline_pnp.robots.plan import plan_for_robot
+from bspline_pnp.simulation.settings import build_config, load_values
+from helpers import continuity_gaps
+import numpy as np
+import pytest
+
+EAC = ((-0.35, 0.0, -0.8), (0.35, 0.0, -0.8), 0.025)
+HORIZONTAL, VERTICAL = Mode('horizontal', 20.0, 0.03), Mode('vertical', 30.0, 0.03)
+
+
+@pytest.mark.parametrize('kind', ['zv', 'zvd', 'ei'])
+def test_shapers_cancel_their_mode(kind):
+    s = shaper(kind, HORIZONTAL)
+    assert min(s.amplitudes) > 0.0 and sum(s.amplitudes) == pytest.approx(1.0, abs=1e-15)
+    period = HORIZONTAL.damped_period
+    assert s.delay == pytest.approx({'zv': 0.5, 'zvd': 1.0, 'ei': 1.0}[kind] * period)
+    at_mode = float(s.vibration(np.array([20.0]), 0.03)[0])
+    if kind == 'ei':
+        assert 0.03 < at_mode < 0.06  # about the 5 % tolerance at the design frequency
+    else:
+        assert at_mode < 1e-12
+    if kind == 'zvd':  # flat at the mode: insensitive to small frequency errors
+        slope = (s.vibration(np.array([20.02]), 0.03) - s.vibration(np.array([19.98]), 0.03))
+        assert abs(float(slope[0])) < 1e-5
+    # 10 % off: ZVD and EI keep it small, ZV less so
+    off = s.vibration(np.array([18.0, 22.0]), 0.03)
+    assert np.all(off < {'zv': 0.2, 'zvd': 0.03, 'ei': 0.05}[kind])
+
+
+def test_shaping_a_curve_is_the_exact_convolution_and_keeps_c3():
+    base = plan(*EAC, PAPER_LIMITS).profile.curve
+    shapers = (shaper('zvd', HORIZONTAL), shaper('zv', VERTICAL))
+    new_breaks, coeffs, total = shape_curve(base.breaks, base.coeffs, shapers, 0.2)
+    assert total == pytest.approx(0.2 + shapers[0].delay)
+    shaped = PiecewisePolynomial.from_arrays(new_breaks, coeffs)
+    t = np.linspace(0.0, total, 3001)
+    expected = np.zeros((t.size, 2))
+    for axis, s in enumerate(shapers):
+        for amplitude, delay in zip(s.amplitudes, s.times):
+            tau = np.clip((t - delay) / 0.2, 0.0, 1.0)
+            expected[:, axis] += amplitude * base.evaluate(tau)[:, axis]
+    np.testing.assert_allclose(shaped.evaluate(t / total), expected, atol=1e-14)
+    # C3 at every break: the copies start and end at rest in velocity, acceleration, jerk
+    assert np.all(continuity_gaps(shaped, 3) <= 1e-9)
+    ends = shaped.sample(np.array([0.0, 1.0]), 3)
+    np.testing.assert_allclose(ends[:, 1:], 0.0, atol=1e-9)
+
+
+@pytest.mark.parametrize('kind', ['zv', 'zvd', 'ei'])
+@pytest.mark.parametrize('goal_z', [-0.8, -0.75])
+def test_a_shaped_plan_keeps_limits_rest_and_clearance(kind, goal_z):
+    start, goal, height = EAC[0], (0.35, 0.0, goal_z), EAC[2]
+    shapers = (shaper(kind, HORIZONTAL), shaper(kind, VERTICAL))
+    unshaped = plan(start, goal, height, PAPER_LIMITS)
+    result = plan(start, goal, height, PAPER_LIMITS, shapers=shapers)
+    # T from the shaped move's own exact peaks: the binding limit is reached, not exceeded
+    assert result.peaks[0] <= PAPER_LIMITS.v_max * (1 + 1e-9)
+    assert PAPER_LIMITS.a_max * (1 - 1e-3) <= result.peaks[1] <= PAPER_LIMITS.a_max * (1 + 1e-9)
+    dense = result.evaluate(np.linspace(0.0, result.T, 20001))
+    assert np.max(np.linalg.norm(dense.acceleration, axis=1)) <= PAPER_LIMITS.a_max * (1 + 1e-6)
+    assert result.shaper_delay == pytest.approx(shapers[0].delay)
+    assert unshaped.T < result.T < unshaped.T + result.shaper_delay
+    # at rest at both ends in velocity, acceleration and jerk, at the pick and the place
+    s = result.samples
+    for values in (s.velocity, s.acceleration, s.jerk):
+        assert np.max(np.abs(values[[0, -1]])) < 1e-8
+    np.testing.assert_allclose(s.position[[0, -1]], [start, goal], atol=1e-12)
+    # the clearance h above the higher end at mid-move
+    middle = 0.5 * (result.T - result.shaper_delay) + float(np.dot(shapers[1].amplitudes,
+                                                                   shapers[1].times))
+    top = result.evaluate(np.array([middle])).position[0, 2]
+    assert top == pytest.approx(max(start[2], goal_z) + height, abs=1e-12)
+    summary = result.summary()
+    assert summary['shaping'] == kind and summary['shaper_delay'] == result.shaper_delay
+    assert 0.0 < summary['path_deviation'] < 0.02
+
+
+def test_a_shaped_robot_plan_keeps_the_joint_limits():
+    robot = load_robot('delta')
+    move = robot.reference_move
+    unshaped = plan_for_robot(robot, move['start'], move['goal'], move['height'], PAPER_LIMITS)
+    shaped = plan_for_robot(robot, move['start'], move['goal'], move['height'], PAPER_LIMITS,
+                            shaping='zvd')
+    assert shaped.binding_limit == 'arm_1.torque'
+    peak = shaped.joints.peaks()['arm_1']['torque']
+    assert 90.0 * (1 - 2e-3) < peak <= 90.0  # the headroom'd limit, reached at the fixed point
+    assert unshaped.T < shaped.T < unshaped.T + shaped.cartesian.shaper_delay
+    with pytest.raises(InvalidRequestError, match='shaping'):
+        plan_for_robot(robot, move['start'], move['goal'], move['height'], PAPER_LIMITS,
+                       shaping='zvd', modes=())
+    assert shapers_for('none', robot.modes) is None
+
+
+@pytest.mark.parametrize('entry, needle', [
+    ('{axis: diagonal, frequency: 20.0, damping: 0.03}', 'modes[0].axis'),
+    ('{axis: horizontal, frequency: -1.0, damping: 0.03}', 'modes[0].frequency'),
+    ('{axis: horizontal, frequency: 20.0, damping: 1.5}', 'modes[0].damping'),
+    ('{axis: horizontal, frequency: 20.0, damping: 0.03, mass: 2}', 'modes[0].mass'),
+])
+def test_modes_in_the_robot_file_are_validated(tmp_path, entry, needle):
+    robot = load_robot('delta')
+    text = open(robot.config_file, encoding='utf-8').read()
+    text = text[:text.index('modes:')] + f'modes:\n  - {entry}\n'
+    path = tmp_path / 'robot.yaml'
+    path.write_text(text)
+    with pytest.raises(ConfigurationError) as error:
+        load_robot(str(path))
+    assert error.value.key == needle and str(path) in str(error.value)
+    twice = text[:text.index('modes:')] + (
+        'modes:\n  - {axis: vertical, frequency: 30, damping: 0.03}\n'
+        '  - {axis: vertical, frequency: 31, damping: 0.03}\n')
+    path.write_text(twice)
+    with pytest.raises(ConfigurationError, match='one mode per axis'):
+        load_robot(str(path))
+
+
+def test_the_plant_defaults_to_the_robot_files_modes_and_the_file_can_differ():
+    config = build_config(load_values(), 'test')
+    compliance = config.simulation.compliance
+    assert (compliance.frequency_u, compliance.frequency_v) == (20.0, 30.0)
+    values = dict(load_values(), frequency_u=18.0, damping_u=0.05)
+    compliance = build_config(values, 'test').simulation.compliance
+    assert (compliance.frequency_u, compliance.damping_u, compliance.frequency_v) == (
+        18.0, 0.05, 30.0)
+
+
+def _simulate(*args):
+    run = subprocess.run([sys.executable, '-m', 'bspline_pnp.tools.cli', 'simulate', '--json',
+                          *args], capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr
+    return json.loads(run.stdout)
+
+
+def test_simulate_shaped_reports_settling_and_arrives_settled():
+    unshaped, shaped = _simulate(), _simulate('--shaping', 'zvd')
+    for data in (unshaped, shaped):
+        for key in ('residual_u', 'residual_v', 'settle_time', 'T', 'saturated_steps',
+                    'shaping', 'shaper_delay'):
+            assert key in data
+        assert data['saturated_steps'] == 0 and data['settle_time'] > data['T']
+    assert shaped['shaping'] == 'zvd' and shaped['shaper_delay'] == pytest.approx(0.05, rel=1e-3)
+    # nominal plant: the shaped move's residual is at most 3 % of the unshaped one's
+    assert shaped['residual_u'] <= 0.03 * unshaped['residual_u']
+    assert shaped['residual_v'] <= 0.03 * unshaped['residual_v']
+    assert shaped['settle_time'] < 0.5 * unshaped['settle_time']
