@@ -268,12 +268,26 @@ def cmd_simulate(args) -> dict:
     """Run `simulate`: plan one move and run it through the closed-loop simulator."""
     from bspline_pnp.simulation.vibration import simulate_move
     config = _simulator_config(args)
-    _, _, summary = simulate_move(config, args.trajectory, args.T,
-                                  _pose_values('start', args.start) if args.start else None,
-                                  _pose_values('goal', args.goal) if args.goal else None,
-                                  args.height, _limits(args), args.torque_headroom,
-                                  args.shaping)
+    plan, record, summary = simulate_move(
+        config, args.trajectory, args.T,
+        _pose_values('start', args.start) if args.start else None,
+        _pose_values('goal', args.goal) if args.goal else None, args.height, _limits(args),
+        args.torque_headroom, args.shaping)
+    if args.bag:
+        from bspline_pnp.tools.offline_bag import write_run
+        summary['bag'] = args.bag
+        summary['bag_messages'] = write_run(args.bag, config.robot, plan, record, summary,
+                                            args.accel_noise, args.seed)
     return summary
+
+
+def cmd_identify(args) -> dict:
+    """Run `identify`: the modes from the residual vibration in a bag."""
+    from bspline_pnp.tools.identify import identify, write_robot
+    result = identify(args.bag, args.topic)
+    if args.write_robot:
+        result['robot_file'] = write_robot(args.robot, result['modes'], args.write_robot)
+    return result
 
 
 def cmd_vibration(args) -> dict:
@@ -408,6 +422,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--config', default=None, help="simulator file (default: the package's)")
     p.add_argument('--trajectory', default='bspline', choices=('bspline', 'piecewise', 'lame'))
     _headroom_argument(p)
+    p.add_argument('--bag', default=None, metavar='DIR',
+                   help='also write the run as a rosbag2 bag (MCAP) into DIR, without DDS')
+    p.add_argument('--accel-noise', type=_finite, default=0.0, metavar='RMS',
+                   help='accelerometer noise in the bag, rms per component [m/s^2]')
+    p.add_argument('--seed', type=int, default=0, help='seed of the accelerometer noise')
     p.add_argument('--T', type=_finite, default=None,
                    help='cycle time [s]; default: Eq. 26 or the joint limits')
     p.add_argument('--start', type=_finite, nargs='+', default=None, metavar='X Y Z [YAW]')
@@ -425,6 +444,14 @@ def build_parser() -> argparse.ArgumentParser:
                    'trajectory, joint states, path, diagnostics, end-effector acceleration)')
     p.add_argument('--namespace', default='', help='namespace of the nodes whose default '
                    'topics to record, e.g. /cell1')
+
+    p = add('identify', cmd_identify, 'fit the modes (frequency, damping) of the residual '
+            'vibration after the moves in a bag')
+    p.add_argument('bag', help='bag folder with AccelStamped or Imu messages')
+    p.add_argument('--topic', default=None, help='acceleration topic (default: found by type)')
+    p.add_argument('--write-robot', default=None, metavar='FILE',
+                   help='write a copy of the robot file with the identified modes')
+    p.add_argument('--robot', default='delta', help='the robot file to copy (default delta)')
 
     p = add('plot', cmd_plot, "the paper's figures as PNG: from a bag (Figs. 9, 10, 12, 13) "
             'or, without one, of the planned trajectories (Figs. 5, 9, 10)')

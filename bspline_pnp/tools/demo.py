@@ -107,7 +107,90 @@ def main() -> int:
     print(f'demo: bag in {bag}, {len(paths)} figures in {os.path.join(folder, "figures")}')
     if recorder.returncode != 0 or not os.path.isfile(os.path.join(bag, 'metadata.yaml')):
         status = 1
-    return status
+    return status or modes_loop(folder)
+
+
+#: The demo plant's modes: not the robot file's 20 Hz / 30 Hz (zeta 0.03).
+PLANT = {'frequency_u': 16.5, 'damping_u': 0.02, 'frequency_v': 37.0, 'damping_v': 0.05}
+NOISE = 0.5  # accelerometer noise, rms per component [m/s^2]
+
+
+def modes_loop(folder: str) -> int:
+    """Plan, record, identify, re-plan shaped, verify: the robot's modes from a recording.
+
+    The EAC is planned unshaped and run on a simulated plant whose modes differ from the
+    robot file's; the run is recorded as a bag with accelerometer noise; the modes are
+    identified from the bag and written into a copy of the robot file; the EAC is
+    re-planned shaped (ZVD) for them and run on the same plant. Returns 1 if a step
+    failed.
+    """
+    from bspline_pnp.simulation.settings import build_config, load_values
+    from bspline_pnp.simulation.vibration import simulate_move
+    from bspline_pnp.tools.identify import identify, write_robot
+    from bspline_pnp.tools.offline_bag import write_run
+    print('\ndemo: the robot\'s modes from a recording (plan, record, identify, re-plan '
+          'shaped, verify), offline', flush=True)
+    values = dict(load_values(), **PLANT)
+    plant = build_config(values, 'demo plant')
+    believed = {m.axis: m for m in plant.robot.modes}
+    print(f'demo:   robot file: horizontal {believed["horizontal"].frequency:g} Hz, vertical '
+          f'{believed["vertical"].frequency:g} Hz; plant: {PLANT["frequency_u"]:g} Hz '
+          f'(zeta {PLANT["damping_u"]:g}), {PLANT["frequency_v"]:g} Hz '
+          f'(zeta {PLANT["damping_v"]:g})', flush=True)
+    plan, record, before = simulate_move(plant)
+    bag = os.path.join(folder, 'bag_modes')
+    write_run(bag, plant.robot, plan, record, before, NOISE)
+    print(f'demo:   unshaped EAC recorded to {bag} (accelerometer noise {NOISE:g} m/s^2 rms)',
+          flush=True)
+    identified = identify(bag)
+    robot_file = write_robot('delta', identified['modes'],
+                             os.path.join(folder, 'robot_identified.yaml'))
+    for mode in identified['modes']:
+        suffix = 'u' if mode['axis'] == 'horizontal' else 'v'
+        truth, zeta = PLANT[f'frequency_{suffix}'], PLANT[f'damping_{suffix}']
+        print(f'demo:   identified {mode["axis"]}: {mode["frequency"]:.3f} Hz '
+              f'({mode["frequency"] / truth - 1:+.2%}), zeta {mode["damping"]:.4f} '
+              f'({mode["damping"] / zeta - 1:+.1%}); R^2 {mode["fit_quality"]["r2"]:.4f}',
+              flush=True)
+    shaped_config = build_config(dict(values, robot=robot_file), 'demo plant')
+    _, shaped_record, after = simulate_move(shaped_config, shaping='zvd')
+    print(f'demo:   re-planned with shaping zvd for them ({robot_file})\n', flush=True)
+    print(f'{"":>28}{"T [s]":>8}{"res_u":>9}{"res_v":>9}{"settle [s]":>12}')
+    for label, data in (('unshaped, on the plant', before), ('shaped for the identified',
+                                                               after)):
+        settle = data['settle_time']
+        print(f'{label:>28}{data["T"]:8.4f}{data["residual_u"]:9.3f}{data["residual_v"]:9.3f}'
+              + (f'{settle:12.3f}' if settle is not None else f'{"-":>12}'))
+    ratios = (after['residual_u'] / before['residual_u'],
+              after['residual_v'] / before['residual_v'])
+    print(f'\ndemo:   residual after / before: u {ratios[0]:.1%}, v {ratios[1]:.1%} '
+          f'(target: at most 5 % on both axes: {"met" if max(ratios) <= 0.05 else "missed"})')
+    path = _loop_figure(folder, record, shaped_record)
+    print(f'demo:   figure {path}', flush=True)
+    return 0
+
+
+def _loop_figure(folder: str, before, after) -> str:
+    import matplotlib
+    matplotlib.use('Agg')
+    from matplotlib import pyplot
+    figures_folder = os.path.join(folder, 'figures')
+    os.makedirs(figures_folder, exist_ok=True)
+    figure, axes = pyplot.subplots(2, 1, figsize=(8, 5.5), sharex=True)
+    for record, label in ((before, 'unshaped'), (after, 'shaped for the identified modes')):
+        for axis in range(2):
+            axes[axis].plot(record.t, record.end_effector[:, axis], lw=0.8, label=label)
+    for axis, name in enumerate(('u (horizontal)', 'v (vertical)')):
+        axes[axis].set_ylabel(f'{name} [m/s^2]')
+        axes[axis].grid(True, alpha=0.3)
+    axes[1].set_xlabel('time from the start of the move [s]')
+    axes[0].legend()
+    figure.suptitle('End-effector acceleration on the demo plant, before and after')
+    figure.tight_layout()
+    path = os.path.join(figures_folder, 'modes_loop.png')
+    figure.savefig(path, dpi=100)
+    pyplot.close(figure)
+    return path
 
 
 def _print_table(rows) -> None:
