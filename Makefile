@@ -48,6 +48,7 @@ bench: $(STAMP)
 	$(ISOLATED) $(BIN)/python bench/bench_service.py
 	$(ISOLATED) $(BIN)/python bench/bench_simulator.py
 	$(ISOLATED) $(BIN)/python bench/bench_recorder.py
+	$(ISOLATED) $(BIN)/python bench/bench_identify.py
 
 clean:
 	rm -rf $(VENV) build install log *.egg-info demo_eac.csv demo_output

@@ -128,7 +128,7 @@ def modes_loop(folder: str) -> int:
     from bspline_pnp.simulation.vibration import simulate_move
     from bspline_pnp.tools.identify import identify, write_robot
     from bspline_pnp.tools.offline_bag import write_run
-    print('\ndemo: the robot\'s modes from a recording (plan, record, identify, re-plan '
+    print("\ndemo: the robot's modes from a recording (plan, record, identify, re-plan "
           'shaped, verify), offline', flush=True)
     values = dict(load_values(), **PLANT)
     plant = build_config(values, 'demo plant')
@@ -156,8 +156,8 @@ def modes_loop(folder: str) -> int:
     _, shaped_record, after = simulate_move(shaped_config, shaping='zvd')
     print(f'demo:   re-planned with shaping zvd for them ({robot_file})\n', flush=True)
     print(f'{"":>28}{"T [s]":>8}{"res_u":>9}{"res_v":>9}{"settle [s]":>12}')
-    for label, data in (('unshaped, on the plant', before), ('shaped for the identified',
-                                                               after)):
+    runs = (('unshaped, on the plant', before), ('shaped for the identified', after))
+    for label, data in runs:
         settle = data['settle_time']
         print(f'{label:>28}{data["T"]:8.4f}{data["residual_u"]:9.3f}{data["residual_v"]:9.3f}'
               + (f'{settle:12.3f}' if settle is not None else f'{"-":>12}'))

@@ -57,6 +57,9 @@ MIN_SNR = 8.0
 MIN_R2 = 0.8
 #: Time constants 1 / (zeta omega) of decay fitted after a move (at most the bag's).
 DECAY_SPAN = 8.0
+#: A move found in the signal alone: peak over median magnitude, and shortest duration [s].
+MOVE_CONTRAST = 10.0
+MIN_MOVE = 0.02
 #: Lowest and highest frequency searched [Hz].
 BAND = (2.0, 400.0)
 
@@ -140,8 +143,14 @@ def read_bag(path: str, topic: Optional[str] = None) -> dict:
 
 
 def _moves_from_signal(t: np.ndarray, acceleration: np.ndarray) -> list:
-    """Moves where |a| exceeds a tenth of its peak (a bag without trajectories)."""
+    """Find the moves where |a| exceeds a tenth of its peak (a bag without trajectories).
+
+    Only where the peak is at least MOVE_CONTRAST times the median magnitude (a move's
+    acceleration dwarfs the ringing and the noise around it), and lasting MIN_MOVE.
+    """
     magnitude = np.linalg.norm(acceleration, axis=1)
+    if magnitude.max() < MOVE_CONTRAST * np.median(magnitude):
+        return []
     busy = magnitude > 0.1 * magnitude.max()
     edges = np.flatnonzero(np.diff(busy.astype(int)))
     starts = [0] if busy[0] else []
@@ -149,13 +158,14 @@ def _moves_from_signal(t: np.ndarray, acceleration: np.ndarray) -> list:
     moves = []
     for s in starts:
         stop = s + int(np.argmax(~busy[s:])) if np.any(~busy[s:]) else len(t) - 1
-        moves.append((float(t[s]), float(t[stop] - t[s])))
+        if t[stop] - t[s] >= MIN_MOVE:
+            moves.append((float(t[s]), float(t[stop] - t[s])))
     return moves
 
 
 def horizontal_direction(t: np.ndarray, acceleration: np.ndarray, start: float,
                          duration: float) -> np.ndarray:
-    """The principal direction (3,) of the horizontal acceleration during a move."""
+    """Return the principal direction (3,) of the horizontal acceleration during a move."""
     during = (t >= start) & (t <= start + duration)
     horizontal = acceleration[during, :2]
     if len(horizontal) < 3:
