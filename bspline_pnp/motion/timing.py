@@ -109,19 +109,22 @@ def cycle_time(peaks: tuple[float, float, float], yaw_peaks: tuple[float, float]
     return CycleTime(bounds[binding] * (1.0 + MARGIN), binding, bounds)
 
 
-def shortest_feasible(evaluate, start: float, tolerance: float, steps: int):
+def shortest_feasible(evaluate, start: float, tolerance: float, steps: int,
+                      known: Optional[tuple] = None):
     """Find the shortest duration x a shape built for x allows (secant steps on need - x).
 
     For motions whose shape depends on their duration (a shaped move): ``evaluate(x)``
     builds the motion for duration x and returns (need, payload), need being the shortest
     duration its peaks allow. x is feasible when need <= x. The steps aim a little inside
     the feasible side (x - need = tolerance x / 2) and stop once a feasible x is within
-    ``tolerance`` (relative) of its need.
+    ``tolerance`` (relative) of its need. ``known`` = (x, need) of an evaluation made
+    already (not feasible, or not kept) seeds the first secant step.
 
     Returns:
         (x, payload) of the shortest feasible x seen, or None if none was.
     """
-    best, previous = None, None
+    best = None
+    previous = None if known is None else (known[0], known[1] - known[0])
     x = start
     for _ in range(steps):
         need, payload = evaluate(x)

@@ -186,7 +186,7 @@ def plan_for_robot(robot: Robot, start: Sequence[float], goal: Sequence[float], 
             return timing.T, timing
 
         found = shortest_feasible(evaluate, joint.T, SHAPED_JOINT_TOLERANCE,
-                                  SHAPED_JOINT_STEPS)
+                                  SHAPED_JOINT_STEPS, known=(reference.T, joint.T))
         if found is None:
             raise InvalidRequestError('shaping', shaping, 'a shaping whose move keeps the '
                                       'joint limits', f'no feasible T in {SHAPED_JOINT_STEPS}'
