@@ -313,8 +313,10 @@ def test_shaping_is_a_parameter_and_the_report_says_so(planner):
     assert values['shaping'] == 'zvd' and float(values['shaper_delay']) == pytest.approx(
         0.05, rel=1e-3)
     assert 0.0 < float(values['path_deviation']) < 0.02
-    duration = shaped.points[-1].time_from_start
-    assert duration.sec + duration.nanosec * 1e-9 > float(values['T']) - 1e-9 > 0.2
+    duration = shaped.points[-1].time_from_start  # the report prints 6 digits of T
+    assert duration.sec + duration.nanosec * 1e-9 == pytest.approx(float(values['T']),
+                                                                   rel=1e-5)
+    assert float(values['T']) > 0.2
     assert len(shaped.points) > len(plain.points)
     assert harness.set_parameters(shaping='zvdd') == [False]
 
