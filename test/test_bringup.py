@@ -163,7 +163,7 @@ def test_two_cells_in_namespaces_side_by_side_one_on_the_controller_topic():
     finally:
         listener.close()
         results = [stop_node(cell, timeout=30) for cell in cells]
-    assert [code for code, _, _ in results] == [0, 0], [err for _, _, err in results]
+    assert [code for code, _, _ in results] == [0, 0], [out + err for _, out, err in results]
 
 
 def test_call_without_a_service_times_out_with_status_3():

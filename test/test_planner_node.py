@@ -118,6 +118,10 @@ def _expect_success(harness, start, goal):
     before_t, before_r = len(harness.trajectories), len(harness.reports)
     plan = harness.call(start, goal)
     assert len(plan.poses) == 5
+    # The topics follow the response: wait for the trajectory and the report, then a
+    # little more, in which a second trajectory would show.
+    assert spin_until(harness.node, lambda: len(harness.trajectories) > before_t
+                      and len(harness.reports) > before_r, 20.0)
     harness.settle()
     assert len(harness.trajectories) == before_t + 1
     new = harness.reports[before_r:]
@@ -171,6 +175,7 @@ def test_bad_request_gives_empty_plan_error_report_and_no_trajectory(planner, ne
     harness, process = planner
     before_t, before_r = len(harness.trajectories), len(harness.reports)
     plan = harness.call(start, goal)
+    assert spin_until(harness.node, lambda: len(harness.reports) > before_r, 20.0)
     harness.settle()
     assert len(plan.poses) == 0
     assert len(harness.trajectories) == before_t
@@ -183,8 +188,9 @@ def test_bad_request_gives_empty_plan_error_report_and_no_trajectory(planner, ne
 def test_a_violated_joint_limit_is_an_error_and_the_policy_can_change_back(planner):
     harness, _ = planner
     assert harness.set_parameters(policy='paper') == [True]
-    before_t = len(harness.trajectories)
+    before_t, before_r = len(harness.trajectories), len(harness.reports)
     assert len(harness.call(_pose(EAC_START), _pose(EAC_GOAL)).poses) == 0
+    assert spin_until(harness.node, lambda: len(harness.reports) > before_r, 20.0)
     harness.settle()
     assert len(harness.trajectories) == before_t
     assert 'arm_1 torque' in harness.reports[-1].message
@@ -273,8 +279,9 @@ def test_a_path_leaving_the_workspace_mid_move_is_refused(planner):
     harness, _ = planner
     assert harness.set_parameters(height=0.45, out_of_domain='optimize') == [True, True]
     try:
-        before_t = len(harness.trajectories)
+        before_t, before_r = len(harness.trajectories), len(harness.reports)
         plan = harness.call(_pose((-0.3, 0.0, -0.8)), _pose((0.3, 0.0, -0.8)), timeout=60.0)
+        assert spin_until(harness.node, lambda: len(harness.reports) > before_r, 20.0)
         harness.settle()
         assert len(plan.poses) == 0 and len(harness.trajectories) == before_t
         assert 'unreachable' in harness.reports[-1].message

@@ -26,6 +26,7 @@ from nav_msgs.msg import Path
 import pytest
 import rclpy
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from ros_helpers import bag_messages, start_node, stop_node
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
@@ -51,11 +52,6 @@ def _simulator_config(tmp_path):
     return str(path)
 
 
-def _recorder_subscribed(node, topic):
-    return any(info.node_name == 'recorder_node'
-               for info in node.get_subscriptions_info_by_topic(topic))
-
-
 def test_every_message_of_a_run_is_in_the_bag(tmp_path):
     bag = tmp_path / 'bag'
     recorder = _start_recorder(bag)
@@ -65,17 +61,28 @@ def test_every_message_of_a_run_is_in_the_bag(tmp_path):
     rclpy.init()
     node = rclpy.create_node('recorder_test')
     received = {topic: [] for topic in TOPICS}
+    statuses = []
     qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
     for topic, kind in TOPICS.items():
         node.create_subscription(kind, topic, lambda d, t=topic: received[t].append(
             (time.monotonic(), bytes(d))), qos, raw=True)
+    node.create_subscription(DiagnosticArray, '/diagnostics', lambda m: statuses.extend(
+        s for s in m.status if s.name == '/recorder_node: status'), qos)
+    # Publishers the recorder must be matched with before the window opens: one per topic,
+    # and on /diagnostics the planner's, the simulator's and its own.
+    expected = {topic: 3 if topic == '/diagnostics' else 1 for topic in TOPICS}
+
+    def recorder_matched():
+        for status in statuses:
+            values = {kv.key: kv.value for kv in status.values}
+            if all(int(values.get(f'publishers.{t}', 0)) >= n for t, n in expected.items()):
+                return True
+        return False
     try:
-        # The recorder itself must be subscribed to every topic (the simulator also
-        # subscribes to /joint_trajectory, so a count alone is not enough).
-        assert _spin(node, 180, lambda: all(_recorder_subscribed(node, t) for t in TOPICS)
-                     and all(node.count_publishers(t) >= 1 for t in TOPICS)
-                     and received['/joint_states'])  # the simulator is stepping
-        _spin(node, 1.0)  # let every subscription match
+        # The recorder's own status says when it is matched with every publisher: from
+        # then on it loses nothing they publish.
+        assert _spin(node, 180, recorder_matched), [
+            {kv.key: kv.value for kv in s.values} for s in statuses[-1:]]
         began = time.monotonic()
         from bspline_pnp.ros.client import pose_message
         from bspline_pnp.robots.config import load_robot
@@ -104,8 +111,12 @@ def test_every_message_of_a_run_is_in_the_bag(tmp_path):
     for topic in TOPICS:  # every message seen while both were listening is in the bag
         window = [data for t, data in received[topic] if t >= began]
         assert window, topic
-        recorded = set(in_bag.get(topic, []))
-        assert all(data in recorded for data in window), topic
+        # Compared as messages: the CDR padding bytes are not defined (two serializations
+        # of one message may differ there), the fields are.
+        kind = TOPICS[topic]
+        recorded = [deserialize_message(d, kind) for d in in_bag.get(topic, [])]
+        missing = [d for d in window if deserialize_message(d, kind) not in recorded]
+        assert not missing, (topic, len(missing), len(window))
     assert len(in_bag['/joint_trajectory']) == 1 and len(in_bag['/planned_path']) == 1
     assert len(in_bag['/joint_states']) > 20
     metadata = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']

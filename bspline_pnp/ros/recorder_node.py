@@ -82,13 +82,14 @@ class RecorderNode(Node):
         self._dropped = 0
         self._out = out
         self._qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        # Its own status reports go to /diagnostics too, and are recorded with the rest.
+        self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         for topic in self._wanted:
             msgtype = KNOWN_TYPES.get(topic.rsplit('/', 1)[-1])
             if msgtype is not None:
                 self._subscribe(topic, msgtype)
         self._discover()
         self.create_timer(DISCOVERY_PERIOD, self._discover)
-        self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.create_timer(STATUS_PERIOD, self._report_status)
         self.get_logger().info(f'recording {self._wanted} to {out}')
 
@@ -97,6 +98,9 @@ class RecorderNode(Node):
         counts = self.bag.counts
         values = [('bag', self._out), ('messages', str(sum(counts.values())))]
         values += [(f'messages.{t}', str(counts.get(t, 0))) for t in self._wanted]
+        # Matched publishers per topic: from then on nothing they publish is lost.
+        values += [(f'publishers.{t}', str(s.get_publisher_count()))
+                   for t, s in self._recording.items()]
         level = DiagnosticStatus.OK
         message = f'recording {len(self._recording)} of {len(self._wanted)} topics'
         if missing:
