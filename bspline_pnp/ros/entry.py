@@ -19,9 +19,11 @@ compiled kernels). A stop signal in that time (``ros2 launch`` or ``bringup`` sh
 at once) would otherwise end the process with a KeyboardInterrupt traceback or a
 SIGTERM status. Here a signal is only noted; the node's ``main`` sees it and exits 0
 without starting. ``python -m bspline_pnp.ros.entry NODE [ARGS]`` does the same for a
-node by its executable name (what ``bringup`` runs).
+node by its executable name (what ``bringup`` runs). ``faulthandler`` is on, so a crash in
+native code leaves the Python stacks on stderr.
 """
 
+import faulthandler
 import importlib
 import signal
 import sys
@@ -34,6 +36,9 @@ NODES = {'planner_node': 'bspline_pnp.ros.planner_node',
 
 def run(name: str, argv=None) -> int:
     """Note stop signals, import the node's module, and run its main with them."""
+    # A crash in native code (the middleware) prints the Python stacks on stderr
+    # instead of ending the process silently.
+    faulthandler.enable()
     stops = []
 
     def note(signum, frame):
