@@ -32,7 +32,6 @@ from bspline_pnp.motion.planner import plan
 from bspline_pnp.motion.shaping import shapers_for
 from bspline_pnp.motion.timing import PAPER_LIMITS
 from bspline_pnp.robots.plan import plan_for_robot
-from bspline_pnp.simulation.closed_loop import Compliance
 from bspline_pnp.simulation.settings import build_config, load_values
 from bspline_pnp.tools import settling
 import numpy as np
@@ -48,20 +47,12 @@ LABELS = {'bspline': 'B-spline', 'bspline+zv': 'B-spline ZV', 'bspline+zvd': 'B-
 ORDER = list(LABELS)
 
 
-def off_plants(robot, errors):
-    """Plants whose two modes are the robot file's times (1 + error)."""
-    modes = {m.axis: m for m in robot.modes}
-    return [Compliance(modes['horizontal'].frequency * (1 + e),
-                       modes['vertical'].frequency * (1 + e), modes['horizontal'].damping,
-                       modes['vertical'].damping) for e in errors]
-
-
 def run(quick: bool) -> dict:
     """Every run of the study."""
     config = build_config(load_values(None), 'simulator.yaml (package default)')
     robot = config.robot
     moves = settling.benchmark_moves()[:3] if quick else settling.benchmark_moves()
-    plants = off_plants(robot, (-0.1, 0.1))
+    plants = settling.off_plants(robot, (-0.1, 0.1))
     rows = []
     for name, start, goal, height in moves:
         row = {'move': name, 'methods': {}}

@@ -129,15 +129,10 @@ def _design(kind: str, frequency: float, damping: float) -> Shaper:
     if kind == 'zvd':
         scale = (1.0 + k) ** 2
         return Shaper(kind, (1.0 / scale, 2.0 * k / scale, k * k / scale), times)
-    return Shaper(kind, _ei_amplitudes(frequency, damping, times), times)
-
-
-def _ei_amplitudes(frequency: float, damping: float, times: tuple) -> tuple:
-    """Amplitudes of the EI shaper at (0, T_d / 2, T_d) (see the module docs)."""
-    k = math.exp(-damping * math.pi / math.sqrt(1.0 - damping ** 2))
+    # EI: the undamped amplitudes weighted by K per half period (see the module docs)
     raw = np.array([(1.0 + EI_TOLERANCE) / 4.0, (1.0 - EI_TOLERANCE) / 2.0 * k,
                     (1.0 + EI_TOLERANCE) / 4.0 * k * k])
-    return tuple(float(a) for a in raw / raw.sum())
+    return Shaper(kind, tuple(float(a) for a in raw / raw.sum()), times)
 
 
 def shape_curve(breaks: np.ndarray, coeffs: np.ndarray, shapers: tuple, duration: float

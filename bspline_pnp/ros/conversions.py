@@ -17,6 +17,7 @@
 from __future__ import annotations
 
 import array
+import importlib
 from typing import Sequence
 
 from bspline_pnp.ros.pick_place import PlanOutcome, PoseRequest
@@ -26,6 +27,7 @@ from geometry_msgs.msg import AccelStamped, Point, Pose, PoseStamped, Quaternion
 from nav_msgs.msg import Path
 import numpy as np
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -48,6 +50,17 @@ def pose_text(message: PoseStamped) -> str:
     p, q = message.pose.position, message.pose.orientation
     return (f"frame '{message.header.frame_id}' position ({p.x!r}, {p.y!r}, {p.z!r}) "
             f'orientation ({q.x!r}, {q.y!r}, {q.z!r}, {q.w!r})')
+
+
+def message_class(msgtype: str):
+    """Return the rclpy message class of a type name ('sensor_msgs/msg/JointState')."""
+    package, _, name = msgtype.rpartition('/')
+    return getattr(importlib.import_module(package.replace('/', '.')), name)
+
+
+def deserialize(data, msgtype: str):
+    """Deserialize CDR bytes of a type name with rclpy."""
+    return deserialize_message(bytes(data), message_class(msgtype))
 
 
 def time_msg(nanoseconds: int) -> Time:

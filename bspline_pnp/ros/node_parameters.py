@@ -24,7 +24,7 @@ from typing import Callable, Optional, Sequence
 from bspline_pnp.common.errors import BsplinePnpError, ConfigurationError
 from bspline_pnp.common.parameters import ParameterSpec
 from bspline_pnp.ros.conversions import parameter_descriptor
-from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 import rclpy
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -109,6 +109,28 @@ def configure(node: Node, specs: Sequence[ParameterSpec], load: Callable, build:
         source = OVERRIDES
         settings = build(values, source)
     return settings, source
+
+
+def updated_values(values: dict, parameters, specs: dict) -> dict:
+    """Return a copy of ``values`` with a set_parameters call's own parameters applied."""
+    out = dict(values)
+    for parameter in parameters:
+        spec = specs.get(parameter.name)
+        if spec is not None:
+            out[parameter.name] = (list(parameter.value) if spec.kind == 'double_array'
+                                   else parameter.value)
+    return out
+
+
+def apply_or_refuse(apply: Callable[[], None]) -> SetParametersResult:
+    """Run ``apply()``; any error refuses the change with its reason (never stops the node)."""
+    try:
+        apply()
+    except BsplinePnpError as error:
+        return SetParametersResult(successful=False, reason=str(error))
+    except Exception as error:  # noqa: B902 - no parameter may stop the node
+        return SetParametersResult(successful=False, reason=f'{type(error).__name__}: {error}')
+    return SetParametersResult(successful=True)
 
 
 def run_node(factory: Callable[[], Node], name: str, args=None,

@@ -52,7 +52,8 @@ import traceback
 from bspline_pnp.common.errors import BsplinePnpError, ConfigurationError
 from bspline_pnp.motion import planner
 from bspline_pnp.ros import conversions
-from bspline_pnp.ros.node_parameters import configure, OVERRIDES, run_node
+from bspline_pnp.ros.node_parameters import apply_or_refuse, configure, OVERRIDES, run_node, \
+    updated_values
 from bspline_pnp.ros.pick_place import NO_STATE, plan_request
 from bspline_pnp.ros.planner_settings import build_settings, load_values, NODE_NAME, PARAMETERS, \
     PlannerSettings, SPECS
@@ -190,20 +191,11 @@ class PlannerNode(Node):
         return self._settings
 
     def _on_set_parameters(self, parameters) -> SetParametersResult:
-        values = dict(self._settings.values)
-        for parameter in parameters:
-            if parameter.name not in SPECS:
-                continue
-            values[parameter.name] = parameter.value
-        try:
-            settings = build_settings(values, '<set_parameters>')
-        except BsplinePnpError as error:
-            return SetParametersResult(successful=False, reason=str(error))
-        except Exception as error:  # noqa: B902 - no parameter may stop the node
-            return SetParametersResult(successful=False,
-                                       reason=f'{type(error).__name__}: {error}')
-        self._settings = settings  # one reference swap: the next plan sees all or nothing
-        return SetParametersResult(successful=True)
+        values = updated_values(self._settings.values, parameters, SPECS)
+
+        def apply():  # one reference swap: the next plan sees all or nothing
+            self._settings = build_settings(values, '<set_parameters>')
+        return apply_or_refuse(apply)
 
     def _on_state(self, message: JointState) -> None:
         positions = conversions.joint_positions(message, self._settings.robot.joint_names)

@@ -39,7 +39,7 @@ from typing import Optional, Sequence
 
 from bspline_pnp.common.errors import BsplinePnpError
 from bspline_pnp.ros.bag import BagWriter
-from bspline_pnp.ros.conversions import status_report
+from bspline_pnp.ros.conversions import message_class, status_report
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
@@ -121,16 +121,14 @@ class RecorderNode(Node):
 
     def _subscribe(self, topic: str, msgtype: str) -> None:
         try:
-            module, _, name = msgtype.rpartition('/')
-            package = module.split('/')[0]
-            message_class = getattr(__import__(f'{package}.msg', fromlist=[name]), name)
+            kind = message_class(msgtype)
             self.bag.add_topic(topic, msgtype)
         except Exception as error:  # noqa: B902 - a topic we cannot record is reported
             self._fail(f'cannot record {topic} ({msgtype}): {type(error).__name__}: {error}')
             return
         self._types[topic] = msgtype
         self._recording[topic] = self.create_subscription(
-            message_class, topic, lambda data, topic=topic: self._on_message(topic, data),
+            kind, topic, lambda data, topic=topic: self._on_message(topic, data),
             self._qos, raw=True)
         self.get_logger().info(f'recording {topic} ({msgtype})')
 

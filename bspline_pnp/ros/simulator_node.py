@@ -44,7 +44,8 @@ import traceback
 
 from bspline_pnp.common.errors import BsplinePnpError
 from bspline_pnp.ros import conversions
-from bspline_pnp.ros.node_parameters import configure, run_node
+from bspline_pnp.ros.node_parameters import apply_or_refuse, configure, run_node, \
+    updated_values
 from bspline_pnp.simulation.closed_loop import Session
 from bspline_pnp.simulation.settings import build_config, load_values, NODE_NAME, PARAMETERS, \
     SPECS
@@ -110,26 +111,17 @@ class SimulatorNode(Node):
 
     def _on_set_parameters(self, parameters) -> SetParametersResult:
         """Apply a change at once (checked as a whole), or refuse it with the reason."""
-        values = dict(self._config.values)
-        for parameter in parameters:
-            if parameter.name in SPECS:
-                values[parameter.name] = (list(parameter.value)
-                                          if SPECS[parameter.name].kind == 'double_array'
-                                          else parameter.value)
-        try:
+        values = updated_values(self._config.values, parameters, SPECS)
+
+        def apply():
             config = build_config(values, '<set_parameters>', self._config.robot)
             self._session.update(config.simulation)
-        except BsplinePnpError as error:
-            return SetParametersResult(successful=False, reason=str(error))
-        except Exception as error:  # noqa: B902 - no parameter may stop the node
-            return SetParametersResult(successful=False,
-                                       reason=f'{type(error).__name__}: {error}')
-        rate_changed = (config.values['real_time_factor']
-                        != self._config.values['real_time_factor'])
-        self._config = config
-        if rate_changed:
-            self._start_ticking()
-        return SetParametersResult(successful=True)
+            rate_changed = (config.values['real_time_factor']
+                            != self._config.values['real_time_factor'])
+            self._config = config
+            if rate_changed:
+                self._start_ticking()
+        return apply_or_refuse(apply)
 
     def _stamp(self) -> int:
         return self._start_ns + int(round(self._session.time * 1e9))

@@ -286,7 +286,19 @@ class Simulator:
     def __init__(self, robot: Robot, settings: SimulationSettings,
                  q0: Optional[np.ndarray] = None):
         """Start at rest at q0 (default: the robot's home pose)."""
-        n = len(robot.joint_names)
+        self.robot = robot
+        self.q = np.array(robot.home if q0 is None else q0, dtype=float)
+        self.qd = np.zeros(len(robot.joint_names))
+        self._limits = robot.limits.array('torque')
+        self.update(settings)
+
+    def update(self, settings: SimulationSettings) -> None:
+        """Check and use other settings from the next step on (the state is kept).
+
+        Raises:
+            InvalidRequestError: Gains not one per joint, an unknown feed-forward or backend.
+        """
+        n = len(self.robot.joint_names)
         for name in ('kp', 'kd'):
             gains = getattr(settings, name)
             if len(gains) != n:
@@ -295,14 +307,6 @@ class Simulator:
             raise InvalidRequestError('feed_forward', settings.feed_forward, str(FEED_FORWARD))
         if settings.backend not in BACKENDS:
             raise InvalidRequestError('backend', settings.backend, str(BACKENDS))
-        self.robot = robot
-        self.q = np.array(robot.home if q0 is None else q0, dtype=float)
-        self.qd = np.zeros(n)
-        self._limits = robot.limits.array('torque')
-        self.update(settings)
-
-    def update(self, settings: SimulationSettings) -> None:
-        """Use other settings from the next step on (the same dt; the state is kept)."""
         self.settings = settings
         self._kp = np.asarray(settings.kp, dtype=float)
         self._kd = np.asarray(settings.kd, dtype=float)
@@ -457,6 +461,18 @@ class Simulator:
                           reference.duration, u_axis)
 
 
+def base_frame_acceleration(tool: np.ndarray, u_axis: np.ndarray,
+                            modal: np.ndarray) -> np.ndarray:
+    """End-effector acceleration (K, 3) in the base frame.
+
+    The tool point's acceleration (K, 3) with its u and z parts replaced by the modes'
+    end-effector accelerations (K, 2) along u and v.
+    """
+    z = np.array([0.0, 0.0, 1.0])
+    return (tool - np.outer(tool @ u_axis, u_axis) - np.outer(tool @ z, z)
+            + np.outer(modal[:, 0], u_axis) + np.outer(modal[:, 1], z))
+
+
 def move_axis(robot: Robot, reference: Reference) -> np.ndarray:
     """Return the horizontal unit vector from the first to the last point (x if equal)."""
     ends, _ = robot.forward_kinematics(np.asarray(reference.position)[[0, -1]])
@@ -519,11 +535,6 @@ class Session:
         """
         if settings.dt != self.settings.dt:
             raise InvalidRequestError('dt', settings.dt, f'{self.settings.dt:g} (read-only)')
-        n = len(self.robot.joint_names)
-        for name in ('kp', 'kd'):
-            if len(getattr(settings, name)) != n:
-                raise InvalidRequestError(f'{name} size', len(getattr(settings, name)),
-                                          f'{n} (one per joint)')
         self.simulator.update(settings)
         self.settings = settings
         if self._move is None:
@@ -594,9 +605,7 @@ class Session:
             return self._stop_after_fault(saved, steps, fault)
         excitation = np.column_stack([acc @ self._u, acc[:, 2]])
         response, self._mode = self.settings.compliance.respond(excitation, dt, self._mode)
-        end_effector = (acc - np.outer(acc @ self._u, self._u) - np.outer(acc[:, 2], [0, 0, 1])
-                        + np.outer(response[:, 0], self._u) + np.outer(response[:, 1],
-                                                                       [0, 0, 1]))
+        end_effector = base_frame_acceleration(acc, self._u, response)
         summaries, self._pending = self._pending, []
         for segment_move, first, count in segments:
             rows = slice(first, first + count)

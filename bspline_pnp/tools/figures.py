@@ -100,6 +100,7 @@ def trajectory_figures(folder: str, robot_name: str = 'delta', T: float = 0.25) 
 
 def read_bag(bag: str, topics: Optional[set] = None) -> dict:
     """Deserialized messages of a bag by topic: lists of (receipt time [ns], message)."""
+    from bspline_pnp.ros.conversions import deserialize
     from rosbags.rosbag2 import Reader
     from rosbags.serde import SerdeError
     from rosbags.typesys import get_typestore, Stores
@@ -112,19 +113,9 @@ def read_bag(bag: str, topics: Optional[set] = None) -> dict:
             try:
                 message = typestore.deserialize_cdr(data, connection.msgtype)
             except SerdeError:  # rosbags' own reader refuses rclpy's serialization of
-                message = _rclpy_message(data, connection.msgtype)  # some types: read it so
+                message = deserialize(data, connection.msgtype)  # some types: rclpy reads them
             out.setdefault(connection.topic, []).append((timestamp, message))
     return out
-
-
-def _rclpy_message(data, msgtype: str):
-    """Deserialize with rclpy (the types rosbags' reader refuses; fields read alike)."""
-    import importlib
-
-    from rclpy.serialization import deserialize_message
-    package, _, name = msgtype.split('/')
-    return deserialize_message(bytes(data), getattr(importlib.import_module(f'{package}.msg'),
-                                                    name))
 
 
 def _stamp(header) -> float:

@@ -93,17 +93,10 @@ class ModeFit:
 
 def read_bag(path: str, topic: Optional[str] = None) -> dict:
     """Read the acceleration (t [s], (N, 3)) and the moves [(start, duration)] of a bag."""
-    import importlib
-
-    from rclpy.serialization import deserialize_message
+    from bspline_pnp.ros.conversions import deserialize
     from rosbags.rosbag2 import Reader
     if not os.path.isdir(path):
         raise InvalidRequestError('bag', path, 'an existing bag folder')
-
-    def message_class(msgtype):
-        package, _, name = msgtype.split('/')
-        return getattr(importlib.import_module(f'{package}.msg'), name)
-
     with Reader(path) as reader:
         kinds = {c.topic: c.msgtype for c in reader.connections}
         if topic is None:
@@ -120,7 +113,7 @@ def read_bag(path: str, topic: Optional[str] = None) -> dict:
                   or c.msgtype == TRAJECTORY_TYPE]
         times, values, moves = [], [], []
         for connection, timestamp, raw in reader.messages(connections=wanted):
-            message = deserialize_message(bytes(raw), message_class(connection.msgtype))
+            message = deserialize(raw, connection.msgtype)
             if connection.msgtype == TRAJECTORY_TYPE:
                 if message.points:
                     last = message.points[-1].time_from_start

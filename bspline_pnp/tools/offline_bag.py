@@ -31,7 +31,7 @@ from typing import Optional
 from bspline_pnp.ros import conversions
 from bspline_pnp.ros.bag import BagWriter
 from bspline_pnp.ros.pick_place import PlanOutcome
-from bspline_pnp.simulation.closed_loop import MoveRecord
+from bspline_pnp.simulation.closed_loop import base_frame_acceleration, MoveRecord
 import numpy as np
 from rclpy.serialization import serialize_message
 
@@ -44,11 +44,9 @@ START_NS = 1_000_000_000
 
 
 def end_effector_acceleration(record: MoveRecord) -> np.ndarray:
-    """End-effector acceleration (K, 3) in the base frame: rigid part and the modes."""
-    acc, u = record.tool_acceleration, record.u_axis
-    z = np.array([0.0, 0.0, 1.0])
-    return (acc - np.outer(acc @ u, u) - np.outer(acc @ z, z)
-            + np.outer(record.end_effector[:, 0], u) + np.outer(record.end_effector[:, 1], z))
+    """End-effector acceleration (K, 3) in the base frame of a move: rigid part and modes."""
+    return base_frame_acceleration(record.tool_acceleration, record.u_axis,
+                                   record.end_effector)
 
 
 def write_run(path: str, robot, plan, record: MoveRecord, summary: dict,

@@ -193,6 +193,14 @@ def own_moves(robot: Robot, start, goal, height: float, shaping: str = 'none'
     return out
 
 
+def off_plants(robot: Robot, errors: Sequence[float]) -> list:
+    """Plants whose two modes are the robot file's frequencies times (1 + error)."""
+    modes = {m.axis: m for m in robot.modes}
+    return [Compliance(modes['horizontal'].frequency * (1 + e),
+                       modes['vertical'].frequency * (1 + e), modes['horizontal'].damping,
+                       modes['vertical'].damping) for e in errors]
+
+
 def frequency_errors(config: SimulatorConfig, errors: Sequence[float],
                      move: Optional[tuple] = None) -> dict:
     """Residual vibration on plants whose modes are off by each relative error, per shaper.
@@ -202,11 +210,7 @@ def frequency_errors(config: SimulatorConfig, errors: Sequence[float],
     """
     robot = config.robot
     name, start, goal, height = move or benchmark_moves()[0]
-    nominal = {m.axis: m for m in robot.modes}
-    plants = [Compliance(nominal['horizontal'].frequency * (1 + e),
-                         nominal['vertical'].frequency * (1 + e),
-                         nominal['horizontal'].damping, nominal['vertical'].damping)
-              for e in errors]
+    plants = off_plants(robot, errors)
     out = {'move': name, 'errors': list(errors), 'methods': {}}
     for kind in ('none', *SHAPINGS):
         result = plan_for_robot(robot, start, goal, height, PAPER_LIMITS, period=PERIOD,
