@@ -14,7 +14,8 @@
 simulator_node:
   ros__parameters:
     robot: delta
-    dt: 0.001                    # [s] 1 kHz, RK4
+    dt: 0.001                    # [s] 1 kHz control step: trajectory, joint_states, accelerometer
+    servo_period: 0.00025        # [s] 4 kHz drive servo loop and RK4 step (dt: loop at 1 kHz)
     kp: [3000.0, 3000.0, 3000.0, 2.0]
     kd: [40.0, 40.0, 40.0, 0.06]
     feed_forward: trajectory     # trajectory | inverse_dynamics | none

@@ -163,7 +163,7 @@ def test_simulate_shaped_reports_settling_and_arrives_settled():
         for key in ('residual_u', 'residual_v', 'settle_time', 'T', 'saturated_steps',
                     'shaping', 'shaper_delay'):
             assert key in data
-        assert data['saturated_steps'] == 0 and data['settle_time'] > data['T']
+        assert data['saturated_steps'] == 0 and data['settle_time'] >= data['T']
     assert shaped['shaping'] == 'zvd' and shaped['shaper_delay'] == pytest.approx(0.05, rel=1e-3)
     # nominal plant: the shaped move's residual is at most 3 % of the unshaped one's
     assert shaped['residual_u'] <= 0.03 * unshaped['residual_u']

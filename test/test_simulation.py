@@ -14,11 +14,13 @@
 
 """The closed-loop simulator: tracking, torques, faults, the compliance mode, batch mode."""
 
+import dataclasses
 import json
 import math
 import subprocess
 import sys
 
+from bspline_pnp.common.errors import ConfigurationError, InvalidRequestError
 from bspline_pnp.motion.timing import CartesianLimits, PAPER_LIMITS
 from bspline_pnp.robots.config import load_robot
 from bspline_pnp.robots.plan import plan_for_robot
@@ -159,3 +161,57 @@ def test_simulate_command_gives_the_documented_keys():
     bad = subprocess.run([sys.executable, '-m', 'bspline_pnp.tools.cli', 'simulate', '--T', '-1'],
                          capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert bad.returncode == 2 and 'T = ' in bad.stderr
+
+
+def test_servo_period_must_divide_the_control_step_and_is_read_only(config):
+    assert config.simulation.substeps == 4  # the 4 kHz drive loop of simulator.yaml
+    settings = SimulationSettings(**{**vars(config.simulation), 'servo_period': 0.0003})
+    with pytest.raises(InvalidRequestError, match='servo_period = 0.0003'):
+        Simulator(config.robot, settings)
+    with pytest.raises(ConfigurationError, match='servo_period'):
+        build_config({**load_values(), 'servo_period': 0.0003}, 'test')
+    session = Session(config.robot, config.simulation, config.robot.home)
+    with pytest.raises(InvalidRequestError, match='read-only'):
+        session.update(SimulationSettings(**{**vars(config.simulation),
+                                             'servo_period': 0.0005}))
+
+
+def test_a_session_executes_a_move_as_the_batch_mode_does(config, eac):
+    # Chunks of control steps (the node's timer) and one batch give the same servo steps.
+    batch = Simulator(config.robot, config.simulation, eac.position[0]).execute(eac)
+    session = Session(config.robot, config.simulation, eac.position[0])
+    session.submit(eac)
+    summaries, positions = [], []
+    while not summaries:
+        chunk = session.advance(7)
+        summaries += chunk.summaries
+        positions.append(chunk.position)
+    positions = np.concatenate(positions)[:len(batch.t)]
+    np.testing.assert_allclose(positions, batch.position, rtol=0, atol=1e-12)
+    expected = summarize(batch, config.robot.joint_names, config.simulation)
+    assert summaries[0]['residual_u'] == pytest.approx(expected['residual_u'], rel=1e-9)
+    assert summaries[0]['settle_time'] == expected['settle_time']
+
+
+def test_a_loop_closed_at_the_control_rate_leaks_more_vibration(config):
+    # The drive's torque held over its step is what the shaped plan cannot cancel: with
+    # the loop at 1 kHz the ZVD-shaped EAC leaves several times the residual of 4 kHz.
+    robot = config.robot
+    move = robot.reference_move
+    result = plan_for_robot(robot, move['start'], move['goal'], move['height'], PAPER_LIMITS,
+                            shaping='zvd')
+    reference = Reference.from_samples(result.joints)
+    residual = {}
+    for servo in (0.001, 0.00025):
+        settings = SimulationSettings(**{**vars(config.simulation), 'servo_period': servo})
+        record = Simulator(robot, settings, reference.position[0]).execute(reference)
+        summary = summarize(record, robot.joint_names, settings)
+        residual[servo] = max(summary['residual_u'], summary['residual_v'])
+    assert residual[0.00025] < 0.5 * residual[0.001]
+
+
+def test_settle_time_is_never_before_the_move_ends(config, eac):
+    record = Simulator(config.robot, config.simulation, eac.position[0]).execute(eac)
+    still = dataclasses.replace(record, end_effector=np.zeros_like(record.end_effector))
+    assert summarize(still, config.robot.joint_names, config.simulation)['settle_time'] == \
+        pytest.approx(record.duration)

@@ -14,21 +14,27 @@
 
 r"""Closed-loop simulation of a robot executing a joint trajectory, with residual vibration.
 
-* **Controller**, at every step of dt (1 ms by default): feed-forward torque (the
-  trajectory's effort, or the robot's inverse dynamics of the reference, or none) plus
-  PD on the joint error, clipped at the torque limits (clipping is counted and reported),
-  held constant over the step as a digital drive does.
+* **Controller and drive**: the trajectory is handed over at every control step of dt
+  (1 ms by default: ros2_control's update rate, joint_states and the accelerometer are
+  sampled at it); the drive closes its loop at every servo step of ``servo_period``
+  (0.25 ms by default, a whole fraction of dt: servo drives on a 1 kHz EtherCAT cycle close
+  their position loops at 4 kHz or faster, interpolating the setpoints). At each servo step
+  the torque is the feed-forward (the trajectory's effort, or the robot's inverse dynamics
+  of the reference, or none) plus PD on the joint error, clipped at the torque limits
+  (clipping is counted and reported), and held constant over the servo step. Set
+  ``servo_period`` = dt for a loop closed at the control rate (a torque-mode drive).
 * **Plant**: the robot's forward dynamics, integrated by the classical fourth-order
-  Runge-Kutta method at dt; for the Delta the compiled closed form of its Pinocchio model
-  (``backend: compiled``) or Pinocchio itself (``backend: pinocchio``, about 100x slower).
+  Runge-Kutta method at the servo period; for the Delta the compiled closed form of its
+  Pinocchio model (``backend: compiled``) or Pinocchio itself (``backend: pinocchio``,
+  about 100x slower).
 * **Compliance** (one-way coupled): the end-effector hangs on the rigid tool point by a
   lightly damped mass-spring mode along u (horizontal, along the move) and along v
   (vertical), :math:`\ddot x + 2\zeta\omega\dot x + \omega^2 x = -a_p`, driven by the
-  tool-point acceleration :math:`a_p` and integrated exactly for a piecewise constant
-  :math:`a_p`. The end-effector acceleration is :math:`a_p + \ddot x = -(2\zeta\omega
-  \dot x + \omega^2 x)`; the largest magnitude over a window after the end of the move is
-  the residual vibration, measured as the paper measured it (an accelerometer on the
-  travelling plate).
+  tool-point acceleration :math:`a_p` and integrated exactly for :math:`a_p` held over
+  each servo step. The end-effector acceleration is :math:`a_p + \ddot x =
+  -(2\zeta\omega \dot x + \omega^2 x)`; the largest magnitude over a window after the
+  end of the move is the residual vibration, measured as the paper measured it (an
+  accelerometer on the travelling plate).
 """
 
 from __future__ import annotations
@@ -114,7 +120,7 @@ class SimulationSettings:
     """Controller, integration and evaluation settings.
 
     Attributes:
-        dt: Integration and control step [s].
+        dt: Control step [s]: the trajectory's sampling, joint_states and accelerometer.
         kp: Proportional gains per joint [N m/rad or N/m].
         kd: Derivative gains per joint [N m s/rad or N s/m].
         feed_forward: 'trajectory' (the trajectory's effort), 'inverse_dynamics' or 'none'.
@@ -126,6 +132,8 @@ class SimulationSettings:
         backend: 'compiled' or 'pinocchio' (Delta only; serial chains always use Pinocchio).
         max_duration: Longest trajectory accepted [s].
         max_points: Most points a trajectory may have.
+        servo_period: The drive's servo (and integration) step [s]; dt must be a whole
+            multiple of it.
     """
 
     dt: float
@@ -139,6 +147,17 @@ class SimulationSettings:
     backend: str = 'compiled'
     max_duration: float = 60.0
     max_points: int = 100_000
+    servo_period: float = 0.00025
+
+    @property
+    def substeps(self) -> int:
+        """Servo steps per control step (raises InvalidRequestError if not a whole number)."""
+        ratio = self.dt / self.servo_period if self.servo_period > 0.0 else math.inf
+        count = round(ratio) if math.isfinite(ratio) else 0
+        if count < 1 or abs(count * self.servo_period - self.dt) > 1e-9 * self.dt:
+            raise InvalidRequestError('servo_period', self.servo_period,
+                                      f'dt / N for a whole N >= 1 (dt = {self.dt:g} s)')
+        return count
 
 
 @dataclass(frozen=True)
@@ -213,7 +232,8 @@ class MoveRecord:
     Attributes:
         t: Time of each sample from the start of the move [s] (end of each step).
         position, velocity: Simulated joint state, (K, n).
-        torque: Applied torque during each step (estimated motor torque), (K, n).
+        torque: Applied torque during each step's last servo step (estimated motor
+            torque), (K, n).
         feed_forward: Its feed-forward part, (K, n).
         reference: Reference position at the end of each step, (K, n).
         tool_acceleration: Rigid tool-point acceleration in the base frame, (K, 3).
@@ -221,6 +241,8 @@ class MoveRecord:
         saturated: Whether a torque was clipped during the step, (K,).
         duration: T of the trajectory [s].
         u_axis: The horizontal unit vector u of the move in the base frame, (3,).
+        excitation: Tool-point acceleration along u and v at every servo step, (K S, 2).
+        servo_period: The servo step [s].
     """
 
     t: np.ndarray
@@ -234,6 +256,17 @@ class MoveRecord:
     saturated: np.ndarray
     duration: float
     u_axis: np.ndarray
+    excitation: np.ndarray
+    servo_period: float
+
+    def respond(self, compliance: Compliance) -> np.ndarray:
+        """End-effector acceleration (K, 2) along u and v of other modes, for the same run.
+
+        The modes are one-way coupled: the run's tool-point acceleration drives them.
+        """
+        response, _ = compliance.respond(self.excitation, self.servo_period)
+        return response[len(self.excitation) // len(self.t) - 1::len(self.excitation)
+                        // len(self.t)]
 
 
 def _largest(values: np.ndarray) -> float:
@@ -246,8 +279,9 @@ def summarize(record: MoveRecord, names: Sequence[str], settings: SimulationSett
     Keys: ``peak_torque``, ``rms_torque`` (per joint), ``tracking_error_max`` [rad or m]
     over the move, ``residual_u``, ``residual_v`` (largest |end-effector acceleration| in
     (T, T + window]) [m/s^2], ``settle_time`` (from the start of the move until the
-    end-effector acceleration stays below the threshold for good: when the gripper can
-    release; None if not within the window), ``saturated_steps``,
+    move has ended and the end-effector acceleration stays below the threshold for good:
+    when the gripper can release, at least T; None if not within the window),
+    ``saturated_steps``,
     ``feed_forward_error_max`` (largest |torque - feed-forward| during the move, N m).
     """
     moving = record.t <= record.duration + 1e-12
@@ -271,12 +305,11 @@ def summarize(record: MoveRecord, names: Sequence[str], settings: SimulationSett
     above = np.nonzero(magnitude >= settings.settle_threshold)[0]
     if not np.any(after):
         out['settle_time'] = None
-    elif above.size == 0:
-        out['settle_time'] = 0.0
-    elif above[-1] == len(magnitude) - 1:
+    elif above.size and above[-1] == len(magnitude) - 1:
         out['settle_time'] = None
     else:  # from the start of the move: the time a gripper can release at
-        out['settle_time'] = float(record.t[above[-1] + 1])
+        settled = float(record.t[above[-1] + 1]) if above.size else 0.0
+        out['settle_time'] = max(settled, record.duration)
     return out
 
 
@@ -307,6 +340,7 @@ class Simulator:
             raise InvalidRequestError('feed_forward', settings.feed_forward, str(FEED_FORWARD))
         if settings.backend not in BACKENDS:
             raise InvalidRequestError('backend', settings.backend, str(BACKENDS))
+        self._substeps = settings.substeps
         self.settings = settings
         self._kp = np.asarray(settings.kp, dtype=float)
         self._kd = np.asarray(settings.kd, dtype=float)
@@ -382,18 +416,25 @@ class Simulator:
             f'point {k} at {float(reference.t[k]):.6g} s, the worst of '
             f'{int(np.sum(bad[:, j]))} points over the limit')
 
-    def plan_steps(self, reference: Reference, window: Optional[float] = None):
-        """Sample the reference on the step grid: (end times, q_ref, qd_ref, feed-forward, q_end).
+    @property
+    def substeps(self) -> int:
+        """Servo steps per control step."""
+        return self._substeps
 
-        The controller acts on the reference at the start of each step; ``q_end`` is the
-        reference at the end of each step, against which the state after it is compared.
+    def plan_steps(self, reference: Reference, window: Optional[float] = None):
+        """Sample the reference: (end times, q_ref, qd_ref, feed-forward, q_end).
+
+        ``times`` (K,) are the ends of the control steps, ``q_end`` (K, n) the reference
+        there, against which the state after each step is compared; the drive acts on
+        ``q_ref``, ``qd_ref`` and the feed-forward (K S, n), sampled at the start of each
+        servo step.
         """
         window = self.settings.residual_window if window is None else window
         dt = self.settings.dt
         count = int(math.ceil((reference.duration + window) / dt - 1e-9))
-        starts = np.arange(count) * dt
+        starts = np.arange(count * self._substeps) * (dt / self._substeps)
         q_ref, qd_ref, qdd_ref, effort = sample_reference(reference, starts)
-        q_end = sample_reference(reference, starts + dt)[0]
+        q_end = sample_reference(reference, (np.arange(count) + 1) * dt)[0]
         mode = self.settings.feed_forward
         if mode == 'trajectory' and effort is not None:
             feed_forward = effort
@@ -401,10 +442,14 @@ class Simulator:
             feed_forward = np.zeros_like(q_ref)
         else:
             feed_forward = self.robot.inverse_dynamics(q_ref, qd_ref, qdd_ref)
-        return starts + dt, q_ref, qd_ref, feed_forward, q_end
+        return (np.arange(count) + 1) * dt, q_ref, qd_ref, feed_forward, q_end
+
+    def coarse(self, values: np.ndarray) -> np.ndarray:
+        """Pick the rows (K S, ...) of the last servo step of each control step (K, ...)."""
+        return values[self._substeps - 1::self._substeps]
 
     def step_many(self, q_ref: np.ndarray, qd_ref: np.ndarray, feed_forward: np.ndarray):
-        """Advance one step per row of the reference; return (q, qd, tau, tool acc, saturated).
+        """Advance one servo step per row; return (q, qd, tau, tool acc, saturated) per row.
 
         Raises:
             UnreachableError: The simulated robot left the model's workspace.
@@ -413,7 +458,7 @@ class Simulator:
         out_q, out_qd, out_tau = (np.empty((count, n)) for _ in range(3))
         out_acc = np.empty((count, 3))
         saturated = np.zeros(count, dtype=np.bool_)
-        dt = self.settings.dt
+        dt = self.settings.dt / self._substeps
         if self._compiled:
             from bspline_pnp.robots import delta_kernels
             done = delta_kernels.simulate(
@@ -456,9 +501,16 @@ class Simulator:
         q, qd, tau, acc, saturated = self.step_many(q_ref, qd_ref, feed_forward)
         u_axis = move_axis(self.robot, reference)
         excitation = np.column_stack([acc @ u_axis, acc[:, 2]])
-        end_effector, _ = self.settings.compliance.respond(excitation, self.settings.dt)
-        return MoveRecord(times, q, qd, tau, feed_forward, q_end, acc, end_effector, saturated,
-                          reference.duration, u_axis)
+        servo = self.settings.dt / self._substeps
+        end_effector, _ = self.settings.compliance.respond(excitation, servo)
+        return MoveRecord(times, *(self.coarse(a) for a in (q, qd, tau, feed_forward)), q_end,
+                          self.coarse(acc), self.coarse(end_effector),
+                          self.any_per_step(saturated), reference.duration, u_axis,
+                          excitation, servo)
+
+    def any_per_step(self, flags: np.ndarray) -> np.ndarray:
+        """Whether any servo step of each control step is flagged, (K,)."""
+        return np.any(flags.reshape(-1, self._substeps), axis=1)
 
 
 def base_frame_acceleration(tool: np.ndarray, u_axis: np.ndarray,
@@ -528,13 +580,16 @@ class Session:
         """Apply other settings at once: gains, compliance, tolerances, limits, backend.
 
         The move being executed keeps the feed-forward and residual window it was sampled
-        with; the next trajectory uses the new ones. ``dt`` cannot change.
+        with; the next trajectory uses the new ones. ``dt`` and ``servo_period`` cannot
+        change.
 
         Raises:
-            InvalidRequestError: Another dt, or gains not one per joint.
+            InvalidRequestError: Another dt or servo period, or gains not one per joint.
         """
-        if settings.dt != self.settings.dt:
-            raise InvalidRequestError('dt', settings.dt, f'{self.settings.dt:g} (read-only)')
+        for name in ('dt', 'servo_period'):
+            if getattr(settings, name) != getattr(self.settings, name):
+                raise InvalidRequestError(name, getattr(settings, name),
+                                          f'{getattr(self.settings, name):g} (read-only)')
         self.simulator.update(settings)
         self.settings = settings
         if self._move is None:
@@ -571,17 +626,20 @@ class Session:
     def advance(self, steps: int) -> Chunk:
         """Simulate ``steps`` steps of dt (holding, or executing the current move)."""
         dt = self.settings.dt
-        q_ref, qd_ref, feed_forward = (np.empty((steps, len(self._hold))) for _ in range(3))
+        sub = self.simulator.substeps
+        q_ref, qd_ref, feed_forward = (np.empty((steps * sub, len(self._hold)))
+                                       for _ in range(3))
         segments = []  # (move, first step, count) for the steps that belong to a move
         k = 0
         move = self._move
         while k < steps:
             if move is not None and move['cursor'] < len(move['times']):
                 count = min(steps - k, len(move['times']) - move['cursor'])
-                rows = slice(move['cursor'], move['cursor'] + count)
-                q_ref[k:k + count] = move['q_ref'][rows]
-                qd_ref[k:k + count] = move['qd_ref'][rows]
-                feed_forward[k:k + count] = move['feed_forward'][rows]
+                rows = slice(move['cursor'] * sub, (move['cursor'] + count) * sub)
+                into = slice(k * sub, (k + count) * sub)
+                q_ref[into] = move['q_ref'][rows]
+                qd_ref[into] = move['qd_ref'][rows]
+                feed_forward[into] = move['feed_forward'][rows]
                 segments.append((move, k, count))
                 move['cursor'] += count
                 k += count
@@ -590,7 +648,9 @@ class Session:
                     self._hold, self._hold_effort = final, self._holding_torque(final)
                     move = None
             else:
-                q_ref[k:], qd_ref[k:], feed_forward[k:] = self._hold, 0.0, self._hold_effort
+                rest = slice(k * sub, None)
+                q_ref[rest], qd_ref[rest], feed_forward[rest] = (self._hold, 0.0,
+                                                                 self._hold_effort)
                 k = steps
         saved = (self.simulator.q.copy(), self.simulator.qd.copy(), self._mode.copy())
         try:
@@ -604,13 +664,18 @@ class Session:
         if fault is not None:
             return self._stop_after_fault(saved, steps, fault)
         excitation = np.column_stack([acc @ self._u, acc[:, 2]])
-        response, self._mode = self.settings.compliance.respond(excitation, dt, self._mode)
-        end_effector = base_frame_acceleration(acc, self._u, response)
+        response, self._mode = self.settings.compliance.respond(excitation, dt / sub,
+                                                                self._mode)
+        coarse = self.simulator.coarse
+        q, qd, tau, tool, response = (coarse(a) for a in (q, qd, tau, acc, response))
+        saturated = self.simulator.any_per_step(saturated)
+        end_effector = base_frame_acceleration(tool, self._u, response)
         summaries, self._pending = self._pending, []
         for segment_move, first, count in segments:
             rows = slice(first, first + count)
-            segment_move['parts'].append((q[rows], qd[rows], tau[rows], acc[rows],
-                                          response[rows], saturated[rows]))
+            segment_move['parts'].append((q[rows], qd[rows], tau[rows], tool[rows],
+                                          response[rows], saturated[rows],
+                                          excitation[first * sub:(first + count) * sub]))
             if segment_move['cursor'] == len(segment_move['times']):
                 summaries.append(self._finish(segment_move))
         if self._move is not None and self._move['cursor'] == len(self._move['times']):
@@ -640,7 +705,9 @@ class Session:
     def _finish(self, move) -> dict:
         parts = [np.concatenate(p) for p in zip(*move['parts'])]
         done = slice(0, move['cursor'])  # all steps, or those made before it was replaced
-        record = MoveRecord(move['times'][done], parts[0], parts[1], parts[2],
-                            move['feed_forward'][done], move['q_end'][done], parts[3],
-                            parts[4], parts[5], move['reference'].duration, self._u)
+        feed_forward = self.simulator.coarse(move['feed_forward'])[done]
+        record = MoveRecord(move['times'][done], parts[0], parts[1], parts[2], feed_forward,
+                            move['q_end'][done], parts[3], parts[4], parts[5],
+                            move['reference'].duration, self._u, parts[6],
+                            self.settings.dt / self.simulator.substeps)
         return summarize(record, self.robot.joint_names, self.settings)

@@ -25,7 +25,7 @@ import os
 from typing import Optional
 
 from bspline_pnp.common.data_files import config_dir
-from bspline_pnp.common.errors import ConfigurationError
+from bspline_pnp.common.errors import ConfigurationError, InvalidRequestError
 from bspline_pnp.common.parameters import ParameterSpec, read_parameter_file
 from bspline_pnp.robots.model import Robot
 from bspline_pnp.simulation.closed_loop import BACKENDS, Compliance, FEED_FORWARD, \
@@ -42,6 +42,10 @@ PARAMETERS = (
                   read_only=True),
     ParameterSpec('dt', 'double', 0.001, 's', 'integration and control step', 0.0, 0.001,
                   True, read_only=True),
+    ParameterSpec('servo_period', 'double', 0.00025, 's',
+                  "the drive's servo loop step (PD and feed-forward torque held over it); dt "
+                  'must be a whole multiple; dt: a loop closed at the control rate', 0.0,
+                  0.001, True, read_only=True),
     ParameterSpec('kp', 'double_array', [3000.0, 3000.0, 3000.0, 2.0], 'N m/rad or N/m',
                   'proportional gains, one per joint', 0.0, 1e7),
     ParameterSpec('kd', 'double_array', [40.0, 40.0, 40.0, 0.06], 'N m s/rad or N s/m',
@@ -157,5 +161,11 @@ def build_config(values: dict, source: str, robot: Optional[Robot] = None) -> Si
                                     checked['feed_forward'], compliance,
                                     checked['residual_window'], checked['settle_threshold'],
                                     checked['start_tolerance'], checked['backend'],
-                                    checked['max_duration'], checked['max_points'])
+                                    checked['max_duration'], checked['max_points'],
+                                    checked['servo_period'])
+    try:
+        simulation.substeps
+    except InvalidRequestError as error:
+        raise ConfigurationError(source, 'servo_period', checked['servo_period'],
+                                 error.allowed) from None
     return SimulatorConfig(checked, robot, simulation, home)

@@ -74,17 +74,13 @@ def simulate_move(config: SimulatorConfig, method: str = 'bspline', T: Optional[
     return plan, record, summary
 
 
-def residual_sweep(record, compliance: Compliance, frequencies: np.ndarray,
-                   dt: float) -> np.ndarray:
+def residual_sweep(record, compliance: Compliance, frequencies: np.ndarray) -> np.ndarray:
     """Residual vibration (F, 2) along u and v for modes at each frequency [Hz]."""
-    excitation = np.column_stack([record.tool_acceleration @ record.u_axis,
-                                  record.tool_acceleration[:, 2]])
     after = record.t > record.duration + 1e-12
     out = np.empty((len(frequencies), 2))
     for i, frequency in enumerate(frequencies):
         mode = Compliance(frequency, frequency, compliance.damping_u, compliance.damping_v)
-        response, _ = mode.respond(excitation, dt)
-        out[i] = np.max(np.abs(response[after]), axis=0)
+        out[i] = np.max(np.abs(record.respond(mode)[after]), axis=0)
     return out
 
 
@@ -108,15 +104,13 @@ def compare_trajectories(config: SimulatorConfig, T: float = 0.25,
     out['equal'] = {'T': equal_T, 'own_T': own, 'methods': {}}
     for method in METHODS:
         _, record, summary = simulate_move(config, method, equal_T)
-        sweep = residual_sweep(record, config.simulation.compliance, frequencies,
-                               config.simulation.dt)
+        sweep = residual_sweep(record, config.simulation.compliance, frequencies)
         out['equal']['methods'][method] = {**summary, 'valid': summary['saturated_steps'] == 0,
                                            'sweep_u': sweep[:, 0].tolist(),
                                            'sweep_v': sweep[:, 1].tolist()}
     for method in METHODS:
         _, record, summary = simulate_move(config, method, T)
-        sweep = residual_sweep(record, config.simulation.compliance, frequencies,
-                               config.simulation.dt)
+        sweep = residual_sweep(record, config.simulation.compliance, frequencies)
         out['methods'][method] = {**summary, 'valid': summary['saturated_steps'] == 0,
                                   'sweep_u': sweep[:, 0].tolist(),
                                   'sweep_v': sweep[:, 1].tolist(),

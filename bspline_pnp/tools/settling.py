@@ -159,13 +159,10 @@ def simulate(config: SimulatorConfig, move: peers.Move,
            'residual_v': summary['residual_v'], 'settle_time': summary['settle_time'],
            'valid': summary['saturated_steps'] == 0}
     if compliances:
-        excitation = np.column_stack([record.tool_acceleration @ record.u_axis,
-                                      record.tool_acceleration[:, 2]])
         after = record.t > record.duration + 1e-12
         out['plants'] = []
         for compliance in compliances:
-            response, _ = compliance.respond(excitation, config.simulation.dt)
-            peak = np.max(np.abs(response[after]), axis=0)
+            peak = np.max(np.abs(record.respond(compliance)[after]), axis=0)
             out['plants'].append((float(peak[0]), float(peak[1])))
     return out
 
