@@ -159,10 +159,13 @@ def test_identify_cli_writes_a_robot_file_with_the_modes(tmp_path):
                     str(tmp_path / 'bad.yaml'))
 
 
-def test_the_loop_identifies_and_the_shaped_replan_arrives_settled(tmp_path):
+LOOP = [(16.5, 37.0, 0.02, 0.05)] + DRAWS  # the demo's plant, then the random ones
+
+
+@pytest.mark.parametrize('draw', LOOP, ids=[f'{a:.0f}Hz-{b:.0f}Hz' for a, b, _, _ in LOOP])
+def test_the_loop_identifies_and_the_shaped_replan_arrives_settled(tmp_path, draw):
     # Plan unshaped on a plant whose modes differ from the robot file's, record,
     # identify, re-plan shaped for the identified modes, verify on the same plant.
-    draw = (16.5, 37.0, 0.02, 0.05)
     config, values = _plant(*draw)
     plan, record, before = simulate_move(config)
     write_run(str(tmp_path / 'bag'), config.robot, plan, record, before, 0.5)
@@ -170,7 +173,12 @@ def test_the_loop_identifies_and_the_shaped_replan_arrives_settled(tmp_path):
     robot_file = write_robot('delta', modes, str(tmp_path / 'robot.yaml'))
     shaped, _ = _plant(*draw, robot=robot_file)
     _, _, after = simulate_move(shaped, shaping='zvd')
-    assert after['residual_u'] <= 0.05 * before['residual_u']
-    assert after['residual_v'] <= 0.06 * before['residual_v']  # measured 5.4 %: see README
-    # the unshaped run does not settle within its 2 s window; the shaped one does
-    assert before['settle_time'] is None and after['settle_time'] < 1.0
+    ratios = (after['residual_u'] / before['residual_u'],
+              after['residual_v'] / before['residual_v'])
+    print(f'residual after / before: u {ratios[0]:.2%}, v {ratios[1]:.2%}')
+    assert max(ratios) <= 0.05
+    assert after['saturated_steps'] == 0
+    # the shaped run settles within its window, sooner than the unshaped one (which on
+    # lightly damped plants does not settle within its 2 s at all)
+    assert after['settle_time'] is not None
+    assert before['settle_time'] is None or after['settle_time'] < before['settle_time']
