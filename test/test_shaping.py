@@ -18,13 +18,15 @@ import json
 import subprocess
 import sys
 
-from bspline_pnp.common.errors import ConfigurationError, InvalidRequestError
-from bspline_pnp.motion.planner import plan
+from bspline_pnp.common.errors import ConfigurationError, InvalidRequestError, JointLimitError
+from bspline_pnp.motion.planner import plan, retime, SHAPING_TOLERANCE
 from bspline_pnp.motion.ppoly import PiecewisePolynomial
 from bspline_pnp.motion.shaping import Mode, shape_curve, shaper, shapers_for
 from bspline_pnp.motion.timing import PAPER_LIMITS
 from bspline_pnp.robots.config import load_robot
-from bspline_pnp.robots.plan import plan_for_robot
+from bspline_pnp.robots.joint_timing import joint_cycle_time
+from bspline_pnp.robots.model import JointLimit, JointLimits, JointMotion
+from bspline_pnp.robots.plan import plan_for_robot, SHAPED_JOINT_TOLERANCE
 from bspline_pnp.simulation.settings import build_config, load_values
 from helpers import continuity_gaps
 import numpy as np
@@ -80,8 +82,10 @@ def test_a_shaped_plan_keeps_limits_rest_and_clearance(kind, goal_z):
     unshaped = plan(start, goal, height, PAPER_LIMITS)
     result = plan(start, goal, height, PAPER_LIMITS, shapers=shapers)
     # T from the shaped move's own exact peaks: the binding limit is reached, not exceeded
+    # (T within SHAPING_TOLERANCE of the shortest, so the acceleration within twice that)
     assert result.peaks[0] <= PAPER_LIMITS.v_max * (1 + 1e-9)
-    assert PAPER_LIMITS.a_max * (1 - 1e-3) <= result.peaks[1] <= PAPER_LIMITS.a_max * (1 + 1e-9)
+    assert PAPER_LIMITS.a_max * (1 - 2 * SHAPING_TOLERANCE) <= result.peaks[1] <= \
+        PAPER_LIMITS.a_max * (1 + 1e-9)
     dense = result.evaluate(np.linspace(0.0, result.T, 20001))
     assert np.max(np.linalg.norm(dense.acceleration, axis=1)) <= PAPER_LIMITS.a_max * (1 + 1e-6)
     assert result.shaper_delay == pytest.approx(shapers[0].delay)
@@ -169,3 +173,62 @@ def test_simulate_shaped_reports_settling_and_arrives_settled():
     assert shaped['residual_u'] <= 0.03 * unshaped['residual_u']
     assert shaped['residual_v'] <= 0.03 * unshaped['residual_v']
     assert shaped['settle_time'] < 0.5 * unshaped['settle_time']
+
+
+def test_retime_builds_what_plan_with_that_T_builds():
+    shapers = (shaper('zvd', HORIZONTAL), shaper('zvd', VERTICAL))
+    reference = plan(*EAC, PAPER_LIMITS, shapers=shapers)
+    again = retime(reference, reference.T * 1.07, PAPER_LIMITS)
+    direct = plan(*EAC, PAPER_LIMITS, shapers=shapers, T=reference.T * 1.07)
+    assert again.T == direct.T and again.binding_limit == 'given'
+    np.testing.assert_array_equal(again.samples.position, direct.samples.position)
+    assert again.peaks == direct.peaks and again.shaping == direct.shaping
+    with pytest.raises(InvalidRequestError, match='a shaped plan'):
+        retime(plan(*EAC, PAPER_LIMITS), 0.3, PAPER_LIMITS)
+    with pytest.raises(InvalidRequestError, match='limit needs at least'):
+        retime(reference, reference.T * 0.9, PAPER_LIMITS)
+
+
+def test_the_joint_policy_shapes_at_its_own_joint_limit_T():
+    # The joint-limit search of a shaped move has no Cartesian floor under the 'joint'
+    # policy (it once kept the 1 s placeholder of the Cartesian reference).
+    robot = load_robot('delta')
+    move = robot.reference_move
+    both = plan_for_robot(robot, move['start'], move['goal'], move['height'], PAPER_LIMITS,
+                          shaping='zvd')
+    joint = plan_for_robot(robot, move['start'], move['goal'], move['height'], policy='joint',
+                           shaping='zvd')
+    assert joint.binding_limit == both.binding_limit == 'arm_1.torque'
+    assert joint.T == pytest.approx(both.T, rel=2 * SHAPED_JOINT_TOLERANCE)
+    assert 90.0 * (1 - 2 * SHAPED_JOINT_TOLERANCE) < joint.joints.peaks()['arm_1']['torque'] \
+        <= 90.0
+
+
+def test_the_compiled_joint_timing_agrees_with_its_formulas():
+    rng = np.random.default_rng(7)
+    count, names = 301, ('a', 'b', 'c')
+    t = np.linspace(0.0, 0.3, count)
+    wave = np.sin(np.outer(t, [11.0, 17.0, 23.0]) + rng.uniform(0, 3, 3))
+    motion = JointMotion(t, wave, 2.0 * wave, 30.0 * wave, 500.0 * wave)
+    gravity = 5.0 * np.cos(np.outer(t, [3.0, 5.0, 7.0]))
+    dynamic = 40.0 * wave ** 2 - 20.0
+    limits = JointLimits(tuple(JointLimit(n, (-3.0, 3.0), 1.5, 50.0, 9e3 if i else None, 60.0)
+                               for i, n in enumerate(names)))
+    timing = joint_cycle_time(motion, dynamic, gravity, 0.3, limits)
+    factors = {'velocity': np.abs(motion.velocity) / 1.5,
+               'acceleration': np.sqrt(np.abs(motion.acceleration) / 50.0),
+               'jerk': np.cbrt(np.abs(motion.jerk) / 9e3),
+               'torque': np.sqrt(np.maximum(np.maximum(dynamic / (60.0 - gravity),
+                                                       -dynamic / (60.0 + gravity)), 0.0))}
+    for quantity, factor in factors.items():
+        for j, name in enumerate(names):
+            key = f'{name}.{quantity}'
+            if quantity == 'jerk' and j == 0:
+                assert key not in timing.bounds  # no jerk limit on that joint
+                continue
+            k = int(np.argmax(factor[:, j]))
+            grid_max = 0.3 * factor[k, j]
+            assert grid_max <= timing.bounds[key] <= grid_max * 1.01, key
+    assert timing.T == pytest.approx(max(timing.bounds.values()) * (1 + 1e-4))
+    with pytest.raises(JointLimitError, match='gravity alone'):
+        joint_cycle_time(motion, dynamic, 70.0 + gravity, 0.3, limits)

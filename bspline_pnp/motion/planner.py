@@ -37,9 +37,9 @@ from bspline_pnp.motion.indices import Indices, MotionProfile, PolynomialMotion
 from bspline_pnp.motion.lookup import LookupTable, paper_table
 from bspline_pnp.motion.path import checked_frame, LocalFrame, shortest_yaw_change, U_VIA
 from bspline_pnp.motion.ppoly import readonly
-from bspline_pnp.motion.shaping import Mode, shape_profile, shaper
-from bspline_pnp.motion.timing import CartesianLimits, cycle_time, CycleTime, PAPER_LIMITS, \
-    shortest_feasible
+from bspline_pnp.motion.shaping import Mode, shape_profile, ShapedProfile, shaper
+from bspline_pnp.motion.timing import CartesianLimits, cycle_time, CycleTime, need_slope, \
+    PAPER_LIMITS, shortest_feasible
 import numpy as np
 
 
@@ -54,7 +54,7 @@ OVERSHOOT_GRID = 20_001
 #: Most fixed-point steps of a shaped move's cycle time.
 SHAPING_STEPS = 8
 #: A shaped move's T is kept when its peaks would allow at most this much less.
-SHAPING_TOLERANCE = 1e-4
+SHAPING_TOLERANCE = 1e-3
 #: Points of the shaped path compared with the unshaped one (path_deviation).
 DEVIATION_GRID = 201
 
@@ -200,6 +200,21 @@ def _pose(name: str, value: Sequence[float]) -> tuple[np.ndarray, float]:
 
 
 @functools.lru_cache(maxsize=64)
+@functools.lru_cache(maxsize=256)
+def _polynomial_profile(method: str, k1: float, k2: float, v_via: tuple) -> MotionProfile:
+    """Build the B-spline or Piecewise-poly profile of the v via values (kept and shared).
+
+    A shaped plan builds the same profiles at every step of its timing.
+    """
+    if method == 'bspline':
+        via = np.empty((5, 2))
+        via[:, 0] = U_VIA
+        via[:, 1] = v_via
+        return BSplineProfile._build(k1, k2, via)
+    return PiecewisePolyProfile.create(np.array(v_via))
+
+
+@functools.lru_cache(maxsize=64)
 def _online_optimum(lam: float, eta: float, w_a: float) -> tuple[float, float]:
     from bspline_pnp.motion.optimizer import optimize
     result = optimize(lam, eta, w_a)
@@ -231,13 +246,8 @@ def _factors(frame: LocalFrame, table: LookupTable, k: Optional[tuple[float, flo
 
 
 def _build_profile(method: str, frame: LocalFrame, k1: float, k2: float) -> MotionProfile:
-    if method == 'bspline':
-        via = np.empty((5, 2))
-        via[:, 0] = U_VIA
-        via[:, 1] = frame.v_via
-        return BSplineProfile._build(k1, k2, via)
-    if method == 'piecewise':
-        return PiecewisePolyProfile.create(frame.v_via)
+    if method in ('bspline', 'piecewise'):
+        return _polynomial_profile(method, k1, k2, tuple(frame.v_via.tolist()))
     if frame.dz != 0.0 or frame.is_vertical:
         raise InvalidRequestError('goal z - start z', frame.dz, '0 with b > 0 for the Lame curve',
                                   'the Lame baseline needs a symmetric path')
@@ -309,17 +319,21 @@ def plan(start: Sequence[float], goal: Sequence[float], height: float,
     else:
         k1, k2, k_source = math.nan, math.nan, 'none'
     profile = _build_profile(method, frame, k1, k2)
-    scale = (frame.b, 1.0)
-    peaks_tau, rms_tau = profile.stats(scale, (1, 2, 3))
-    yaw_peaks = (0.0, 0.0)
-    if yaw_change != 0.0 and limits is not None and (limits.yaw_rate_max or limits.yaw_acc_max):
-        yaw_peaks = tuple(abs(yaw_change) * profile.peaks((1.0, 0.0), (1, 2)))
-    if limits is None:
-        timing = CycleTime(T, 'given', {})
+    shaped = shapers is not None and max(s.delay for s in shapers) > 0.0
+    if shaped and T is not None:
+        timing = peaks_tau = rms_tau = None  # the shaped move's own follow
     else:
-        timing = cycle_time(tuple(peaks_tau), yaw_peaks, limits)
+        peaks_tau, rms_tau = profile.stats((frame.b, 1.0), (1, 2, 3))
+        yaw_peaks = (0.0, 0.0)
+        if yaw_change != 0.0 and limits is not None and (limits.yaw_rate_max
+                                                         or limits.yaw_acc_max):
+            yaw_peaks = tuple(abs(yaw_change) * profile.peaks((1.0, 0.0), (1, 2)))
+        if limits is None:
+            timing = CycleTime(T, 'given', {})
+        else:
+            timing = cycle_time(tuple(peaks_tau), yaw_peaks, limits)
     shaping = 'none'
-    if shapers is not None and max(s.delay for s in shapers) > 0.0:
+    if shaped:
         profile, timing, peaks_tau, rms_tau = _shaped(
             profile, frame, method, k1, k2, shapers, limits, T, yaw_change, timing)
         shaping = '/'.join(dict.fromkeys(s.kind for s in shapers if s.delay > 0.0))
@@ -328,6 +342,14 @@ def plan(start: Sequence[float], goal: Sequence[float], height: float,
             raise InvalidRequestError('T', T, f'[{timing.T:.6g}, inf) s',
                                       f'the {timing.binding_limit} limit needs at least that')
         timing = CycleTime(T, 'given', timing.bounds)
+    return _assemble(method, frame, k1, k2, k_source, timing, profile, peaks_tau, rms_tau,
+                     yaw_start, yaw_change, period, shaping)
+
+
+def _assemble(method: str, frame: LocalFrame, k1: float, k2: float, k_source: str,
+              timing: CycleTime, profile: MotionProfile, peaks_tau, rms_tau,
+              yaw_start: float, yaw_change: float, period: float, shaping: str) -> Plan:
+    """Sample the timed profile and freeze the plan."""
     duration = timing.T
     t = sample_times(duration, period)
     samples = _sample(profile, frame, duration, t, yaw_start, yaw_change, copy=False)
@@ -338,6 +360,28 @@ def plan(start: Sequence[float], goal: Sequence[float], height: float,
                 yaw_start, yaw_change, readonly(profile.via_times * duration),
                 readonly(_via_points(profile, frame)), samples, profile,
                 shaping, getattr(profile, 'delay', 0.0))
+
+
+def retime(result: Plan, T: float, limits: Optional[CartesianLimits],  # noqa: N803
+           period: float = 1e-3) -> Plan:
+    """Build the same shaped move for another duration T [s] (as ``plan`` with T would).
+
+    For the steps of a timing search: the path, k1, k2 and the shapers are the plan's,
+    only the shaping is redone for T. ``limits`` as in ``plan``.
+
+    Raises:
+        InvalidRequestError: A plan that is not shaped, or a T the limits do not allow.
+    """
+    profile = result.profile
+    if not isinstance(profile, ShapedProfile):
+        raise InvalidRequestError('plan', result.shaping, 'a shaped plan')
+    T = require_positive('T', T)  # noqa: N806
+    shaped, timing, peaks_tau, rms_tau = _shaped(
+        profile.base, result.frame, result.method, result.k1, result.k2, profile.shapers,
+        limits, T, result.yaw_change, None)
+    return _assemble(result.method, result.frame, result.k1, result.k2, result.k_source,
+                     timing, shaped, peaks_tau, rms_tau, result.yaw_start, result.yaw_change,
+                     require_positive('period', period), result.shaping)
 
 
 def _shaped(profile: MotionProfile, frame: LocalFrame, method: str, k1: float, k2: float,
@@ -354,9 +398,7 @@ def _shaped(profile: MotionProfile, frame: LocalFrame, method: str, k1: float, k
     """
     if not isinstance(profile, PolynomialMotion):
         raise InvalidRequestError('shaping', method, "the 'bspline' or 'piecewise' method")
-    unit_frame = replace(frame, v_via=readonly(np.array([0.0, frame.eta, 1.0, frame.eta,
-                                                         0.0])))
-    unit = _build_profile(method, unit_frame, k1, k2)
+    unit = _polynomial_profile(method, k1, k2, (0.0, frame.eta, 1.0, frame.eta, 0.0))
     delay = max(s.delay for s in shapers)
     clearance = float(frame.v_via[2])
     scale = (frame.b, 1.0)
@@ -381,8 +423,11 @@ def _shaped(profile: MotionProfile, frame: LocalFrame, method: str, k1: float, k
                                       f'the {need.binding_limit} limit needs at least that')
         return shaped, CycleTime(T, 'given', need.bounds if need else {}), peaks_tau, rms_tau
 
+    trials = []
+
     def evaluate(total: float):
         built = timed(total - delay)
+        trials.append((total, built[3].T))
         return built[3].T, built
 
     found = shortest_feasible(evaluate, unshaped.T + delay, SHAPING_TOLERANCE, SHAPING_STEPS)
@@ -391,6 +436,7 @@ def _shaped(profile: MotionProfile, frame: LocalFrame, method: str, k1: float, k
                                   'a shaper whose move meets the limits',
                                   f'no feasible cycle time found in {SHAPING_STEPS} steps')
     total, (shaped, peaks_tau, rms_tau, need) = found
+    shaped = replace(shaped, growth=need_slope(trials, total))
     return shaped, CycleTime(total, need.binding_limit, need.bounds), peaks_tau, rms_tau
 
 

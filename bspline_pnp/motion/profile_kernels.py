@@ -507,3 +507,62 @@ def shape_pieces(old, coeffs, new, amplitudes, shifts, scale, axis, out):
                     out[piece, j, axis] += amplitude * c * binomial * (
                         offset ** (k - j)) * gain ** j
                     binomial = binomial * (k - j) / (j + 1)
+
+
+@numba.njit(cache=True, error_model='numpy')
+def shape_columns(old, coeffs, amplitudes, shifts, counts, scale):
+    """Convolve every coordinate of a motion with its shaper: (breaks, coefficients).
+
+    ``old`` (m + 1,) and ``coeffs`` (m, k + 1, d) are the unshaped motion over [0, 1];
+    coordinate ``axis`` has ``counts[axis]`` impulses, ``amplitudes[axis, i]`` at the
+    normalized times ``shifts[axis, i]``, each copy lasting ``scale``. The breaks are
+    every copy's breaks and 0 and 1, sorted, repeated ones dropped, inside [0, 1].
+    """
+    m1 = old.shape[0]
+    d = coeffs.shape[2]
+    total = 2
+    for axis in range(d):
+        total += counts[axis] * m1
+    candidates = np.empty(total)
+    candidates[0] = 0.0
+    candidates[1] = 1.0
+    n = 2
+    for axis in range(d):
+        for i in range(counts[axis]):
+            for b in range(m1):
+                candidates[n] = old[b] * scale + shifts[axis, i]
+                n += 1
+    candidates.sort()
+    breaks = np.empty(total)
+    count = 0
+    for x in candidates:
+        if x < 0.0 or x > 1.0 or (count > 0 and x == breaks[count - 1]):
+            continue
+        breaks[count] = x
+        count += 1
+    breaks = breaks[:count].copy()
+    out = np.zeros((count - 1, coeffs.shape[1], d))
+    for axis in range(d):
+        shape_pieces(old, coeffs, breaks, amplitudes[axis, :counts[axis]],
+                     shifts[axis, :counts[axis]], scale, axis, out)
+    return breaks, out
+
+
+@numba.njit(cache=True, error_model='numpy')
+def lift_column(breaks, coeffs, middle, clearance, column, unit):
+    """Add x times column ``unit`` to column ``column`` so that it equals ``clearance``.
+
+    At the normalized time ``middle``; x (returned) is 0 if the unit column is not
+    positive there. ``coeffs`` (m, k + 1, d) is changed in place.
+    """
+    j = _span(breaks, middle)
+    x = middle - breaks[j]
+    value, response = 0.0, 0.0
+    for i in range(coeffs.shape[1] - 1, -1, -1):
+        value = value * x + coeffs[j, i, column]
+        response = response * x + coeffs[j, i, unit]
+    lift = (clearance - value) / response if response > 0.0 else 0.0
+    for piece in range(coeffs.shape[0]):
+        for i in range(coeffs.shape[1]):
+            coeffs[piece, i, column] += lift * coeffs[piece, i, unit]
+    return lift

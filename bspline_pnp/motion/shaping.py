@@ -150,22 +150,24 @@ def shape_curve(breaks: np.ndarray, coeffs: np.ndarray, shapers: tuple, duration
         duration ``total`` = duration + the largest shaper delay [s]; before and after
         each delayed copy its first and last values hold.
     """
-    d = coeffs.shape[2]
-    degree = coeffs.shape[1] - 1
     total = duration + max(s.delay for s in shapers)
-    scale = duration / total  # a copy delayed by t runs over [t / total, t / total + scale]
-    old = np.asarray(breaks, dtype=float)
-    shifts = [np.asarray(s.times, dtype=float) / total for s in shapers]
-    new_breaks = np.unique(np.concatenate([old * scale + shift for axis in shifts
-                                           for shift in axis] + [np.array([0.0, 1.0])]))
-    new_breaks = new_breaks[(new_breaks >= 0.0) & (new_breaks <= 1.0)]
-    out = np.zeros((len(new_breaks) - 1, degree + 1, d))
-    coeffs = np.ascontiguousarray(coeffs, dtype=float)
-    for axis in range(d):
-        kernels.shape_pieces(old, coeffs, new_breaks,
-                             np.asarray(shapers[axis].amplitudes, dtype=float), shifts[axis],
-                             scale, axis, out)
+    amplitudes, times, counts = _impulses(tuple(shapers))
+    new_breaks, out = kernels.shape_columns(
+        np.asarray(breaks, dtype=float), np.ascontiguousarray(coeffs, dtype=float),
+        amplitudes, times / total, counts, duration / total)
     return new_breaks, out, total
+
+
+@functools.lru_cache(maxsize=256)
+def _impulses(shapers: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Amplitudes and times [s] (d, K) of one shaper per coordinate, and their counts (d,)."""
+    width = max(len(s.times) for s in shapers)
+    amplitudes, times = np.zeros((len(shapers), width)), np.zeros((len(shapers), width))
+    for axis, shaper_ in enumerate(shapers):
+        amplitudes[axis, :len(shaper_.times)] = shaper_.amplitudes
+        times[axis, :len(shaper_.times)] = shaper_.times
+    counts = np.array([len(s.times) for s in shapers], dtype=np.int64)
+    return readonly(amplitudes), readonly(times), readonly(counts)
 
 
 @dataclass(frozen=True)
@@ -184,6 +186,8 @@ class ShapedProfile(PolynomialMotion):
             impulse time (where the shaped motion passes near them), shape (5,).
         base: The unshaped profile (for the path deviation).
         max_order: Highest derivative of the unshaped profile.
+        growth: d need / d T of the Cartesian timing near the move's T, from the search
+            that set it (nan if T was given): where a joint-limit search starts.
     """
 
     curve: PiecewisePolynomial
@@ -194,6 +198,7 @@ class ShapedProfile(PolynomialMotion):
     via: np.ndarray
     base: PolynomialMotion
     max_order: int = 5
+    growth: float = math.nan
     name = 'shaped'
 
     @property
@@ -228,12 +233,9 @@ def shape_profile(base: PolynomialMotion, lift_unit: PolynomialMotion, shapers: 
     coeffs = np.concatenate([curve.coeffs, lift_unit.curve.coeffs[:, :, 1:2]], axis=2)
     breaks, shaped, total = shape_curve(curve.breaks, coeffs,
                                         (shapers[0], shapers[1], shapers[1]), duration)
-    middle = np.array([(0.5 * duration + mean_delay(shapers[1])) / total])
-    probe = PiecewisePolynomial.from_arrays(breaks, shaped[:, :, 1:3])
-    v_mid, unit_mid = probe.evaluate(middle)[0]
-    lift = (clearance - v_mid) / unit_mid if unit_mid > 0.0 else 0.0
+    middle = (0.5 * duration + mean_delay(shapers[1])) / total
+    lift = kernels.lift_column(breaks, shaped, middle, clearance, 1, 2)
     out = shaped[:, :, :2].copy()
-    out[:, :, 1] += lift * shaped[:, :, 2]
     via = np.empty(5)
     base_times = np.asarray(base.via_times) * duration
     via[:] = (base_times + mean_delay(shapers[0])) / total

@@ -109,8 +109,27 @@ def cycle_time(peaks: tuple[float, float, float], yaw_peaks: tuple[float, float]
     return CycleTime(bounds[binding] * (1.0 + MARGIN), binding, bounds)
 
 
+#: First-step guess of d need / d x for a shaped move whose own is not known (its need
+#: grows by about a tenth of its duration's growth on the Delta's benchmark moves).
+NEED_SLOPE = 0.1
+
+
+def need_slope(trials: list, x: float, default: float = NEED_SLOPE) -> float:
+    """Estimate d need / d x near x from a search's (x, need) pairs, in [0, 0.5].
+
+    The two trials closest to x give it; the need of a Cartesian timing and of a joint
+    timing of the same shaped move grow alike (both follow its acceleration peaks), so
+    the joint search starts from the Cartesian one's slope.
+    """
+    near = sorted(trials, key=lambda pair: abs(pair[0] - x))[:2]
+    if len(near) < 2 or abs(near[0][0] - near[1][0]) <= 1e-12 * x:
+        return default
+    slope = (near[0][1] - near[1][1]) / (near[0][0] - near[1][0])
+    return min(max(slope, 0.0), 0.5)
+
+
 def shortest_feasible(evaluate, start: float, tolerance: float, steps: int,
-                      known: Optional[tuple] = None):
+                      known: Optional[tuple] = None, slope: float = NEED_SLOPE):
     """Find the shortest duration x a shape built for x allows (secant steps on need - x).
 
     For motions whose shape depends on their duration (a shaped move): ``evaluate(x)``
@@ -118,7 +137,8 @@ def shortest_feasible(evaluate, start: float, tolerance: float, steps: int,
     duration its peaks allow. x is feasible when need <= x. The steps aim a little inside
     the feasible side (x - need = tolerance x / 2) and stop once a feasible x is within
     ``tolerance`` (relative) of its need. ``known`` = (x, need) of an evaluation made
-    already (not feasible, or not kept) seeds the first secant step.
+    already (not feasible, or not kept) seeds the first secant step; without it the
+    first step assumes d need / d x = ``slope``.
 
     Returns:
         (x, payload) of the shortest feasible x seen, or None if none was.
@@ -134,11 +154,11 @@ def shortest_feasible(evaluate, start: float, tolerance: float, steps: int,
             if -residual <= tolerance * x:
                 break
         target = residual + 0.5 * tolerance * x  # zero a little inside the feasible side
-        step = target  # fixed-point step: x <- need + tolerance x / 2
+        step = target / (1.0 - slope)  # the first step: need - x falls by 1 - slope per x
         if previous is not None and x != previous[0]:
-            slope = (residual - previous[1]) / (x - previous[0])
-            if slope < -0.1:  # h(x) = need - x falls with x: a secant step on h
-                step = target / -slope
+            secant = (residual - previous[1]) / (x - previous[0])  # of h(x) = need - x
+            if secant < -0.1:  # h falls with x: a secant step on h
+                step = target / -secant
         previous = (x, residual)
         x = max(x + step, 0.5 * x)
     return best

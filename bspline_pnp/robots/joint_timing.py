@@ -34,9 +34,12 @@ stretched by a small margin so that a denser re-sampling finds no violation.
 
 from __future__ import annotations
 
+import math
+
 from bspline_pnp.common.errors import JointLimitError
 from bspline_pnp.motion.timing import CycleTime
 from bspline_pnp.robots.model import JointLimits, JointMotion
+import numba
 import numpy as np
 
 
@@ -44,16 +47,60 @@ import numpy as np
 MARGIN = 1e-4
 
 
-def _refined_max(values: np.ndarray) -> float:
-    """Largest value of a uniformly sampled smooth curve, refined by a parabola."""
-    k = int(np.argmax(values))
-    peak = float(values[k])
-    if 0 < k < len(values) - 1:
-        left, right = float(values[k - 1]), float(values[k + 1])
-        curvature = left - 2.0 * peak + right
-        if curvature < 0.0:
-            peak -= (right - left) ** 2 / (8.0 * curvature)
-    return peak
+@numba.njit(cache=True, error_model='numpy')
+def _refined(factor, out, row):
+    """Column maxima of factor (N, n), each refined by a parabola, into out[row]."""
+    count, n = factor.shape
+    for j in range(n):
+        k = 0
+        for i in range(1, count):
+            if factor[i, j] > factor[k, j]:
+                k = i
+        peak = factor[k, j]
+        if 0 < k < count - 1:
+            left, right = factor[k - 1, j], factor[k + 1, j]
+            curvature = left - 2.0 * peak + right
+            if curvature < 0.0:
+                peak -= (right - left) ** 2 / (8.0 * curvature)
+        out[row, j] = peak
+
+
+@numba.njit(cache=True, error_model='numpy')
+def _scaling_peaks(velocity, acceleration, jerk, dynamic, gravity, limits, out):
+    """Largest stretch each joint needs per quantity (velocity, acceleration, jerk, torque).
+
+    ``limits`` (4, n) holds the velocity, acceleration, jerk and torque limits; ``out``
+    (4, n) receives the refined maxima. Returns the flat index k n + j of the first sample
+    where gravity alone reaches a torque limit, or -1.
+    """
+    count, n = velocity.shape
+    factor = np.empty((count, n))
+    for k in range(count):
+        for j in range(n):
+            if (limits[3, j] - gravity[k, j] <= 0.0) or (limits[3, j] + gravity[k, j] <= 0.0):
+                return k * n + j
+    for k in range(count):
+        for j in range(n):
+            factor[k, j] = abs(velocity[k, j]) / limits[0, j]
+    _refined(factor, out, 0)
+    for k in range(count):
+        for j in range(n):
+            factor[k, j] = math.sqrt(abs(acceleration[k, j]) / limits[1, j])
+    _refined(factor, out, 1)
+    for k in range(count):
+        for j in range(n):
+            factor[k, j] = np.cbrt(abs(jerk[k, j]) / limits[2, j])
+    _refined(factor, out, 2)
+    for k in range(count):
+        for j in range(n):
+            up = dynamic[k, j] / (limits[3, j] - gravity[k, j])
+            down = -dynamic[k, j] / (limits[3, j] + gravity[k, j])
+            factor[k, j] = math.sqrt(max(up, down, 0.0))
+    _refined(factor, out, 3)
+    return -1
+
+
+QUANTITIES = ('velocity', 'acceleration', 'jerk', 'torque')
 
 
 def joint_cycle_time(motion: JointMotion, dynamic: np.ndarray, gravity: np.ndarray,
@@ -73,28 +120,20 @@ def joint_cycle_time(motion: JointMotion, dynamic: np.ndarray, gravity: np.ndarr
     Raises:
         JointLimitError: Gravity alone exceeds a torque limit at some sample.
     """
-    torque_limit = limits.array('torque')
-    headroom_up = torque_limit - gravity
-    headroom_down = torque_limit + gravity
-    bad = np.argwhere((headroom_up <= 0.0) | (headroom_down <= 0.0))
-    if bad.size:
-        k, j = bad[0]
+    table = np.array([limits.array(quantity) for quantity in QUANTITIES])
+    peaks = np.empty_like(table)
+    arrays = (motion.velocity, motion.acceleration, motion.jerk, dynamic, gravity)
+    bad = _scaling_peaks(*(np.ascontiguousarray(a, dtype=float) for a in arrays), table,
+                         peaks)
+    if bad >= 0:
+        k, j = divmod(bad, table.shape[1])
         raise JointLimitError(limits.names[j], 'torque (gravity alone)', float(gravity[k, j]),
-                              f'{torque_limit[j]:.6g}', float(motion.t[k]))
-    with np.errstate(divide='ignore'):
-        factors = {
-            'velocity': np.abs(motion.velocity) / limits.array('velocity'),
-            'acceleration': np.sqrt(np.abs(motion.acceleration) / limits.array('acceleration')),
-            'jerk': np.cbrt(np.abs(motion.jerk) / limits.array('jerk')),
-            'torque': np.sqrt(np.maximum(np.maximum(dynamic / headroom_up,
-                                                    -dynamic / headroom_down), 0.0)),
-        }
+                              f'{table[3, j]:.6g}', float(motion.t[k]))
     bounds = {}
-    for quantity, factor in factors.items():
+    for row, quantity in zip(peaks.tolist(), QUANTITIES):
         for j, name in enumerate(limits.names):
             if quantity == 'jerk' and limits.joints[j].jerk is None:
                 continue
-            peak = _refined_max(factor[:, j])
-            bounds[f'{name}.{quantity}'] = reference * peak
+            bounds[f'{name}.{quantity}'] = reference * row[j]
     binding = max(bounds, key=bounds.get)
     return CycleTime(bounds[binding] * (1.0 + MARGIN), binding, bounds)

@@ -361,6 +361,11 @@ class Robot(abc.ABC):
             RobotError: From the kinematics (unreachable, singular, branch flip).
         """
         motion, effort, _ = self.motion_and_torques(trajectory)
+        return self.samples_of(motion, effort, check, limits)
+
+    def samples_of(self, motion: JointMotion, effort: np.ndarray, check: bool = True,
+                   limits: Optional[JointLimits] = None) -> JointSamples:
+        """Joint samples of a motion and its torques, checked as ``joint_samples`` does."""
         samples = JointSamples(self.joint_names, *(readonly(np.ascontiguousarray(a)) for a in (
             motion.t, motion.position, motion.velocity, motion.acceleration, motion.jerk,
             effort)))

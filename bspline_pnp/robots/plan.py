@@ -28,12 +28,14 @@ JointLimitError and nothing is returned.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+import math
 from typing import Optional, Sequence
 
 from bspline_pnp.common.errors import InvalidRequestError, require_finite
-from bspline_pnp.motion.planner import Plan, plan
+from bspline_pnp.motion.planner import Plan, plan, retime
 from bspline_pnp.motion.shaping import shapers_for
-from bspline_pnp.motion.timing import CartesianLimits, CycleTime, shortest_feasible
+from bspline_pnp.motion.timing import CartesianLimits, CycleTime, NEED_SLOPE, \
+    shortest_feasible
 from bspline_pnp.robots.joint_timing import joint_cycle_time
 from bspline_pnp.robots.model import cartesian_trajectory, check_orientations, JointSamples, Robot
 import numpy as np
@@ -52,7 +54,7 @@ TORQUE_HEADROOM = 0.1
 CHECK_PERIOD = 1e-3
 #: Fixed-point steps and relative tolerance of a shaped move's joint-limit T.
 SHAPED_JOINT_STEPS = 8
-SHAPED_JOINT_TOLERANCE = 1e-4
+SHAPED_JOINT_TOLERANCE = 1e-3
 
 
 @dataclass(frozen=True)
@@ -143,19 +145,26 @@ def plan_for_robot(robot: Robot, start: Sequence[float], goal: Sequence[float], 
     if shapers is not None:
         options['shapers'] = shapers
 
-    def joints_of(move: Plan) -> JointSamples:
+    def checked_motion(move: Plan):
+        """Joint motion, torques and gravity on the samples whose limits are checked.
+
+        Those are the plan's own samples, or a grid of CHECK_PERIOD where the output grid
+        is coarser (it would miss peaks and branch flips between its samples). Returns
+        (motion, torque, gravity, whether they are the plan's samples).
+        """
         samples = move.samples
-        if len(samples.t) > 1 and float(np.max(np.diff(samples.t))) > CHECK_PERIOD * 1.000001:
-            # A coarse output grid would miss peaks and branch flips between its samples:
-            # the limits and the branch are checked on a grid of CHECK_PERIOD first.
-            dense = move.evaluate(np.linspace(0.0, move.T, int(np.ceil(
-                move.T / CHECK_PERIOD)) + 1))
-            robot.joint_samples(cartesian_trajectory(dense, *orientation, seed), enforce_limits,
-                                limits_of_joints)
-            return robot.joint_samples(cartesian_trajectory(samples, *orientation, seed), False,
-                                       limits_of_joints)
-        return robot.joint_samples(cartesian_trajectory(samples, *orientation, seed),
-                                   enforce_limits, limits_of_joints)
+        own = len(samples.t) < 2 or float(np.max(np.diff(samples.t))) <= CHECK_PERIOD * 1.000001
+        grid = samples if own else move.evaluate(np.linspace(0.0, move.T, int(np.ceil(
+            move.T / CHECK_PERIOD)) + 1))
+        return (*robot.motion_and_torques(cartesian_trajectory(grid, *orientation, seed)), own)
+
+    def joints_of(move: Plan, checked=None) -> JointSamples:
+        motion, torque, _, own = checked_motion(move) if checked is None else checked
+        checked_samples = robot.samples_of(motion, torque, enforce_limits, limits_of_joints)
+        if own:
+            return checked_samples
+        return robot.joint_samples(cartesian_trajectory(move.samples, *orientation, seed),
+                                   False, limits_of_joints)
 
     if T is not None:
         final = plan(start, goal, height, cartesian_limits, T=T, **options)
@@ -164,35 +173,22 @@ def plan_for_robot(robot: Robot, start: Sequence[float], goal: Sequence[float], 
                      T=None if cartesian_limits is not None else 1.0, **options)
     if reference.profile is None or policy == 'paper':
         return RobotPlan(robot.name, policy, reference, joints_of(reference))
-
-    def joint_timing(move: Plan) -> CycleTime:
-        grid = move.evaluate(np.linspace(0.0, move.T, TIMING_GRID))
-        trajectory = cartesian_trajectory(grid, *orientation, seed)
-        motion, torque, gravity = robot.motion_and_torques(trajectory)
-        return joint_cycle_time(motion, torque - gravity, gravity, move.T, limits_of_joints)
-
-    joint = joint_timing(reference)
-    if shapers is not None and joint.T > reference.T:
-        # A shaped move does not scale uniformly with T (its impulse times are absolute):
-        # T is the shortest at which the time scaling of the move built for it asks for
-        # no more time.
-        coarse = dict(options, period=max(options.get('period', 1e-3), joint.T / 16))
-
-        def evaluate(duration: float):
-            # never shorter than the Cartesian limits allow (the reference's T)
-            duration = max(duration, reference.T)
-            timing = joint_timing(plan(start, goal, height, cartesian_limits, T=duration,
-                                       **coarse))
-            return timing.T, timing
-
-        found = shortest_feasible(evaluate, joint.T, SHAPED_JOINT_TOLERANCE,
-                                  SHAPED_JOINT_STEPS, known=(reference.T, joint.T))
-        if found is None:
-            raise InvalidRequestError('shaping', shaping, 'a shaping whose move keeps the '
-                                      'joint limits', f'no feasible T in {SHAPED_JOINT_STEPS}'
-                                      ' steps')
-        joint = CycleTime(found[0], found[1].binding_limit, found[1].bounds)
     bounds = dict(reference.timing.bounds) if cartesian_limits is not None else {}
+    if shapers is not None:
+        period = options.get('period', 1e-3)
+        final, joint, checked = _shaped_joint_timing(
+            reference, lambda duration: retime(reference, duration, cartesian_limits, period),
+            checked_motion, limits_of_joints, cartesian_limits is not None, policy)
+        bounds.update(joint.bounds)
+        binding = (reference.binding_limit if final is reference and policy == 'both'
+                   else joint.binding_limit)
+        final = replace(final, timing=CycleTime(final.T, binding, bounds))
+        return RobotPlan(robot.name, policy, final, joints_of(final, checked))
+
+    grid = reference.evaluate(np.linspace(0.0, reference.T, TIMING_GRID))
+    motion, torque, gravity = robot.motion_and_torques(
+        cartesian_trajectory(grid, *orientation, seed))
+    joint = joint_cycle_time(motion, torque - gravity, gravity, reference.T, limits_of_joints)
     bounds.update(joint.bounds)
     if policy == 'both' and joint.T <= reference.T:
         timing = CycleTime(reference.T, reference.binding_limit, bounds)
@@ -202,3 +198,41 @@ def plan_for_robot(robot: Robot, start: Sequence[float], goal: Sequence[float], 
         final = plan(start, goal, height, cartesian_limits, T=joint.T, **options)
     final = replace(final, timing=timing)
     return RobotPlan(robot.name, policy, final, joints_of(final))
+
+
+def _shaped_joint_timing(reference: Plan, plan_at, checked_motion, limits, cartesian: bool,
+                         policy: str):
+    """Find the joint-limit T of a shaped move: (final plan, joint CycleTime, its motion).
+
+    A shaped move does not scale uniformly with T (its impulse times are absolute), so T
+    is the shortest at which the time scaling of the move built for it asks for no more
+    time. Each step builds the move at the output period and times it on the very
+    samples that are checked, so the last step is the result. Never shorter than the
+    Cartesian limits allow (the reference's T), nor than the shaper delay.
+    """
+    floor = reference.T if cartesian else reference.shaper_delay * (1.0 + 1e-6)
+
+    def evaluate(duration: float):
+        duration = max(duration, floor)
+        move = reference if duration == reference.T else plan_at(duration)
+        checked = checked_motion(move)
+        motion, torque, gravity, _ = checked
+        timing = joint_cycle_time(motion, torque - gravity, gravity, move.T, limits)
+        return timing.T, (move, timing, checked)
+
+    need, payload = evaluate(reference.T)
+    if policy == 'both' and need <= reference.T:
+        return payload
+    # The need grows with T about as the Cartesian timing's did (both follow the move's
+    # acceleration peaks): the first step goes past the time scaling's need by that
+    # growth, and the steps after it are local.
+    growth = reference.profile.growth
+    slope = NEED_SLOPE if math.isnan(growth) else growth
+    start = need + slope / (1.0 - slope) * max(need - reference.T, 0.0)
+    found = shortest_feasible(evaluate, max(start, floor), SHAPED_JOINT_TOLERANCE,
+                              SHAPED_JOINT_STEPS, slope=slope)
+    if found is None:
+        raise InvalidRequestError('shaping', reference.shaping, 'a shaping whose move keeps '
+                                  'the joint limits', f'no feasible T in {SHAPED_JOINT_STEPS} '
+                                  'steps')
+    return found[1]
