@@ -24,16 +24,19 @@ section in docs/peers.md, and docs/figures/settling_*.png. Usage: ``make settlin
 ``python bench/bench_settling.py [--quick] [--no-write]``).
 """
 
+from dataclasses import replace
+import functools
 import os
 import sys
+import time
 
-from benchtools import arguments, replace_between, stamp, timed
+from benchtools import arguments, replace_between, stamp
 from bspline_pnp.motion.planner import plan
 from bspline_pnp.motion.shaping import shapers_for
 from bspline_pnp.motion.timing import PAPER_LIMITS
 from bspline_pnp.robots.plan import plan_for_robot
 from bspline_pnp.simulation.settings import build_config, load_values
-from bspline_pnp.tools import settling
+from bspline_pnp.tools import peers as peers_module, settling
 import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -61,19 +64,47 @@ def run(quick: bool) -> dict:
         rows.append(row)
         print(f'{name}: done', file=sys.stderr, flush=True)
     sweep = settling.frequency_errors(config, ERRORS)
-    return {'rows': rows, 'sweep': sweep, 'cost': cost(robot), 'modes': robot.modes}
+    return {'rows': rows, 'sweep': sweep, 'cost': cost(robot), 'modes': robot.modes,
+            'slow_loop': slow_loop(config, moves)}
 
 
-def cost(robot) -> dict:
-    """Planning time of the EAC at 1 kHz, shaped against unshaped, in this process."""
+def cost(robot, rounds: int = 60) -> dict:
+    """Planning time of the EAC at 1 kHz, shaped against unshaped, in this process.
+
+    The kinds take turns in every round (so that a slower stretch of the machine falls on
+    all of them alike); each one's median over the rounds.
+    """
     move = robot.reference_move
     args = (move['start'], move['goal'], move['height'], PAPER_LIMITS)
-    out = {}
+    calls = {}
     for kind in ('none', 'zv', 'zvd', 'ei'):
         shapers = shapers_for(kind, robot.modes)
-        out[('plan', kind)] = timed(lambda: plan(*args, shapers=shapers), 200)[0]
-        out[('robot', kind)] = timed(lambda: plan_for_robot(robot, *args, shaping=kind), 50)[0]
-    return out
+        calls[('plan', kind)] = functools.partial(plan, *args, shapers=shapers)
+        calls[('robot', kind)] = functools.partial(plan_for_robot, robot, *args, shaping=kind)
+    times = {key: [] for key in calls}
+    for call in calls.values():
+        call()  # warm-up
+    for _ in range(rounds):
+        for key, call in calls.items():
+            for _ in range(4 if key[0] == 'plan' else 1):
+                began = time.perf_counter()
+                call()
+                times[key].append(time.perf_counter() - began)
+    return {key: float(np.median(values)) for key, values in times.items()}
+
+
+def slow_loop(config, moves) -> list:
+    """ZVD against unshaped on the nominal plant with the drive's loop at 1 kHz (servo = dt)."""
+    settings = replace(config.simulation, servo_period=config.simulation.dt)
+    slow = replace(config, simulation=settings)
+    ratios = []
+    for name, start, goal, height in moves:
+        runs = [settling.simulate(slow, peers_module.from_plan(plan_for_robot(
+            config.robot, start, goal, height, PAPER_LIMITS, period=settling.PERIOD,
+            shaping=kind, **settling.OPTIONS).cartesian)) for kind in ('none', 'zvd')]
+        ratios.append((runs[1]['residual_u'] / runs[0]['residual_u'],
+                       runs[1]['residual_v'] / runs[0]['residual_v']))
+    return ratios
 
 
 def _ms(value) -> str:
@@ -108,6 +139,13 @@ def claims(result) -> list:
         out.append(f'- Plant modes 10 % off (both directions), {kind.upper()}: residual '
                    f'<= 30 % of the unshaped on the same plant in **{held} of {len(ratios)}** '
                    f'cases (largest {max(ratios):.1%}, median {np.median(ratios):.1%}).')
+    ratios = result['slow_loop']
+    worst = np.max(ratios, axis=0)
+    held = sum(u <= 0.03 and v <= 0.03 for u, v in ratios)
+    out.append(f"- The same, ZVD, with the drive's loop closed at the control rate "
+               f'(servo_period = dt = 1 ms, torque held over 1 ms): <= 3 % on **{held} of '
+               f'{len(ratios)}** moves (largest ratio u {worst[0]:.1%}, v {worst[1]:.1%}): '
+               'the held torque leaks what the shaping cancels.')
     lowest = min(m.frequency for m in result['modes'])
     for kind in ('zv', 'zvd'):
         delays = [r['methods'][f'bspline+{kind}']['T'] - r['methods']['bspline']['T']
@@ -153,7 +191,7 @@ def claims(result) -> list:
                            for k in ('zv', 'zvd', 'ei'))
         out.append(f'- Planning cost of the EAC at 1 kHz, {label}: unshaped '
                    f'{c[(level, "none")] * 1e3:.2f} ms; shaped {ratios} (medians, one '
-                   'process).')
+                   'process, the kinds in turn).')
     return out
 
 

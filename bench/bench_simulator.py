@@ -12,11 +12,12 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Benchmark: simulated seconds per wall second at 1 kHz on the default Delta.
+"""Benchmark: simulated seconds per wall second on the default Delta.
 
 Runs the EAC move plus its residual window (2.2 s simulated) in batch mode, in the node's
-chunks of 10 steps (100 Hz joint_states), and with the Pinocchio backend for comparison.
-Target: at least 20x real time. Prints; asserts nothing.
+chunks of 10 steps (100 Hz joint_states), with the drive's loop at the control rate
+(servo_period = dt) and with the Pinocchio backend for comparison. Target: at least 20x
+real time. Prints; asserts nothing.
 """
 
 from benchtools import timed
@@ -49,16 +50,21 @@ def main():
             session.advance(10)
 
     pinocchio = SimulationSettings(**{**vars(config.simulation), 'backend': 'pinocchio'})
+    slow_loop = SimulationSettings(**{**vars(config.simulation),
+                                      'servo_period': config.simulation.dt})
     short = 0.05
     rows = [('batch, compiled Delta dynamics', _rate(batch, simulated, 10)),
             ('node chunks of 10 steps, compiled', _rate(chunks, simulated, 10)),
+            ('batch, drive loop at the control rate', _rate(lambda: batch(slow_loop),
+                                                            simulated, 10)),
             ('batch, Pinocchio backend (first 0.05 s)', _rate(
                 lambda: Simulator(robot, pinocchio, reference.position[0]).execute(
                     Reference(reference.names, reference.t[:51], reference.position[:51],
                               reference.velocity[:51], reference.acceleration[:51],
                               reference.effort[:51]), window=0.0), short, 3))]
     print(f'{robot.name}: EAC move + {config.simulation.residual_window:g} s window, dt = '
-          f'{config.simulation.dt * 1e3:g} ms, RK4')
+          f'{config.simulation.dt * 1e3:g} ms, drive loop and RK4 at '
+          f'{config.simulation.servo_period * 1e3:g} ms')
     print(f'{"":>44} {"simulated s per wall s":>24}')
     for name, rate in rows:
         print(f'{name:>44} {rate:24.1f}')

@@ -430,7 +430,8 @@ def _shaped(profile: MotionProfile, frame: LocalFrame, method: str, k1: float, k
         trials.append((total, built[3].T))
         return built[3].T, built
 
-    found = shortest_feasible(evaluate, unshaped.T + delay, SHAPING_TOLERANCE, SHAPING_STEPS)
+    found = shortest_feasible(evaluate, unshaped.T + 0.5 * delay, SHAPING_TOLERANCE,
+                              SHAPING_STEPS)
     if found is None:
         raise InvalidRequestError('shaping', ', '.join(s.kind for s in shapers),
                                   'a shaper whose move meets the limits',

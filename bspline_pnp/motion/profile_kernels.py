@@ -474,7 +474,7 @@ def shape_pieces(old, coeffs, new, amplitudes, shifts, scale, axis, out):
     each copy with amplitude ``amplitudes[i]`` runs over [shifts[i], shifts[i] + scale]
     of the new normalized time, holding its first value before and its last after;
     ``new`` (M + 1,) holds every break of every copy, and ``out`` (M, k + 1, d) the local
-    power coefficients, by the binomial expansion of p(offset + x / scale).
+    power coefficients of p(offset + x / scale) (a Taylor shift, then the scaling).
     """
     m = coeffs.shape[0]
     degree = coeffs.shape[1] - 1
@@ -484,6 +484,7 @@ def shape_pieces(old, coeffs, new, amplitudes, shifts, scale, axis, out):
     for j in range(degree, -1, -1):
         last = last * width + coeffs[m - 1, j, axis]
     gain = 1.0 / scale
+    shifted = np.empty(degree + 1)
     for i in range(amplitudes.shape[0]):
         amplitude, shift = amplitudes[i], shifts[i]
         for piece in range(new.shape[0] - 1):
@@ -497,16 +498,16 @@ def shape_pieces(old, coeffs, new, amplitudes, shifts, scale, axis, out):
                 continue
             span = _span(old, local)
             offset = (new[piece] - shift) / scale - old[span]
+            # p(offset + g x): Taylor shift by offset (synthetic division), then scale by g
             for k in range(degree + 1):
-                c = coeffs[span, k, axis]
-                if c == 0.0:
-                    continue
-                # c (offset + g x)^k = c sum_j C(k, j) offset^(k - j) g^j x^j
-                binomial = 1.0
-                for j in range(k + 1):
-                    out[piece, j, axis] += amplitude * c * binomial * (
-                        offset ** (k - j)) * gain ** j
-                    binomial = binomial * (k - j) / (j + 1)
+                shifted[k] = coeffs[span, k, axis]
+            for i in range(degree):
+                for k in range(degree - 1, i - 1, -1):
+                    shifted[k] += offset * shifted[k + 1]
+            power = amplitude
+            for j in range(degree + 1):
+                out[piece, j, axis] += shifted[j] * power
+                power *= gain
 
 
 @numba.njit(cache=True, error_model='numpy')

@@ -54,6 +54,9 @@ TORQUE_HEADROOM = 0.1
 CHECK_PERIOD = 1e-3
 #: Fixed-point steps and relative tolerance of a shaped move's joint-limit T.
 SHAPED_JOINT_STEPS = 8
+#: The growth of a shaped move's joint-limit need with T against its Cartesian need's
+#: (the first step of the joint-limit search; it does not change the result).
+JOINT_GROWTH = 0.5
 SHAPED_JOINT_TOLERANCE = 1e-3
 
 
@@ -223,11 +226,12 @@ def _shaped_joint_timing(reference: Plan, plan_at, checked_motion, limits, carte
     need, payload = evaluate(reference.T)
     if policy == 'both' and need <= reference.T:
         return payload
-    # The need grows with T about as the Cartesian timing's did (both follow the move's
-    # acceleration peaks): the first step goes past the time scaling's need by that
-    # growth, and the steps after it are local.
+    # The need grows with T like the Cartesian timing's did, at about half its rate (both
+    # follow the move's peaks, and the growth falls as the move lengthens against the
+    # shaper delay; measured on the benchmark moves): the first step goes past the time
+    # scaling's need by that growth, and the steps after it are local.
     growth = reference.profile.growth
-    slope = NEED_SLOPE if math.isnan(growth) else growth
+    slope = NEED_SLOPE if math.isnan(growth) else JOINT_GROWTH * growth
     start = need + slope / (1.0 - slope) * max(need - reference.T, 0.0)
     found = shortest_feasible(evaluate, max(start, floor), SHAPED_JOINT_TOLERANCE,
                               SHAPED_JOINT_STEPS, slope=slope)

@@ -94,7 +94,8 @@ class SimulatorNode(Node):
         gc.freeze()  # as in the planner node: no full collector passes over the set-up
         home = ', '.join(f'{float(v):.4g}' for v in config.home)
         self.get_logger().info(
-            f'simulating {config.robot.name} at {1 / config.simulation.dt:.0f} Hz, real-time '
+            f'simulating {config.robot.name} at {1 / config.simulation.dt:.0f} Hz (drive loop '
+            f'{1 / config.simulation.servo_period:.0f} Hz), real-time '
             f"factor {config.values['real_time_factor']:g}, holding [{home}] ({source})")
 
     def _start_ticking(self) -> None:
