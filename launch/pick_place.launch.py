@@ -19,7 +19,9 @@
 
 Starts the planner and the simulator nodes with their files (default: the package's
 planner.yaml and simulator.yaml), and with record:=true the recorder into bag:=DIR; the
-planner then offers its service only once the recorder is subscribed (wait_for_recorder).
+planner offers its service only once the simulator is subscribed to its trajectory
+(wait_for_subscribers) and, with record:=true, the recorder to what it records
+(wait_for_recorder).
 Without ``ros2 launch``, ``bspline-pnp bringup`` starts the same nodes.
 """
 
@@ -58,7 +60,8 @@ def generate_launch_description():
             description='simulator file (ROS parameter-file layout)'),
         Node(package='bspline_pnp', executable='planner_node', name='planner_node',
              namespace=namespace, output='screen', remappings=remap,
-             parameters=[{'config_file': planner_config, 'wait_for_recorder': recorder}]),
+             parameters=[{'config_file': planner_config, 'wait_for_recorder': recorder,
+                          'wait_for_subscribers': 1}]),
         DeclareLaunchArgument('record', default_value='false',
                               description='also record a bag with the recorder node'),
         DeclareLaunchArgument('bag', default_value='bspline_pnp_bag',

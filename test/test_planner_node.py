@@ -336,6 +336,7 @@ def test_status_is_reported_every_period(planner):
     assert len(mine) >= 2
     values = {kv.key: kv.value for kv in mine[-1].values}
     assert values['robot'] == 'delta_default' and int(values['plans']) >= 1
+    assert values['trajectory_subscribers'] == '1'  # this test's subscription, matched
     assert mine[-1].level == DiagnosticStatus.WARN  # no joint_states in this test
     assert 'no joint state' in mine[-1].message
 

@@ -66,8 +66,10 @@ def test_every_message_of_a_run_is_in_the_bag(tmp_path):
     for topic, kind in TOPICS.items():
         node.create_subscription(kind, topic, lambda d, t=topic: received[t].append(
             (time.monotonic(), bytes(d))), qos, raw=True)
-    node.create_subscription(DiagnosticArray, '/diagnostics', lambda m: statuses.extend(
-        s for s in m.status if s.name == '/recorder_node: status'), qos)
+    planner = []
+    node.create_subscription(DiagnosticArray, '/diagnostics', lambda m: (statuses.extend(
+        s for s in m.status if s.name == '/recorder_node: status'), planner.extend(
+        s for s in m.status if s.name == '/planner_node: status')), qos)
     # Publishers the recorder must be matched with before the window opens: one per topic,
     # and on /diagnostics the planner's, the simulator's and its own.
     expected = {topic: 3 if topic == '/diagnostics' else 1 for topic in TOPICS}
@@ -78,11 +80,19 @@ def test_every_message_of_a_run_is_in_the_bag(tmp_path):
             if all(int(values.get(f'publishers.{t}', 0)) >= n for t, n in expected.items()):
                 return True
         return False
+
+    def simulator_matched():  # the planner's trajectory reaches the recorder and simulator
+        return any(int({kv.key: kv.value for kv in s.values}.get('trajectory_subscribers', 0))
+                   >= 2 for s in planner)
     try:
         # The recorder's own status says when it is matched with every publisher: from
-        # then on it loses nothing they publish.
+        # then on it loses nothing they publish. The planner's says when its trajectory
+        # publisher is matched with the simulator too (a volatile topic: a plan sent
+        # before would not be executed).
         assert _spin(node, 180, recorder_matched), [
             {kv.key: kv.value for kv in s.values} for s in statuses[-1:]]
+        assert _spin(node, 60, simulator_matched), [
+            {kv.key: kv.value for kv in s.values} for s in planner[-1:]]
         began = time.monotonic()
         from bspline_pnp.ros.client import pose_message
         from bspline_pnp.robots.config import load_robot
@@ -95,7 +105,9 @@ def test_every_message_of_a_run_is_in_the_bag(tmp_path):
                                                    goal=pose_message((-0.35, 0.0, -0.8))))
         assert _spin(node, 20, future.done) and len(future.result().plan.poses) == 5
         assert _spin(node, 20, lambda: any(
-            b'move done' in data for _, data in received['/diagnostics']))
+            b'move done' in data for _, data in received['/diagnostics'])), [
+            deserialize_message(d, DiagnosticArray).status[0].message
+            for _, d in received['/diagnostics'][-6:]]
         for process in nodes:  # no more messages; let the recorder drain its queue
             stop_node(process)
         _spin(node, 2.0)

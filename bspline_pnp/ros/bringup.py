@@ -127,8 +127,11 @@ def bringup(planner_config: Optional[str] = None, simulator_config: Optional[str
     children = []
     try:
         configs = {'planner_node': planner_config, 'simulator_node': simulator_config}
-        # With a recording, the planner serves only once the recorder is subscribed.
-        extra = {'planner_node': [f'wait_for_recorder:={RECORDER}'] if record else []}
+        # The planner serves only once the simulator is subscribed to its trajectory (a
+        # plan sent before would be executed by nobody) and, with a recording, the
+        # recorder to everything it records.
+        extra = {'planner_node': ['wait_for_subscribers:=1'] + (
+            [f'wait_for_recorder:={RECORDER}'] if record else [])}
         commands = []
         if record:  # first, so that its subscriptions exist before the publishers
             from bspline_pnp.ros.recorder_node import DEFAULT_TOPICS

@@ -66,8 +66,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-#: How often the planner looks whether the recorder it waits for has subscribed [s].
-RECORDER_CHECK = 0.05
+#: How often the planner looks whether what it waits for has subscribed [s].
+MATCH_CHECK = 0.05
 
 
 class PlannerNode(Node):
@@ -117,13 +117,22 @@ class PlannerNode(Node):
                                      'and both publish); use another namespace')
         self._source = source
         self._waiting_since = time.monotonic()
-        if settings.wait_for_recorder:
-            self._wait_timer = self.create_timer(RECORDER_CHECK, self._check_recorder)
-            self.get_logger().info(
-                f'waiting for {settings.wait_for_recorder} to subscribe before serving '
-                'plan_pick_place')
+        if settings.wait_for_recorder or settings.wait_for_subscribers:
+            self._wait_timer = self.create_timer(MATCH_CHECK, self._check_matched)
+            self.get_logger().info(f'waiting for {self._awaited()} before serving '
+                                   'plan_pick_place')
         else:
             self._offer_service()
+
+    def _awaited(self) -> str:
+        """Say in words what the node waits for before it serves."""
+        settings = self._settings
+        parts = [f'{settings.wait_for_recorder} to subscribe'] if settings.wait_for_recorder \
+            else []
+        if settings.wait_for_subscribers:
+            parts.append(f'{settings.wait_for_subscribers} subscription(s) on '
+                         f'{self._trajectory.topic_name}')
+        return ' and '.join(parts)
 
     def _offer_service(self) -> None:
         settings = self._settings
@@ -157,31 +166,38 @@ class PlannerNode(Node):
                 out.append(full)
         return out or [f'another node named {self.get_fully_qualified_name()}']
 
-    def _recorder_subscribed(self) -> list:
-        """Topics of ours the recorder has not yet been matched on (empty: all matched)."""
+    def _not_matched(self) -> list:
+        """List what is not matched yet: the subscribers' count, the recorder's topics."""
+        missing = []
+        wanted = self._settings.wait_for_subscribers
+        if wanted and self._trajectory.get_subscription_count() < wanted:
+            missing.append(f'{self._trajectory.topic_name} subscribers '
+                           f'({self._trajectory.get_subscription_count()} of {wanted})')
         name = self._settings.wait_for_recorder
+        if not name:
+            return missing
         namespace = self.get_namespace()
         wanted = name if name.startswith('/') else namespace.rstrip('/') + '/' + name
-        missing = []
         for publisher in (self._trajectory, self._path, self._diagnostics):
             infos = self.get_subscriptions_info_by_topic(publisher.topic_name)
             present = any(i.node_namespace.rstrip('/') + '/' + i.node_name == wanted
                           for i in infos)
             # Every subscription the graph shows, the recorder's among them, is matched.
             if not present or publisher.get_subscription_count() < len(infos):
-                missing.append(publisher.topic_name)
+                missing.append(f'{name} on {publisher.topic_name}')
         return missing
 
-    def _check_recorder(self) -> None:
-        missing = self._recorder_subscribed()
+    def _check_matched(self) -> None:
+        missing = self._not_matched()
         waited = time.monotonic() - self._waiting_since
         if missing and waited < self._settings.recorder_timeout:
             return
         self.destroy_timer(self._wait_timer)
         if missing:
             self.get_logger().error(
-                f'{self._settings.wait_for_recorder} is not subscribed to {missing} after '
-                f'{waited:.3g} s: serving anyway, and what it misses is not in the bag')
+                f'still missing after {waited:.3g} s: {missing}; serving anyway (a recorder '
+                'misses what it is not subscribed to, and plans sent to no subscriber are '
+                'executed by nobody)')
             self._recorder_missing = missing
         self._offer_service()
 
@@ -215,10 +231,10 @@ class PlannerNode(Node):
             state = f'joint state {(now_ns - self._state_ns) * 1e-9:.3g} s old'
         serving = 'serving plan_pick_place'
         if self._service is None:
-            serving = f'waiting for {settings.wait_for_recorder}'
+            serving = f'waiting for {self._awaited()}'
         elif self._recorder_missing:
             level = DiagnosticStatus.ERROR
-            serving += f'; {settings.wait_for_recorder} missing on {self._recorder_missing}'
+            serving += f'; missing {", ".join(self._recorder_missing)}'
         others = self._other_servers() if self._service is not None else []
         if others:
             level = DiagnosticStatus.ERROR
@@ -228,7 +244,8 @@ class PlannerNode(Node):
         values = [('robot', settings.robot.name), ('plans', str(self._counts['planned'])),
                   ('failures', str(self._counts['failed'])),
                   ('ignored_joint_states', str(self._counts['ignored_states'])),
-                  ('joint_state', state), ('effort', settings.effort)]
+                  ('joint_state', state), ('effort', settings.effort),
+                  ('trajectory_subscribers', str(self._trajectory.get_subscription_count()))]
         try:
             self._diagnostics.publish(conversions.status_report(
                 self.get_fully_qualified_name(), level,
