@@ -42,6 +42,9 @@ def generate_launch_description():
     remap = [('joint_trajectory', LaunchConfiguration('trajectory_topic'))]
     recorder = PythonExpression(["'recorder_node' if '", LaunchConfiguration('record'),
                                  "'.lower() == 'true' else ''"])
+    # the simulator, and the recorder when there is one, subscribe to the trajectory
+    subscribers = PythonExpression(["2 if '", LaunchConfiguration('record'),
+                                    "'.lower() == 'true' else 1"])
     return LaunchDescription([
         DeclareLaunchArgument('namespace', default_value='',
                               description='namespace of the cell, e.g. /cell1'),
@@ -61,7 +64,7 @@ def generate_launch_description():
         Node(package='bspline_pnp', executable='planner_node', name='planner_node',
              namespace=namespace, output='screen', remappings=remap,
              parameters=[{'config_file': planner_config, 'wait_for_recorder': recorder,
-                          'wait_for_subscribers': 1}]),
+                          'wait_for_subscribers': subscribers}]),
         DeclareLaunchArgument('record', default_value='false',
                               description='also record a bag with the recorder node'),
         DeclareLaunchArgument('bag', default_value='bspline_pnp_bag',

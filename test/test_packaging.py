@@ -149,6 +149,21 @@ def test_launch_file_starts_installed_executables_with_their_configuration():
     from bspline_pnp.ros.bringup import NODES
     assert sorted(executables) == sorted([*NODES, 'recorder_node'])
     assert 'config_file' in (ROOT / 'launch' / 'pick_place.launch.py').read_text()
+    # Every parameter the launch file gives a node is one the node has (a mistyped one
+    # would make it exit 1 on a full install, where launch is not run by these tests).
+    from bspline_pnp.ros import planner_settings
+    from bspline_pnp.simulation import settings as simulator_settings
+    known = {'planner_node': set(planner_settings.SPECS) | {'config_file'},
+             'simulator_node': set(simulator_settings.SPECS) | {'config_file'}}
+    given = {}
+    for call in (n for n in ast.walk(tree) if isinstance(n, ast.Call)):
+        keywords = {k.arg: k.value for k in call.keywords}
+        if 'executable' in keywords and 'parameters' in keywords:
+            names = {key.value for d in keywords['parameters'].elts for key in d.keys}
+            given[keywords['executable'].value] = names
+    assert given['planner_node'] >= {'config_file', 'wait_for_recorder', 'wait_for_subscribers'}
+    for executable, names in given.items():
+        assert names <= known[executable], (executable, names - known[executable])
 
 
 #: rosdep keys of the Python modules the package imports; None: no rosdep key, documented

@@ -81,9 +81,9 @@ def test_every_message_of_a_run_is_in_the_bag(tmp_path):
                 return True
         return False
 
-    def simulator_matched():  # the planner's trajectory reaches the recorder and simulator
+    def simulator_matched():  # the trajectory reaches the recorder, this test and the simulator
         return any(int({kv.key: kv.value for kv in s.values}.get('trajectory_subscribers', 0))
-                   >= 2 for s in planner)
+                   >= 3 for s in planner)
     try:
         # The recorder's own status says when it is matched with every publisher: from
         # then on it loses nothing they publish. The planner's says when its trajectory

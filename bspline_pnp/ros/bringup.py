@@ -130,7 +130,7 @@ def bringup(planner_config: Optional[str] = None, simulator_config: Optional[str
         # The planner serves only once the simulator is subscribed to its trajectory (a
         # plan sent before would be executed by nobody) and, with a recording, the
         # recorder to everything it records.
-        extra = {'planner_node': ['wait_for_subscribers:=1'] + (
+        extra = {'planner_node': [f'wait_for_subscribers:={2 if record else 1}'] + (
             [f'wait_for_recorder:={RECORDER}'] if record else [])}
         commands = []
         if record:  # first, so that its subscriptions exist before the publishers
