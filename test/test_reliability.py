@@ -630,7 +630,8 @@ def test_a_recorder_that_fails_does_not_stop_the_cell(ros, tmp_path):
         assert len(probe.call(_pose([*EAC_START, 0, 0, 0, 0]),
                               _pose([*EAC_GOAL, 0, 0, 0, 1])).poses) == 5
         assert spin_until(probe.node, lambda: any(
-            s.level == DiagnosticStatus.ERROR and 'missing recorder_node on' in s.message
+            s.level == DiagnosticStatus.ERROR and 'missing ' in s.message
+            and 'recorder_node on /joint_trajectory' in s.message
             for s in probe.named('planner_node: status')), 10.0)
         assert cell.poll() is None
     finally:
