@@ -29,6 +29,7 @@ planner_node:
     recorder_timeout: 10.0       # [s] then serve anyway, status ERROR
     effort: none                 # none: points without effort (position/velocity JTC) |
                                  # feed_forward: with the feed-forward torque (effort JTC)
+    point_tolerance: 0.0         # [rad] >0: fewer points, the controller's quintic within it
     state_tolerance: 0.01        # [rad] start must be this close to joint_states; 0: off
     status_period: 1.0           # [s] status report on /diagnostics
     quaternion_tolerance: 0.01

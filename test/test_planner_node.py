@@ -328,6 +328,22 @@ def test_shaping_is_a_parameter_and_the_report_says_so(planner):
     assert harness.set_parameters(shaping='zvdd') == [False]
 
 
+def test_point_tolerance_sends_fewer_points_and_the_report_counts_them(planner):
+    harness, _ = planner
+    _, plain, report = _expect_success(harness, _pose(EAC_START), _pose(EAC_GOAL))
+    assert harness.set_parameters(point_tolerance=1e-5) == [True]
+    try:
+        _, sparse, report = _expect_success(harness, _pose(EAC_START), _pose(EAC_GOAL))
+        # with feed-forward effort in the points the controller would not use the quintic
+        assert harness.set_parameters(effort='feed_forward') == [False]
+    finally:
+        assert harness.set_parameters(point_tolerance=0.0) == [True]
+    values = {kv.key: kv.value for kv in report.values}
+    assert int(values['points']) == len(sparse.points) < len(plain.points) / 10
+    assert int(values['samples']) == len(plain.points)
+    assert sparse.points[-1] == plain.points[-1]
+
+
 def test_status_is_reported_every_period(planner):
     harness, _ = planner
     before = len(harness.statuses)

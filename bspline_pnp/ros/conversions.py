@@ -18,8 +18,9 @@ from __future__ import annotations
 
 import array
 import importlib
-from typing import Sequence
+from typing import Optional, Sequence
 
+from bspline_pnp.robots.thinning import thin
 from bspline_pnp.ros.pick_place import PlanOutcome, PoseRequest
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -115,8 +116,8 @@ def dense_path(outcome: PlanOutcome, frame: str, start_ns: int) -> Path:
 
 
 def joint_trajectory(outcome: PlanOutcome, frame: str, stamp_ns: int,
-                     effort: bool = False) -> JointTrajectory:
-    """Build the JointTrajectory of a plan: every sample, the last one exactly at rest.
+                     effort: bool = False, point_tolerance: float = 0.0) -> JointTrajectory:
+    """Build the JointTrajectory of a plan: its samples, the last one exactly at rest.
 
     Args:
         outcome: The plan.
@@ -125,15 +126,18 @@ def joint_trajectory(outcome: PlanOutcome, frame: str, stamp_ns: int,
         effort: Whether the points carry the feed-forward torque; a
             joint_trajectory_controller without an 'effort' command interface refuses
             points with effort.
+        point_tolerance: > 0: only the samples ``robots.thinning.thin`` keeps, so that
+            the controller's quintic between them reproduces every sample within it.
     """
     joints = outcome.result.joints
-    nanoseconds = np.rint(np.asarray(joints.t) * NANO).astype(np.int64)
-    seconds, rest = np.divmod(nanoseconds, NANO)
     velocity, acceleration = np.array(joints.velocity), np.array(joints.acceleration)
     velocity[-1] = acceleration[-1] = 0.0
-    torque = joints.effort.tolist() if effort else [()] * len(nanoseconds)
-    rows = zip(joints.position.tolist(), velocity.tolist(), acceleration.tolist(), torque,
-               seconds.tolist(), rest.tolist())
+    keep = thin(joints.t, joints.position, velocity, acceleration, point_tolerance)
+    nanoseconds = np.rint(np.asarray(joints.t)[keep] * NANO).astype(np.int64)
+    seconds, rest = np.divmod(nanoseconds, NANO)
+    torque = joints.effort[keep].tolist() if effort else [()] * len(nanoseconds)
+    rows = zip(joints.position[keep].tolist(), velocity[keep].tolist(),
+               acceleration[keep].tolist(), torque, seconds.tolist(), rest.tolist())
     points = [_trajectory_point(*row) for row in rows]
     return JointTrajectory(header=Header(frame_id=frame, stamp=time_msg(stamp_ns)),
                            joint_names=list(joints.names), points=points)
@@ -168,8 +172,11 @@ def _status(level: bytes, message: str, hardware_id: str, values: Sequence[tuple
 
 
 def success_report(outcome: PlanOutcome, robot: str, stamp_ns: int, start: str,
-                   goal: str, node: str = '') -> DiagnosticArray:
-    """Build the per-plan report: lambda, k1, k2, T, binding limit, peaks, plan time."""
+                   goal: str, node: str = '', points: Optional[int] = None) -> DiagnosticArray:
+    """Build the per-plan report: lambda, k1, k2, T, binding limit, peaks, plan time.
+
+    ``points``: how many points the published trajectory has (default: every sample).
+    """
     result = outcome.result
     plan = result.cartesian
     values = [('start', start), ('goal', goal), ('node', node), ('lambda', f'{plan.lam:.6g}'),
@@ -182,6 +189,7 @@ def success_report(outcome: PlanOutcome, robot: str, stamp_ns: int, start: str,
               ('path_deviation', f'{plan.path_deviation:.6g}'),
               ('plan_time', f'{outcome.plan_time:.6g}'),
               ('samples', str(len(result.joints.t))),
+              ('points', str(len(result.joints.t) if points is None else points)),
               ('start_source', outcome.start_source)]
     for name, peaks in result.joints.peaks().items():
         values.append((f'peak_torque.{name}', f'{peaks["torque"]:.6g}'))

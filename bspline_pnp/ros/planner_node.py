@@ -51,6 +51,7 @@ import traceback
 
 from bspline_pnp.common.errors import BsplinePnpError, ConfigurationError
 from bspline_pnp.motion import planner
+from bspline_pnp.robots import thinning
 from bspline_pnp.ros import conversions
 from bspline_pnp.ros.node_parameters import apply_or_refuse, configure, OVERRIDES, run_node, \
     updated_values
@@ -108,6 +109,7 @@ class PlannerNode(Node):
         # Compiled kernels loaded (or, in a fresh install, compiled) before the first request.
         planner.warm_up()
         settings.robot.warm_up()
+        thinning.warm_up()
         self._service_name = self.resolve_service_name('plan_pick_place')
         others = self._other_servers()
         if others:
@@ -265,7 +267,8 @@ class PlannerNode(Node):
             start_ns = now_ns + int(round(settings.start_delay * 1e9))
             trajectory = conversions.joint_trajectory(
                 outcome, settings.base_frame, start_ns if settings.stamp_policy == 'now' else 0,
-                effort=settings.effort == 'feed_forward')
+                effort=settings.effort == 'feed_forward',
+                point_tolerance=settings.point_tolerance)
             plan = conversions.via_path(outcome, settings.base_frame, start_ns)
         except BsplinePnpError as error:
             self._fail(error, robot, now_ns, start_text, goal_text)
@@ -294,7 +297,8 @@ class PlannerNode(Node):
             try:
                 path = conversions.dense_path(outcome, frame, start_ns)
                 report = conversions.success_report(
-                    outcome, robot, now_ns, start, goal, self.get_fully_qualified_name())
+                    outcome, robot, now_ns, start, goal, self.get_fully_qualified_name(),
+                    len(trajectory.points))
                 self._trajectory.publish(trajectory)
                 self._path.publish(path)
                 self._diagnostics.publish(report)

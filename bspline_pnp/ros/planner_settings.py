@@ -118,6 +118,10 @@ PARAMETERS = (
                   'feed-forward torque in the trajectory points: none (what a position or '
                   "velocity joint_trajectory_controller accepts) or feed_forward (an 'effort' "
                   'command interface)', choices=('none', 'feed_forward')),
+    ParameterSpec('point_tolerance', 'double', 0.0, 'rad or m',
+                  'send only the points whose quintic interpolation (the '
+                  "joint_trajectory_controller's) reproduces every planned sample within "
+                  'this, per joint; 0: every sample (needs effort: none)', 0.0, 0.1),
     ParameterSpec('state_tolerance', 'double', 0.01, 'rad',
                   'largest joint distance of a request start from the robot state on '
                   'joint_states; 0: do not check', 0.0, 10.0),
@@ -189,6 +193,12 @@ def build_settings(values: dict, source: str) -> PlannerSettings:
         raise ConfigurationError(source, 'stamp_policy', checked['stamp_policy'],
                                  "'now' with durability transient_local, so that a late "
                                  'subscriber can see that a plan is stale')
+    if checked['point_tolerance'] > 0.0 and checked['effort'] != 'none':
+        # the controller interpolates effort linearly, and positions not at all, when the
+        # points carry effort: fewer points would change the torque it applies
+        raise ConfigurationError(source, 'point_tolerance', checked['point_tolerance'],
+                                 "0 with effort 'feed_forward' (fewer points need effort "
+                                 "'none')")
     robot = load_robot(checked['robot'])
     try:
         table = load_table(checked['table'])

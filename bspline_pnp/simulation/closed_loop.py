@@ -47,6 +47,7 @@ from typing import Optional, Sequence
 from bspline_pnp.common.errors import InvalidRequestError, UnreachableError
 from bspline_pnp.robots.integrator import rk4_step
 from bspline_pnp.robots.model import Robot
+from bspline_pnp.robots.thinning import quintic
 import numpy as np
 from scipy.linalg import expm
 
@@ -184,22 +185,6 @@ class Reference:
         return float(self.t[-1])
 
 
-def _hermite5(t, t0, t1, q0, v0, a0, q1, v1, a1):
-    """Quintic Hermite interpolation with its first two derivatives (shapes (K, n))."""
-    h = (t1 - t0)[:, None]
-    s = ((t - t0)[:, None]) / h
-    d = q1 - q0
-    # Coefficients of q(s) = sum c_i s^i with the end values and scaled derivatives.
-    c0, c1, c2 = q0, v0 * h, 0.5 * a0 * h * h
-    c3 = 10 * d - 6 * v0 * h - 4 * v1 * h - 1.5 * a0 * h * h + 0.5 * a1 * h * h
-    c4 = -15 * d + 8 * v0 * h + 7 * v1 * h + 1.5 * a0 * h * h - a1 * h * h
-    c5 = 6 * d - 3 * v0 * h - 3 * v1 * h - 0.5 * a0 * h * h + 0.5 * a1 * h * h
-    q = c0 + s * (c1 + s * (c2 + s * (c3 + s * (c4 + s * c5))))
-    dq = (c1 + s * (2 * c2 + s * (3 * c3 + s * (4 * c4 + s * 5 * c5)))) / h
-    ddq = (2 * c2 + s * (6 * c3 + s * (12 * c4 + s * 20 * c5))) / (h * h)
-    return q, dq, ddq
-
-
 def sample_reference(reference: Reference, times: np.ndarray):
     """Sample q, qd, qdd and effort at times (K,) [s], holding the last point after the end.
 
@@ -216,8 +201,8 @@ def sample_reference(reference: Reference, times: np.ndarray):
                 np.zeros((count, len(reference.names))), effort)
     index = np.clip(np.searchsorted(t, times, side='right') - 1, 0, len(t) - 2)
     p, v, a = reference.position, reference.velocity, reference.acceleration
-    q, dq, ddq = _hermite5(times, t[index], t[index + 1], p[index], v[index], a[index],
-                           p[index + 1], v[index + 1], a[index + 1])
+    q, dq, ddq = quintic(times, t[index], t[index + 1], p[index], v[index], a[index],
+                         p[index + 1], v[index + 1], a[index + 1])
     effort = None
     if reference.effort is not None:
         weight = ((times - t[index]) / (t[index + 1] - t[index]))[:, None]
