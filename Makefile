@@ -23,7 +23,7 @@ $(STAMP): requirements.txt setup.py setup.cfg package.xml
 	$(BIN)/python -c 'from bspline_pnp.motion import planner; planner.warm_up()'
 	$(BIN)/python -c 'from bspline_pnp.robots import delta_kernels; delta_kernels.warm_up()'
 	$(BIN)/python -c 'from bspline_pnp.robots.config import load_robot; load_robot().warm_up()'
-	$(BIN)/python -c 'from bspline_pnp.robots import thinning; thinning.warm_up()'
+	$(BIN)/python -c 'from bspline_pnp.robots import joint_timing, thinning; joint_timing.warm_up(); thinning.warm_up()'
 	touch $@
 
 test: $(STAMP)

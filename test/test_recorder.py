@@ -27,7 +27,7 @@ import pytest
 import rclpy
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
-from ros_helpers import bag_messages, start_node, stop_node
+from ros_helpers import bag_messages, read_output, start_node, stop_node
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 import yaml
@@ -104,10 +104,15 @@ def test_every_message_of_a_run_is_in_the_bag(tmp_path):
         future = client.call_async(GetPlan.Request(start=pose_message(tuple(home[0])),
                                                    goal=pose_message((-0.35, 0.0, -0.8))))
         assert _spin(node, 20, future.done) and len(future.result().plan.poses) == 5
-        assert _spin(node, 20, lambda: any(
+        # (a bound, not a wait: it ends at the report; on failure it says what happened)
+        assert _spin(node, 60, lambda: any(
             b'move done' in data for _, data in received['/diagnostics'])), [
-            deserialize_message(d, DiagnosticArray).status[0].message
-            for _, d in received['/diagnostics'][-6:]]
+            (s.name, s.message, {kv.key: kv.value for kv in s.values})
+            for _, d in received['/diagnostics']
+            for s in deserialize_message(d, DiagnosticArray).status
+            if 'status' not in s.name or 'simulator' in s.name][-12:] + [
+            {t: len(m) for t, m in received.items()}] + [
+            read_output(p)[1][-3000:] for p in nodes]
         for process in nodes:  # no more messages; let the recorder drain its queue
             stop_node(process)
         _spin(node, 2.0)

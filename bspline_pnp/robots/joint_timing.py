@@ -137,3 +137,9 @@ def joint_cycle_time(motion: JointMotion, dynamic: np.ndarray, gravity: np.ndarr
             bounds[f'{name}.{quantity}'] = reference * row[j]
     binding = max(bounds, key=bounds.get)
     return CycleTime(bounds[binding] * (1.0 + MARGIN), binding, bounds)
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) the time-scaling kernels for float64 samples."""
+    ones = np.ones((3, 2))
+    _scaling_peaks(ones, ones, ones, ones, 0.0 * ones, np.full((4, 2), 10.0), np.empty((4, 2)))

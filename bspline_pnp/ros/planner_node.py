@@ -51,7 +51,7 @@ import traceback
 
 from bspline_pnp.common.errors import BsplinePnpError, ConfigurationError
 from bspline_pnp.motion import planner
-from bspline_pnp.robots import thinning
+from bspline_pnp.robots import joint_timing, thinning
 from bspline_pnp.ros import conversions
 from bspline_pnp.ros.node_parameters import apply_or_refuse, configure, OVERRIDES, run_node, \
     updated_values
@@ -109,6 +109,7 @@ class PlannerNode(Node):
         # Compiled kernels loaded (or, in a fresh install, compiled) before the first request.
         planner.warm_up()
         settings.robot.warm_up()
+        joint_timing.warm_up()
         thinning.warm_up()
         self._service_name = self.resolve_service_name('plan_pick_place')
         others = self._other_servers()
