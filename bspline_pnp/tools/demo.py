@@ -55,8 +55,12 @@ def main() -> int:
     folder = os.path.join('demo_output', time.strftime('%Y%m%d-%H%M%S', time.gmtime()))
     os.makedirs(folder)
     bag = os.path.join(folder, 'bag')
-    processes = [subprocess.Popen([sys.executable, '-m', f'bspline_pnp.ros.{name}'])
-                 for name in ('planner_node', 'simulator_node')]
+    # The planner serves once the simulator and the recorder are subscribed to its
+    # trajectory and the recorder to everything it records, so that no plan is lost.
+    arguments = {'planner_node': ['--ros-args', '-p', 'wait_for_subscribers:=2', '-p',
+                                  'wait_for_recorder:=recorder_node'], 'simulator_node': []}
+    processes = [subprocess.Popen([sys.executable, '-m', f'bspline_pnp.ros.{name}', *extra])
+                 for name, extra in arguments.items()]
     recorder = subprocess.Popen([sys.executable, '-m', 'bspline_pnp.ros.recorder_node', '--out',
                                  bag])
     print(f'demo: started planner_node, simulator_node and recorder_node (pids '
