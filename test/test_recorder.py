@@ -93,6 +93,10 @@ def test_every_message_of_a_run_is_in_the_bag(tmp_path):
             {kv.key: kv.value for kv in s.values} for s in statuses[-1:]]
         assert _spin(node, 60, simulator_matched), [
             {kv.key: kv.value for kv in s.values} for s in planner[-1:]]
+        # And this test must hear the simulator's /diagnostics before its move report
+        # (volatile): once found to be matched only after that report had gone out.
+        assert _spin(node, 60, lambda: any(b'/simulator_node: status' in data
+                                           for _, data in received['/diagnostics']))
         began = time.monotonic()
         from bspline_pnp.ros.client import pose_message
         from bspline_pnp.robots.config import load_robot
