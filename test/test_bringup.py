@@ -60,10 +60,11 @@ class Listener:
         rclpy.init()
         self.node = rclpy.create_node('bringup_test')
         self.reports, self.trajectories = [], []
+        self.statuses = set()  # names of the node statuses heard on /diagnostics
         self.node.create_subscription(
-            DiagnosticArray, '/diagnostics',
-            lambda m: self.reports.extend(s for s in m.status if s.name == SIMULATOR_DIAGNOSTIC),
-            100)
+            DiagnosticArray, '/diagnostics', lambda m: (
+                self.reports.extend(s for s in m.status if s.name == SIMULATOR_DIAGNOSTIC),
+                self.statuses.update(s.name for s in m.status)), 100)
         self.subscription = self.node.create_subscription(
             JointTrajectory, trajectory_topic, self.trajectories.append, 100)
 
@@ -79,6 +80,9 @@ class Listener:
         subscription = self.node.create_subscription(JointState, states, received.append, 10)
         assert spin_until(self.node, lambda: received, 60.0)
         self.node.destroy_subscription(subscription)
+        # The move reports are volatile: hear the simulator on /diagnostics before any move.
+        simulator = states.rsplit('/', 1)[0] + '/simulator_node: status'
+        assert spin_until(self.node, lambda: simulator in self.statuses, 60.0), self.statuses
 
     def moves(self, node):
         return [s for s in self.reports if {kv.key: kv.value for kv in s.values}.get('node')
