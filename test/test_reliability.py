@@ -669,3 +669,15 @@ def test_bringup_stops_every_child_for_any_signal_sequence(ros, sequence):
             os.kill(pid, 0)
     assert code == 0, out + err
     assert 'Traceback' not in err
+
+
+def test_a_clean_up_that_hangs_after_a_stop_ends_the_node_with_its_stacks():
+    # A simulator once hung in the middleware's clean-up after SIGINT, until bring-up
+    # killed it (exit -9, bring-up 1): the node now exits on its own and says where it hung.
+    code = ('import time\nfrom bspline_pnp.ros import node_parameters as n\n'
+            'n.STOP_DEADLINE = 0.2\nn._watch_clean_up("probe_node")\ntime.sleep(30)\n')
+    run = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         timeout=20)
+    assert run.returncode == 0
+    assert 'probe_node: the clean-up after the stop did not finish in 0.2 s' in run.stderr
+    assert 'time.sleep' in run.stderr or 'line 5' in run.stderr  # the stack it waited in

@@ -17,8 +17,11 @@
 from __future__ import annotations
 
 import difflib
+import faulthandler
+import os
 import signal
 import sys
+import threading
 from typing import Callable, Optional, Sequence
 
 from bspline_pnp.common.errors import BsplinePnpError, ConfigurationError
@@ -36,6 +39,28 @@ OVERRIDES = '<ros parameters>'
 STANDARD_PARAMETERS = ('use_sim_time', 'start_type_description_service')
 #: Longest wait of one executor turn [s]: how soon a stop signal is acted on.
 SPIN_TIMEOUT = 0.1
+#: Longest the clean-up after a stop signal may take [s]; then the node prints where it
+#: waits and exits anyway (a bring-up escalates to SIGTERM after 10 s).
+STOP_DEADLINE = 5.0
+
+
+def _watch_clean_up(name: str) -> threading.Event:
+    """Start a watchdog over the clean-up after a stop; set the event it returns when done.
+
+    The middleware's clean-up (destroying the node, shutting the context down) was seen
+    to hang now and then in the simulator under load; a node told to stop must stop.
+    """
+    done = threading.Event()
+
+    def watch():
+        if not done.wait(STOP_DEADLINE):
+            print(f'{name}: the clean-up after the stop did not finish in {STOP_DEADLINE:g} '
+                  's; exiting anyway. Where it waits:', file=sys.stderr, flush=True)
+            faulthandler.dump_traceback(file=sys.stderr, all_threads=True)
+            sys.stderr.flush()
+            os._exit(0)
+    threading.Thread(target=watch, daemon=True).start()
+    return done
 
 
 def declare_config_file(node: Node) -> str:
@@ -173,9 +198,12 @@ def run_node(factory: Callable[[], Node], name: str, args=None,
     finally:
         for signum in previous:
             signal.signal(signum, signal.SIG_IGN)
+        watched = _watch_clean_up(name) if stop else None
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+        if watched is not None:
+            watched.set()
         for signum, handler in previous.items():  # after a stop, later signals stay ignored
             signal.signal(signum, signal.SIG_IGN if stop else handler)
     return 0
