@@ -679,5 +679,5 @@ def test_a_clean_up_that_hangs_after_a_stop_ends_the_node_with_its_stacks():
     run = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                          timeout=20)
     assert run.returncode == 0
-    assert 'probe_node: the clean-up after the stop did not finish in 0.2 s' in run.stderr
+    assert 'probe_node: the stop did not finish in 0.2 s' in run.stderr
     assert 'time.sleep' in run.stderr or 'line 5' in run.stderr  # the stack it waited in

@@ -39,8 +39,9 @@ OVERRIDES = '<ros parameters>'
 STANDARD_PARAMETERS = ('use_sim_time', 'start_type_description_service')
 #: Longest wait of one executor turn [s]: how soon a stop signal is acted on.
 SPIN_TIMEOUT = 0.1
-#: Longest the clean-up after a stop signal may take [s]; then the node prints where it
-#: waits and exits anyway (a bring-up escalates to SIGTERM after 10 s).
+#: Longest a node may take to stop after a stop signal [s] (its last callback and the
+#: clean-up); then it prints where it waits and exits anyway (a bring-up escalates to
+#: SIGTERM after 10 s, which a stopping node ignores).
 STOP_DEADLINE = 5.0
 
 
@@ -54,8 +55,8 @@ def _watch_clean_up(name: str) -> threading.Event:
 
     def watch():
         if not done.wait(STOP_DEADLINE):
-            print(f'{name}: the clean-up after the stop did not finish in {STOP_DEADLINE:g} '
-                  's; exiting anyway. Where it waits:', file=sys.stderr, flush=True)
+            print(f'{name}: the stop did not finish in {STOP_DEADLINE:g} s; exiting anyway. '
+                  'Where it waits:', file=sys.stderr, flush=True)
             faulthandler.dump_traceback(file=sys.stderr, all_threads=True)
             sys.stderr.flush()
             os._exit(0)
@@ -170,9 +171,12 @@ def run_node(factory: Callable[[], Node], name: str, args=None,
     with any, the node is not started at all.
     """
     stop = stops if stops is not None else []
+    watched = []  # the watchdog over the stop, started by the first stop signal
 
     def note(signum, frame):
         stop.append(signum)
+        if not watched:
+            watched.append(_watch_clean_up(name))
 
     previous = {s: signal.signal(s, note) for s in (signal.SIGINT, signal.SIGTERM)}
     if stop:
@@ -198,12 +202,11 @@ def run_node(factory: Callable[[], Node], name: str, args=None,
     finally:
         for signum in previous:
             signal.signal(signum, signal.SIG_IGN)
-        watched = _watch_clean_up(name) if stop else None
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
-        if watched is not None:
-            watched.set()
+        for event in watched:
+            event.set()
         for signum, handler in previous.items():  # after a stop, later signals stay ignored
             signal.signal(signum, signal.SIG_IGN if stop else handler)
     return 0
