@@ -101,7 +101,7 @@ class PlannerNode(Node):
         self._state_ns = 0
         self._counts = {'planned': 0, 'failed': 0, 'ignored_states': 0}
         self._service = None
-        self._recorder_missing = []
+        self._missing = []
         # Best effort takes a reliable publisher too (joint_state_broadcaster, the simulator).
         self.create_subscription(JointState, 'joint_states', self._on_state, QoSProfile(
             depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
@@ -201,7 +201,7 @@ class PlannerNode(Node):
                 f'still missing after {waited:.3g} s: {missing}; serving anyway (a recorder '
                 'misses what it is not subscribed to, and plans sent to no subscriber are '
                 'executed by nobody)')
-            self._recorder_missing = missing
+            self._missing = missing
         self._offer_service()
 
     @property
@@ -235,9 +235,9 @@ class PlannerNode(Node):
         serving = 'serving plan_pick_place'
         if self._service is None:
             serving = f'waiting for {self._awaited()}'
-        elif self._recorder_missing:
+        elif self._missing:
             level = DiagnosticStatus.ERROR
-            serving += f'; missing {", ".join(self._recorder_missing)}'
+            serving += f'; missing {", ".join(self._missing)}'
         others = self._other_servers() if self._service is not None else []
         if others:
             level = DiagnosticStatus.ERROR
