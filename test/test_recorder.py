@@ -117,9 +117,12 @@ def test_every_message_of_a_run_is_in_the_bag(tmp_path):
             if 'status' not in s.name or 'simulator' in s.name][-12:] + [
             {t: len(m) for t, m in received.items()}] + [
             read_output(p)[1][-3000:] for p in nodes]
-        for process in nodes:  # no more messages; let the recorder drain its queue
-            stop_node(process)
-        _spin(node, 2.0)
+        # A stopping node waits until its subscribers have acknowledged what it published,
+        # and the recorder, told to stop, writes what it has received before it closes:
+        # nothing more to wait for here (a fixed spin here once hid a lost last message).
+        for process in nodes:
+            code, _, err = stop_node(process)
+            assert code == 0 and 'not acknowledged' not in err, err
         recorder.send_signal(signal.SIGINT)
         code, out, err = stop_node(recorder, timeout=30)
         assert code == 0, err

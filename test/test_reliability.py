@@ -385,6 +385,25 @@ def test_planner_fuzz_pipelined_burst_and_transient_local(ros, tmp_path):
         _stopped_cleanly(planner)
 
 
+def test_a_second_server_is_named_once_the_graph_names_it(monkeypatch):
+    # CI: the graph counted the first planner's service before it named the node behind it
+    # (two discovery paths), and the refusal named nobody. Start-up now waits for the name.
+    from bspline_pnp.ros import planner_node
+
+    class Graph:
+        answers = [[planner_node.UNNAMED], [planner_node.UNNAMED], ['/planner_node']]
+        _other_servers = (lambda self: self.answers.pop(0))
+
+    monkeypatch.setattr(planner_node, 'MATCH_CHECK', 0.0)
+    graph = Graph()
+    assert planner_node.PlannerNode._named_servers(graph) == ['/planner_node']
+    assert graph.answers == []
+    # A name that never comes (a node with our own name) is said so after the deadline.
+    monkeypatch.setattr(planner_node, 'GRAPH_NAMING', 0.0)
+    graph.answers = [[planner_node.UNNAMED], ['/late']]
+    assert planner_node.PlannerNode._named_servers(graph) == [planner_node.UNNAMED]
+
+
 @pytest.mark.ros
 def test_planner_refuses_mistyped_overrides_and_a_second_server(ros):
     # Item 12: `-p vmax:=3.0` was accepted silently (v_max stayed 10); a second planner on

@@ -22,6 +22,7 @@ import os
 import signal
 import sys
 import threading
+import time
 from typing import Callable, Optional, Sequence
 
 from bspline_pnp.common.errors import BsplinePnpError, ConfigurationError
@@ -29,9 +30,11 @@ from bspline_pnp.common.parameters import ParameterSpec
 from bspline_pnp.ros.conversions import parameter_descriptor
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 import rclpy
+from rclpy.duration import Duration
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.qos import ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
 OVERRIDES = '<ros parameters>'
@@ -42,7 +45,11 @@ SPIN_TIMEOUT = 0.1
 #: Longest a node may take to stop after a stop signal [s] (its last callback and the
 #: clean-up); then it prints where it waits and exits anyway (a bring-up escalates to
 #: SIGTERM after 10 s, which a stopping node ignores).
-STOP_DEADLINE = 5.0
+STOP_DEADLINE = 8.0
+#: Longest a stopping node waits for its subscribers to acknowledge what it published [s]:
+#: a reliable message still being repaired when its publisher goes is lost to a recorder.
+#: Fast DDS readers acknowledge when the writer's heartbeat asks (every 3 s by default).
+ACK_DEADLINE = 3.5
 
 
 def _watch_clean_up(name: str) -> threading.Event:
@@ -62,6 +69,27 @@ def _watch_clean_up(name: str) -> threading.Event:
             os._exit(0)
     threading.Thread(target=watch, daemon=True).start()
     return done
+
+
+def unacknowledged(node: Node, deadline: float = ACK_DEADLINE) -> list:
+    """Wait until every subscriber has acknowledged the node's reliable messages.
+
+    Returns:
+        The topics whose messages some subscriber had not acknowledged within ``deadline``
+        seconds in all (a subscriber that died without leaving the graph never does).
+    """
+    end = time.monotonic() + deadline
+    late = []
+    for publisher in list(node.publishers):
+        if publisher.qos_profile.reliability != ReliabilityPolicy.RELIABLE:
+            continue
+        left = max(0.0, end - time.monotonic())
+        try:
+            if not publisher.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
+                late.append(publisher.topic_name)
+        except Exception:  # noqa: B902 - a context already shut down: nothing to wait for
+            break
+    return late
 
 
 def declare_config_file(node: Node) -> str:
@@ -203,6 +231,10 @@ def run_node(factory: Callable[[], Node], name: str, args=None,
         for signum in previous:
             signal.signal(signum, signal.SIG_IGN)
         if node is not None:
+            late = unacknowledged(node) if rclpy.ok() else []
+            if late:
+                print(f'{name}: stopped with messages on {", ".join(late)} not acknowledged '
+                      f'by every subscriber within {ACK_DEADLINE:g} s', file=sys.stderr)
             node.destroy_node()
         rclpy.try_shutdown()
         for event in watched:

@@ -69,6 +69,10 @@ from trajectory_msgs.msg import JointTrajectory
 
 #: How often the planner looks whether what it waits for has subscribed [s].
 MATCH_CHECK = 0.05
+# The graph counts a service's server (endpoint discovery) before it names the node behind it
+# (ROS discovery info, a separate topic): how long start-up waits for the name.
+GRAPH_NAMING = 3.0
+UNNAMED = 'a node the graph does not name (or one with our own name)'
 
 
 class PlannerNode(Node):
@@ -112,7 +116,7 @@ class PlannerNode(Node):
         joint_timing.warm_up()
         thinning.warm_up()
         self._service_name = self.resolve_service_name('plan_pick_place')
-        others = self._other_servers()
+        others = self._named_servers()
         if others:
             raise ConfigurationError(OVERRIDES, 'plan_pick_place', self._service_name,
                                      'a service name no other node serves; served by '
@@ -150,6 +154,15 @@ class PlannerNode(Node):
             f'serving plan_pick_place for {settings.robot.name} in {settings.base_frame} '
             f'(policy {settings.policy}, {self._source})')
 
+    def _named_servers(self) -> list:
+        """Other servers of our service, waiting (a bounded time) until the graph names them."""
+        others = self._other_servers()
+        deadline = time.monotonic() + GRAPH_NAMING
+        while others == [UNNAMED] and time.monotonic() < deadline:
+            time.sleep(MATCH_CHECK)
+            others = self._other_servers()
+        return others
+
     def _other_servers(self) -> list:
         """Fully qualified names of other nodes that serve our plan_pick_place."""
         own = 0 if self._service is None else 1
@@ -167,7 +180,7 @@ class PlannerNode(Node):
                 continue
             if any(service == self._service_name for service, _ in served):
                 out.append(full)
-        return out or [f'another node named {self.get_fully_qualified_name()}']
+        return out or [UNNAMED]
 
     def _not_matched(self) -> list:
         """List what is not matched yet: the subscribers' count, the recorder's topics."""

@@ -42,10 +42,11 @@ from bspline_pnp.ros.bag import BagWriter
 from bspline_pnp.ros.conversions import message_class, status_report
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import rclpy
-from rclpy._rclpy_pybind11 import RCLError
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor, \
+    TimeoutException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 
 #: Relative names resolve in the recorder's namespace (``/cell1/joint_trajectory``).
 DEFAULT_TOPICS = ('joint_trajectory', 'joint_states', 'planned_path', '/diagnostics',
@@ -58,6 +59,10 @@ KNOWN_TYPES = {'joint_trajectory': 'trajectory_msgs/msg/JointTrajectory',
                'end_effector_acceleration': 'geometry_msgs/msg/AccelStamped'}
 DISCOVERY_PERIOD = 0.5
 STATUS_PERIOD = 1.0
+#: Longest wait of one executor turn [s]: how soon a stop signal is acted on.
+SPIN_TIMEOUT = 0.1
+#: Longest the recorder goes on writing what arrives after a stop signal [s].
+DRAIN_DEADLINE = 2.0
 
 
 def namespaced(topics: Sequence[str], namespace: str) -> list:
@@ -169,29 +174,63 @@ class RecorderNode(Node):
             self.get_logger().error(f'closing the bag after the failure: {error}')
 
 
+def drain(executor: SingleThreadedExecutor, deadline: float = DRAIN_DEADLINE) -> bool:
+    """Run what is ready until nothing is (or ``deadline`` seconds have passed).
+
+    The messages the middleware has received (and acknowledged) but the node has not taken
+    yet are written before the bag closes.
+
+    Returns:
+        False if messages were still coming when the deadline passed.
+    """
+    end = time.monotonic() + deadline
+    while time.monotonic() < end:
+        worked = False
+        try:
+            while True:  # one zero-timeout wait yields each ready entity once
+                handler, _, _ = executor.wait_for_ready_callbacks(timeout_sec=0.0)
+                handler()
+                handler.result()
+                worked = True
+        except TimeoutException:
+            pass
+        if not worked:
+            return True
+    return False
+
+
 def record(out: str, topics: Sequence[str] = DEFAULT_TOPICS, args: Optional[list] = None,
            chunk_period: float = 0.5, stops: Optional[list] = None
            ) -> tuple[dict, Optional[str]]:
     """Record until SIGINT or SIGTERM (or not at all if ``stops`` has one already).
 
+    A stop signal only sets a flag: what has arrived by then is written (``drain``), then
+    the bag is closed; a second signal changes nothing.
+
     Returns:
         The message counts per topic, and why the recording stopped early (or None).
     """
-    rclpy.init(args=args)
+    stop = stops if stops is not None else []
+    previous = {s: signal.signal(s, lambda signum, frame: stop.append(signum))
+                for s in (signal.SIGINT, signal.SIGTERM)}
+    if stop:  # a signal arrived before these handlers were in place
+        return {}, None
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     try:
-        if stops:  # a signal arrived before rclpy's handlers were in place
-            return {}, None
         node = RecorderNode(out, topics, chunk_period)
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while not stop and rclpy.ok():
+            executor.spin_once(timeout_sec=SPIN_TIMEOUT)
+        if rclpy.ok() and not drain(executor):
+            print(f'recorder_node: messages still arriving {DRAIN_DEADLINE:g} s after the '
+                  'stop were not recorded', file=sys.stderr)
+    except ExternalShutdownException:
         pass
-    except RCLError:
-        if rclpy.ok():  # a signal shut the context down under the executor: that is a stop
-            raise
     finally:
-        for stop in (signal.SIGINT, signal.SIGTERM):  # a second signal must not cut the close
-            signal.signal(stop, signal.SIG_IGN)
+        for signum in previous:  # a second signal must not cut the close
+            signal.signal(signum, signal.SIG_IGN)
         counts, failure = {}, None
         if node is not None:
             failure = node.failure
