@@ -183,3 +183,37 @@ def test_call_refuses_bad_arguments_with_status_2():
     out = _cli('call', '--start', '0', '0', '-0.8', '--goal', '0.3', '0', '-0.8', '--timeout',
                '-1')
     assert out.returncode == 2 and 'timeout' in out.stderr
+
+
+def test_bringup_stops_the_recorder_after_the_motion_nodes():
+    # The motion nodes wait, when stopped, until their subscribers acknowledged what they
+    # published; a recorder stopped at the same time would leave before that.
+    from bspline_pnp.ros import bringup
+    events = []
+
+    class Child:
+        def __init__(self, name, turns):
+            self.name, self.turns, self.code = name, turns, None
+
+        def send_signal(self, signum):
+            events.append((self.name, signum))
+
+        def poll(self):
+            if self.code is None and any(n == self.name for n, _ in events):
+                self.turns -= 1
+                if self.turns <= 0:
+                    self.code = 0
+                    events.append((self.name, 'exited'))
+            return self.code
+
+        def wait(self):
+            return self.code
+
+    children = [(bringup.RECORDER, Child(bringup.RECORDER, 1)),
+                ('planner_node', Child('planner_node', 3)),
+                ('simulator_node', Child('simulator_node', 5))]
+    assert bringup._stop(children, lambda line: None) == 0
+    recorder_signal = events.index((bringup.RECORDER, signal.SIGINT))
+    assert events.index(('planner_node', 'exited')) < recorder_signal
+    assert events.index(('simulator_node', 'exited')) < recorder_signal
+    assert (bringup.RECORDER, 'exited') in events

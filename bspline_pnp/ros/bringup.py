@@ -19,8 +19,9 @@ install (the planner, the simulator and, optionally, the recorder), passes each 
 configuration file, its namespace (``--namespace /cell1``) and the trajectory topic
 (``--trajectory-topic``, a remap of ``joint_trajectory`` in both the planner and the
 simulator), and supervises them. The first SIGINT or SIGTERM (or a node that stops)
-stops them all with SIGINT; further signals while they stop are noted and ignored; a
-child still running after ``STOP_TIMEOUT`` gets SIGTERM, then SIGKILL. The exit status is
+stops them all with SIGINT, the recorder after the others; further signals while they
+stop are noted and ignored; a child still running after ``STOP_TIMEOUT`` gets SIGTERM,
+then SIGKILL. The exit status is
 0 if each stopped cleanly, else the first non-zero status. With ``--record`` the recorder
 starts first and the planner offers its service only once the recorder is subscribed
 (``wait_for_recorder``); a recorder that stops (a full disk) is reported and the planner
@@ -62,21 +63,27 @@ def ros_arguments(config: Optional[str], namespace: str = '',
 
 
 def _stop(children, echo) -> int:
-    """Stop every child (SIGINT, then SIGTERM, then SIGKILL); return the exit status."""
-    for _, child in children:
-        if child.poll() is None:
-            child.send_signal(signal.SIGINT)
+    """Stop every child (SIGINT, then SIGTERM, then SIGKILL); return the exit status.
+
+    The recorder is stopped last, once the motion nodes are gone: they wait until their
+    subscribers have acknowledged what they published, so the bag gets it all.
+    """
     status = 0
-    for escalation in (signal.SIGTERM, signal.SIGKILL):
-        deadline = time.monotonic() + STOP_TIMEOUT
-        while any(c.poll() is None for _, c in children) and time.monotonic() < deadline:
-            time.sleep(0.02)
-        for name, child in children:
+    for group in ([c for c in children if c[0] != RECORDER],
+                  [c for c in children if c[0] == RECORDER]):
+        for _, child in group:
             if child.poll() is None:
-                echo(f'bringup: {name} did not stop in {STOP_TIMEOUT:g} s; sending '
-                     f'{signal.Signals(escalation).name}')
-                child.send_signal(escalation)
-                status = status or 1
+                child.send_signal(signal.SIGINT)
+        for escalation in (signal.SIGTERM, signal.SIGKILL):
+            deadline = time.monotonic() + STOP_TIMEOUT
+            while any(c.poll() is None for _, c in group) and time.monotonic() < deadline:
+                time.sleep(0.02)
+            for name, child in group:
+                if child.poll() is None:
+                    echo(f'bringup: {name} did not stop in {STOP_TIMEOUT:g} s; sending '
+                         f'{signal.Signals(escalation).name}')
+                    child.send_signal(escalation)
+                    status = status or 1
     for name, child in children:
         code = child.wait()
         echo(f'bringup: {name} exited with status {code}')
