@@ -404,6 +404,58 @@ def test_a_second_server_is_named_once_the_graph_names_it(monkeypatch):
     assert planner_node.PlannerNode._named_servers(graph) == [planner_node.UNNAMED]
 
 
+def test_an_answer_is_resent_until_the_client_is_matched(monkeypatch):
+    # Stress runs: a request sent right after wait_for_service was planned and published but
+    # never answered: Fast DDS had not matched the client's response reader within 100 ms
+    # and dropped the answer; rclpy only warns. The planner now sends it again.
+    import warnings
+    from bspline_pnp.ros import planner_node
+
+    class Logger:
+        def __init__(self):
+            self.lines = []
+
+        def warning(self, text):
+            self.lines.append(('warning', text))
+
+        def error(self, text):
+            self.lines.append(('error', text))
+
+    class Planner:
+        def __init__(self):
+            self._counts = {'answers_lost': 0}
+            self.logger = Logger()
+
+        def get_logger(self):
+            return self.logger
+
+    def sender(drops):
+        sent = []
+
+        def send(response, header):
+            if len(sent) < drops:
+                warnings.warn('failed to send response (timeout): client will not receive '
+                              'response', RuntimeWarning)
+            sent.append((response, header))
+        return send, sent
+
+    planner = Planner()
+    send, sent = sender(2)
+    assert planner_node.PlannerNode._answer(planner, send, 'response', 'header')
+    assert len(sent) == 3 and planner._counts['answers_lost'] == 0
+    assert 'try 3' in planner.logger.lines[-1][1]
+    # Never matched: lost after the deadline, counted and logged, not raised.
+    monkeypatch.setattr(planner_node, 'ANSWER_DEADLINE', 0.0)
+    send, sent = sender(10)
+    assert not planner_node.PlannerNode._answer(planner, send, 'response', 'header')
+    assert len(sent) == 1 and planner._counts['answers_lost'] == 1
+    assert planner.logger.lines[-1][0] == 'error'
+    # Other warnings are passed on, not swallowed.
+    with pytest.warns(DeprecationWarning):
+        planner_node.PlannerNode._answer(
+            planner, lambda r, h: warnings.warn('old', DeprecationWarning), 'r', 'h')
+
+
 @pytest.mark.ros
 def test_planner_refuses_mistyped_overrides_and_a_second_server(ros):
     # Item 12: `-p vmax:=3.0` was accepted silently (v_max stayed 10); a second planner on

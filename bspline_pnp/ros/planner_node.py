@@ -48,6 +48,7 @@ import gc
 import sys
 import time
 import traceback
+import warnings
 
 from bspline_pnp.common.errors import BsplinePnpError, ConfigurationError
 from bspline_pnp.motion import planner
@@ -72,6 +73,8 @@ MATCH_CHECK = 0.05
 # The graph counts a service's server (endpoint discovery) before it names the node behind it
 # (ROS discovery info, a separate topic): how long start-up waits for the name.
 GRAPH_NAMING = 3.0
+#: Longest the planner tries to answer a client whose response reader it has not matched.
+ANSWER_DEADLINE = 2.0
 UNNAMED = 'a node the graph does not name (or one with our own name)'
 
 
@@ -103,7 +106,7 @@ class PlannerNode(Node):
         self._flush = self.create_guard_condition(self._publish_pending)
         self._state = None  # the robot's joint positions, in its joint order
         self._state_ns = 0
-        self._counts = {'planned': 0, 'failed': 0, 'ignored_states': 0}
+        self._counts = {'planned': 0, 'failed': 0, 'ignored_states': 0, 'answers_lost': 0}
         self._service = None
         self._missing = []
         # Best effort takes a reliable publisher too (joint_state_broadcaster, the simulator).
@@ -149,10 +152,52 @@ class PlannerNode(Node):
                 reliability=ReliabilityPolicy.RELIABLE))
         # What exists now lives as long as the node: keep it out of the collector's full
         # passes, which otherwise stall a request for tens of milliseconds now and then.
+        send = self._service.send_response
+        self._service.send_response = lambda response, header: self._answer(
+            send, response, header)
         gc.freeze()
         self.get_logger().info(
             f'serving plan_pick_place for {settings.robot.name} in {settings.base_frame} '
             f'(policy {settings.policy}, {self._source})')
+
+    def _answer(self, send, response, header) -> bool:
+        """Send a response; resend while the client's response reader is not matched yet.
+
+        A new client can send its request before this node's response writer has discovered
+        the client's response reader (service discovery is two endpoints); Fast DDS then
+        waits up to the writer's blocking time (100 ms), drops the answer and rclpy only
+        warns. Nothing was sent in that case, so sending again cannot answer twice.
+
+        Returns:
+            False if the answer was lost (after ``ANSWER_DEADLINE``): logged, counted.
+        """
+        deadline = time.monotonic() + ANSWER_DEADLINE
+        tries = 0
+        while True:
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter('always')
+                send(response, header)
+            lost = False
+            for warning in caught:
+                if issubclass(warning.category, RuntimeWarning) and \
+                        'failed to send response' in str(warning.message):
+                    lost = True
+                else:  # not ours to swallow
+                    warnings.warn_explicit(warning.message, warning.category,
+                                           warning.filename, warning.lineno)
+            if not lost:
+                if tries:
+                    self.get_logger().warning(
+                        f'the answer reached its client only at try {tries + 1} (its '
+                        'response reader was discovered late)')
+                return True
+            tries += 1
+            if time.monotonic() >= deadline:
+                self._counts['answers_lost'] += 1
+                self.get_logger().error(
+                    f'an answer was lost: its client was not matched within '
+                    f'{ANSWER_DEADLINE:g} s ({tries} tries); its trajectory is published')
+                return False
 
     def _named_servers(self) -> list:
         """Other servers of our service, waiting (a bounded time) until the graph names them."""
@@ -260,6 +305,7 @@ class PlannerNode(Node):
         values = [('robot', settings.robot.name), ('plans', str(self._counts['planned'])),
                   ('failures', str(self._counts['failed'])),
                   ('ignored_joint_states', str(self._counts['ignored_states'])),
+                  ('answers_lost', str(self._counts['answers_lost'])),
                   ('joint_state', state), ('effort', settings.effort),
                   ('trajectory_subscribers', str(self._trajectory.get_subscription_count()))]
         try:
