@@ -224,8 +224,8 @@ def record(out: str, topics: Sequence[str] = DEFAULT_TOPICS, args: Optional[list
         while not stop and rclpy.ok():
             executor.spin_once(timeout_sec=SPIN_TIMEOUT)
         if rclpy.ok() and not drain(executor):
-            print(f'recorder_node: messages still arriving {DRAIN_DEADLINE:g} s after the '
-                  'stop were not recorded', file=sys.stderr)
+            print(f'recorder_node: the publishers were still sending {DRAIN_DEADLINE:g} s '
+                  'after the stop; recorded until then', file=sys.stderr)
     except ExternalShutdownException:
         pass
     finally:
