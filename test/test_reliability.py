@@ -402,6 +402,17 @@ def test_a_second_server_is_named_once_the_graph_names_it(monkeypatch):
     monkeypatch.setattr(planner_node, 'GRAPH_NAMING', 0.0)
     graph.answers = [[planner_node.UNNAMED], ['/late']]
     assert planner_node.PlannerNode._named_servers(graph) == [planner_node.UNNAMED]
+    # The status report (CI, the same lag at runtime) says nothing of an unnamed server
+    # until it stayed unnamed for GRAPH_NAMING, and names a named one at once.
+    monkeypatch.setattr(planner_node, 'GRAPH_NAMING', 60.0)
+    graph._unnamed_since = None
+    graph.answers = [[planner_node.UNNAMED], [planner_node.UNNAMED], ['/planner_two']]
+    assert planner_node.PlannerNode._reported_servers(graph) == []
+    assert planner_node.PlannerNode._reported_servers(graph) == []
+    assert planner_node.PlannerNode._reported_servers(graph) == ['/planner_two']
+    monkeypatch.setattr(planner_node, 'GRAPH_NAMING', 0.0)
+    graph.answers = [[planner_node.UNNAMED]]
+    assert planner_node.PlannerNode._reported_servers(graph) == [planner_node.UNNAMED]
 
 
 def test_an_answer_is_resent_until_the_client_is_matched(monkeypatch):

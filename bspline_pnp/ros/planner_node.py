@@ -108,6 +108,7 @@ class PlannerNode(Node):
         self._state_ns = 0
         self._counts = {'planned': 0, 'failed': 0, 'ignored_states': 0, 'answers_lost': 0}
         self._service = None
+        self._unnamed_since = None  # since when the graph counts a server it does not name
         self._missing = []
         # Best effort takes a reliable publisher too (joint_state_broadcaster, the simulator).
         self.create_subscription(JointState, 'joint_states', self._on_state, QoSProfile(
@@ -208,6 +209,17 @@ class PlannerNode(Node):
             others = self._other_servers()
         return others
 
+    def _reported_servers(self) -> list:
+        """Other servers for the status: an unnamed one only once it stayed so GRAPH_NAMING."""
+        others = self._other_servers()
+        if others != [UNNAMED]:
+            self._unnamed_since = None
+            return others
+        now = time.monotonic()
+        if self._unnamed_since is None:
+            self._unnamed_since = now
+        return others if now - self._unnamed_since >= GRAPH_NAMING else []
+
     def _other_servers(self) -> list:
         """Fully qualified names of other nodes that serve our plan_pick_place."""
         own = 0 if self._service is None else 1
@@ -296,7 +308,7 @@ class PlannerNode(Node):
         elif self._missing:
             level = DiagnosticStatus.ERROR
             serving += f'; missing {", ".join(self._missing)}'
-        others = self._other_servers() if self._service is not None else []
+        others = self._reported_servers() if self._service is not None else []
         if others:
             level = DiagnosticStatus.ERROR
             serving += f'; also served by {", ".join(others)}: two planners answer'
