@@ -70,11 +70,12 @@ from trajectory_msgs.msg import JointTrajectory
 
 #: How often the planner looks whether what it waits for has subscribed [s].
 MATCH_CHECK = 0.05
-# The graph counts a service's server (endpoint discovery) before it names the node behind it
-# (ROS discovery info, a separate topic): how long start-up waits for the name.
+#: The graph counts a service's server (endpoint discovery) before it names the node behind
+#: it (ROS discovery info, a separate topic): how long start-up waits for the name [s].
 GRAPH_NAMING = 3.0
 #: Longest the planner tries to answer a client whose response reader it has not matched.
 ANSWER_DEADLINE = 2.0
+#: What the planner says of a server the graph does not name.
 UNNAMED = 'a node the graph does not name (or one with our own name)'
 
 
@@ -151,11 +152,13 @@ class PlannerNode(Node):
             GetPlan, 'plan_pick_place', self._on_request, qos_profile=QoSProfile(
                 depth=settings.service_queue_depth, history=HistoryPolicy.KEEP_LAST,
                 reliability=ReliabilityPolicy.RELIABLE))
-        # What exists now lives as long as the node: keep it out of the collector's full
-        # passes, which otherwise stall a request for tens of milliseconds now and then.
+        # The executor answers through send_response: ours resends an answer the middleware
+        # dropped (see _answer).
         send = self._service.send_response
         self._service.send_response = lambda response, header: self._answer(
             send, response, header)
+        # What exists now lives as long as the node: keep it out of the collector's full
+        # passes, which otherwise stall a request for tens of milliseconds now and then.
         gc.freeze()
         self.get_logger().info(
             f'serving plan_pick_place for {settings.robot.name} in {settings.base_frame} '
