@@ -96,13 +96,16 @@ def main() -> int:
             rows.append((label, result, simulated))
             if result['status'] != 'planned' or 'residual_u' not in simulated:
                 status = 1
-        client.spin_until(lambda: False, time.monotonic() + 0.5)  # the last messages
     finally:
         client.destroy()
         rclpy.try_shutdown()
-        for process in [recorder] + processes:
-            process.send_signal(2)
-            process.wait(timeout=20)
+        # The recorder last: a stopping node waits until the recorder has acknowledged
+        # everything it published, and the recorder writes what it has before it closes.
+        for group in (processes, [recorder]):
+            for process in group:
+                process.send_signal(2)
+            for process in group:
+                process.wait(timeout=20)
     _print_table(rows)
     from bspline_pnp.tools import figures
     print('\ndemo: drawing the figures ...', flush=True)
