@@ -347,9 +347,14 @@ def test_point_tolerance_sends_fewer_points_and_the_report_counts_them(planner):
 def test_status_is_reported_every_period(planner):
     harness, _ = planner
     before = len(harness.statuses)
-    harness.settle(2.5)
-    mine = [s for s in harness.statuses[before:] if s.name == '/planner_node: status']
-    assert len(mine) >= 2
+    began = time.monotonic()
+
+    def mine():
+        return [s for s in harness.statuses[before:] if s.name == '/planner_node: status']
+    assert spin_until(harness.node, lambda: len(mine()) >= 3, 20.0)
+    # three reports span at least two periods (1 s): reported periodically, not in a burst
+    assert time.monotonic() - began >= 2 * 0.9
+    mine = mine()
     values = {kv.key: kv.value for kv in mine[-1].values}
     assert values['robot'] == 'delta_default' and int(values['plans']) >= 1
     assert values['trajectory_subscribers'] == '1'  # this test's subscription, matched
