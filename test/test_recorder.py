@@ -217,3 +217,35 @@ def test_a_killed_recording_stays_readable(tmp_path, kill):
         assert code == 0, err
         assert complete
         assert count == sum(len(m) for m in bag_messages(bag).values())
+
+
+def test_what_arrived_before_the_stop_is_taken_by_the_drain():
+    # A stop used to close the bag at once: messages the middleware had received (and
+    # acknowledged) but the recorder had not taken yet were lost. The drain takes them all.
+    from bspline_pnp.ros.recorder_node import drain
+    from rclpy.duration import Duration
+    from rclpy.executors import SingleThreadedExecutor
+    from std_msgs.msg import String
+    rclpy.init()
+    try:
+        reader, writer = rclpy.create_node('drain_reader'), rclpy.create_node('drain_writer')
+        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+        taken = []
+        reader.create_subscription(String, 'drain_test', taken.append, qos, raw=True)
+        publisher = writer.create_publisher(String, 'drain_test', qos)
+        executor = SingleThreadedExecutor()
+        executor.add_node(reader)
+        assert _spin(reader, 30, lambda: publisher.get_subscription_count() == 1)
+        for k in range(60):
+            publisher.publish(String(data=str(k)))
+        # Acknowledged: every message is in the reader's queue; none has been taken yet.
+        assert publisher.wait_for_all_acked(Duration(seconds=10))
+        assert taken == []
+        assert drain(executor, 10.0)
+        assert [deserialize_message(d, String).data for d in taken] == \
+            [str(k) for k in range(60)]
+        executor.shutdown()
+        reader.destroy_node()
+        writer.destroy_node()
+    finally:
+        rclpy.try_shutdown()

@@ -763,3 +763,36 @@ def test_a_clean_up_that_hangs_after_a_stop_ends_the_node_with_its_stacks():
     assert run.returncode == 0
     assert 'probe_node: the stop did not finish in 0.2 s' in run.stderr
     assert 'time.sleep' in run.stderr or 'line 5' in run.stderr  # the stack it waited in
+
+
+@pytest.mark.ros
+def test_a_stopping_node_waits_for_its_subscribers_acknowledgements(ros):
+    # The recorder test once missed a message the test had got: its publisher stopped while
+    # the message was still being repaired. A subscriber that cannot answer (stopped) holds
+    # the stop only up to the deadline, and is named.
+    from bspline_pnp.ros.node_parameters import unacknowledged
+    from std_msgs.msg import String
+    listener = start_process([sys.executable, '-c', (
+        'import rclpy\nfrom rclpy.qos import QoSProfile, ReliabilityPolicy\n'
+        'from std_msgs.msg import String\nrclpy.init()\nn = rclpy.create_node("ack_listener")\n'
+        'n.create_subscription(String, "ack_test", lambda m: None, '
+        'QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))\nrclpy.spin(n)\n')])
+    node = rclpy.create_node('ack_talker')
+    try:
+        publisher = node.create_publisher(String, 'ack_test', QoSProfile(
+            depth=100, reliability=ReliabilityPolicy.RELIABLE))
+        assert spin_until(node, lambda: publisher.get_subscription_count() == 1, 60.0)
+        for k in range(5):
+            publisher.publish(String(data=str(k)))
+        assert unacknowledged(node, 10.0) == []  # acknowledged by the next heartbeat at most
+        listener.send_signal(signal.SIGSTOP)  # matched still, but it cannot acknowledge
+        publisher.publish(String(data='held'))
+        began = time.monotonic()
+        assert unacknowledged(node, 0.5) == ['/ack_test']
+        assert 0.5 <= time.monotonic() - began < 2.0
+        listener.send_signal(signal.SIGCONT)
+        assert unacknowledged(node, 10.0) == []
+    finally:
+        listener.send_signal(signal.SIGCONT)
+        node.destroy_node()
+        stop_node(listener)
