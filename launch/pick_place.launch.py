@@ -21,7 +21,8 @@ Starts the planner and the simulator nodes with their files (default: the packag
 planner.yaml and simulator.yaml), and with record:=true the recorder into bag:=DIR; the
 planner offers its service only once the simulator is subscribed to its trajectory
 (wait_for_subscribers) and, with record:=true, the recorder to what it records
-(wait_for_recorder).
+(wait_for_recorder). At shutdown launch signals every node at once; the recorder lingers
+(--linger) until the others, which wait for its acknowledgements, have gone.
 Without ``ros2 launch``, ``bspline-pnp bringup`` starts the same nodes.
 """
 
@@ -74,6 +75,8 @@ def generate_launch_description():
              parameters=[{'config_file': simulator_config}]),
         Node(package='bspline_pnp', executable='recorder_node', name='recorder_node',
              namespace=namespace, output='screen',
-             arguments=['--out', LaunchConfiguration('bag')],
+             # ros2 launch stops every node at once: the recorder goes on while the
+             # others, stopping, wait for its acknowledgements (up to 3.5 s)
+             arguments=['--out', LaunchConfiguration('bag'), '--linger', '5'],
              condition=IfCondition(LaunchConfiguration('record'))),
     ])

@@ -52,9 +52,12 @@ def _simulator_config(tmp_path):
     return str(path)
 
 
-def test_every_message_of_a_run_is_in_the_bag(tmp_path):
+@pytest.mark.parametrize('stop', ['recorder_last', 'all_at_once'])
+def test_every_message_of_a_run_is_in_the_bag(tmp_path, stop):
+    # recorder_last: as bring-up stops a cell; all_at_once: as ros2 launch does, with the
+    # launch file's --linger.
     bag = tmp_path / 'bag'
-    recorder = _start_recorder(bag)
+    recorder = _start_recorder(bag, *(['--linger', '5'] if stop == 'all_at_once' else []))
     nodes = [start_node('bspline_pnp.ros.planner_node'),
              start_node('bspline_pnp.ros.simulator_node', '-p',
                         f'config_file:={_simulator_config(tmp_path)}')]
@@ -120,12 +123,17 @@ def test_every_message_of_a_run_is_in_the_bag(tmp_path):
         # A stopping node waits until its subscribers have acknowledged what it published,
         # and the recorder, told to stop, writes what it has received before it closes:
         # nothing more to wait for here (a fixed spin here once hid a lost last message).
+        if stop == 'all_at_once':
+            for process in nodes + [recorder]:
+                process.send_signal(signal.SIGINT)
         for process in nodes:
             code, _, err = stop_node(process)
             assert code == 0 and 'not acknowledged' not in err, err
         recorder.send_signal(signal.SIGINT)
         code, out, err = stop_node(recorder, timeout=30)
         assert code == 0, err
+        if stop == 'all_at_once':  # it went on until the nodes had gone, not to the deadline
+            assert 'publishers left on the recorded topics: 0' in err, err
     finally:
         node.destroy_node()
         rclpy.shutdown()
@@ -249,3 +257,12 @@ def test_what_arrived_before_the_stop_is_taken_by_the_drain():
         writer.destroy_node()
     finally:
         rclpy.try_shutdown()
+
+
+def test_a_linger_out_of_range_is_refused_before_anything_is_created(tmp_path, capsys):
+    from bspline_pnp.ros.recorder_node import main
+    for value in ('9', '-1', 'nan'):
+        assert main(['--out', str(tmp_path / 'bag'), '--linger', value]) == 2
+        assert f'--linger = {float(value)} is outside the allowed range 0 to 8 s' in \
+            capsys.readouterr().err
+    assert not (tmp_path / 'bag').exists()

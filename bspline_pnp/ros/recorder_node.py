@@ -37,7 +37,7 @@ import sys
 import time
 from typing import Optional, Sequence
 
-from bspline_pnp.common.errors import BsplinePnpError
+from bspline_pnp.common.errors import BsplinePnpError, InvalidRequestError
 from bspline_pnp.ros.bag import BagWriter
 from bspline_pnp.ros.conversions import message_class, status_report
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -63,6 +63,10 @@ STATUS_PERIOD = 1.0
 SPIN_TIMEOUT = 0.1
 #: Longest the recorder goes on writing what arrives after a stop signal [s].
 DRAIN_DEADLINE = 2.0
+#: How often a lingering recorder looks whether the publishers have left [s].
+LINGER_CHECK = 0.05
+#: The longest linger accepted [s] (ros2 launch sends SIGKILL 10 s after its SIGINT).
+MAX_LINGER = 8.0
 
 
 def namespaced(topics: Sequence[str], namespace: str) -> list:
@@ -118,6 +122,14 @@ class RecorderNode(Node):
         self._diagnostics.publish(status_report(
             self.get_fully_qualified_name(), level, message, 'recorder', time.time_ns(),
             values))
+
+    def publishers_left(self) -> int:
+        """Count the other nodes' publishers on the recorded topics (not our own status)."""
+        own = {}
+        for publisher in self.publishers:
+            own[publisher.topic_name] = own.get(publisher.topic_name, 0) + 1
+        return sum(max(0, subscription.get_publisher_count() - own.get(topic, 0))
+                   for topic, subscription in self._recording.items())
 
     @property
     def failure(self) -> Optional[str]:
@@ -200,12 +212,15 @@ def drain(executor: SingleThreadedExecutor, deadline: float = DRAIN_DEADLINE) ->
 
 
 def record(out: str, topics: Sequence[str] = DEFAULT_TOPICS, args: Optional[list] = None,
-           chunk_period: float = 0.5, stops: Optional[list] = None
+           chunk_period: float = 0.5, stops: Optional[list] = None, linger: float = 0.0
            ) -> tuple[dict, Optional[str]]:
     """Record until SIGINT or SIGTERM (or not at all if ``stops`` has one already).
 
-    A stop signal only sets a flag: what has arrived by then is written (``drain``), then
-    the bag is closed; a second signal changes nothing.
+    A stop signal only sets a flag. With ``linger`` > 0 the recorder goes on recording
+    while the recorded topics still have publishers, for at most ``linger`` seconds: when
+    a whole cell is stopped at once (``ros2 launch``), the other nodes wait until the
+    recorder has acknowledged what they published, then leave. Then what has arrived is
+    written (``drain``) and the bag is closed; a second signal changes nothing.
 
     Returns:
         The message counts per topic, and why the recording stopped early (or None).
@@ -223,6 +238,13 @@ def record(out: str, topics: Sequence[str] = DEFAULT_TOPICS, args: Optional[list
         executor.add_node(node)
         while not stop and rclpy.ok():
             executor.spin_once(timeout_sec=SPIN_TIMEOUT)
+        if linger > 0 and rclpy.ok():
+            began = time.monotonic()
+            while node.publishers_left() and time.monotonic() < began + linger:
+                executor.spin_once(timeout_sec=LINGER_CHECK)
+            print(f'recorder_node: recorded {time.monotonic() - began:.2f} s past the stop; '
+                  f'publishers left on the recorded topics: {node.publishers_left()}',
+                  file=sys.stderr)
         if rclpy.ok() and not drain(executor):
             print(f'recorder_node: the publishers were still sending {DRAIN_DEADLINE:g} s '
                   'after the stop; recorded until then', file=sys.stderr)
@@ -245,7 +267,7 @@ def record(out: str, topics: Sequence[str] = DEFAULT_TOPICS, args: Optional[list
 
 
 def main(argv: Optional[list] = None, stops: Optional[list] = None) -> int:
-    """Entry point of ``recorder_node --out DIR [--topics T ...]``.
+    """Entry point of ``recorder_node --out DIR [--topics T ...] [--linger SECONDS]``.
 
     ``stops`` holds the stop signals noted before this module was imported (``entry``):
     with any, nothing is recorded and the exit status is 0.
@@ -253,11 +275,20 @@ def main(argv: Optional[list] = None, stops: Optional[list] = None) -> int:
     parser = argparse.ArgumentParser(prog='recorder_node', description=__doc__.splitlines()[0])
     parser.add_argument('--out', required=True, help='bag folder to create')
     parser.add_argument('--topics', nargs='+', default=list(DEFAULT_TOPICS))
+    parser.add_argument('--linger', type=float, default=0.0, metavar='SECONDS',
+                        help='after a stop signal, go on recording while the recorded '
+                        'topics have publishers, at most this long (for a cell stopped at '
+                        'once, as ros2 launch does: its nodes wait for the acknowledgements)')
     args, ros_args = parser.parse_known_args(argv)
     if stops:
         return 0
+    if not 0.0 <= args.linger <= MAX_LINGER:
+        error = InvalidRequestError('--linger', args.linger, f'0 to {MAX_LINGER:g} s')
+        print(f'recorder_node: {error}', file=sys.stderr)
+        return 2
     try:
-        counts, failure = record(args.out, args.topics, ros_args, stops=stops)
+        counts, failure = record(args.out, args.topics, ros_args, stops=stops,
+                                 linger=args.linger)
     except (BsplinePnpError, OSError) as error:  # the bag cannot be created
         print(f'recorder_node: cannot record to {args.out}: {error}', file=sys.stderr)
         return 1

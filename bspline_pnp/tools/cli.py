@@ -308,10 +308,12 @@ def cmd_vibration(args) -> dict:
 
 def cmd_record(args) -> dict:
     """Run `record`: record topics into a bag until SIGINT or SIGTERM."""
-    from bspline_pnp.ros.recorder_node import DEFAULT_TOPICS, namespaced, record
+    from bspline_pnp.ros.recorder_node import DEFAULT_TOPICS, MAX_LINGER, namespaced, record
+    from bspline_pnp.common.errors import InvalidRequestError, RecordingError
+    if not 0.0 <= args.linger <= MAX_LINGER:
+        raise InvalidRequestError('--linger', args.linger, f'0 to {MAX_LINGER:g} s')
     topics = args.topics or namespaced(DEFAULT_TOPICS, _namespace(args.namespace))
-    from bspline_pnp.common.errors import RecordingError
-    counts, failure = record(args.out, topics)
+    counts, failure = record(args.out, topics, linger=args.linger)
     if failure is not None:
         raise RecordingError(failure, args.out)
     return {'out': args.out, 'messages': sum(counts.values()), 'counts': counts}
@@ -444,6 +446,9 @@ def build_parser() -> argparse.ArgumentParser:
                    'trajectory, joint states, path, diagnostics, end-effector acceleration)')
     p.add_argument('--namespace', default='', help='namespace of the nodes whose default '
                    'topics to record, e.g. /cell1')
+    p.add_argument('--linger', type=float, default=0.0, metavar='SECONDS',
+                   help='after the stop signal, go on recording while the recorded topics '
+                   'have publishers, at most this long (a cell stopped at once)')
 
     p = add('identify', cmd_identify, 'fit the modes (frequency, damping) of the residual '
             'vibration after the moves in a bag')
