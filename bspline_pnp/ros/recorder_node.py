@@ -186,6 +186,13 @@ class RecorderNode(Node):
             self.get_logger().error(f'closing the bag after the failure: {error}')
 
 
+def checked_linger(value: float) -> float:
+    """Return ``value`` if it is a linger the recorder accepts, else raise the refusal."""
+    if not 0.0 <= value <= MAX_LINGER:
+        raise InvalidRequestError('--linger', value, f'0 to {MAX_LINGER:g} s')
+    return value
+
+
 def drain(executor: SingleThreadedExecutor, deadline: float = DRAIN_DEADLINE) -> bool:
     """Run what is ready until nothing is (or ``deadline`` seconds have passed).
 
@@ -282,8 +289,9 @@ def main(argv: Optional[list] = None, stops: Optional[list] = None) -> int:
     args, ros_args = parser.parse_known_args(argv)
     if stops:
         return 0
-    if not 0.0 <= args.linger <= MAX_LINGER:
-        error = InvalidRequestError('--linger', args.linger, f'0 to {MAX_LINGER:g} s')
+    try:
+        checked_linger(args.linger)
+    except InvalidRequestError as error:
         print(f'recorder_node: {error}', file=sys.stderr)
         return 2
     try:

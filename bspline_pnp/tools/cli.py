@@ -308,12 +308,12 @@ def cmd_vibration(args) -> dict:
 
 def cmd_record(args) -> dict:
     """Run `record`: record topics into a bag until SIGINT or SIGTERM."""
-    from bspline_pnp.ros.recorder_node import DEFAULT_TOPICS, MAX_LINGER, namespaced, record
-    from bspline_pnp.common.errors import InvalidRequestError, RecordingError
-    if not 0.0 <= args.linger <= MAX_LINGER:
-        raise InvalidRequestError('--linger', args.linger, f'0 to {MAX_LINGER:g} s')
+    from bspline_pnp.ros.recorder_node import checked_linger, DEFAULT_TOPICS, namespaced, \
+        record
+    from bspline_pnp.common.errors import RecordingError
+    linger = checked_linger(args.linger)
     topics = args.topics or namespaced(DEFAULT_TOPICS, _namespace(args.namespace))
-    counts, failure = record(args.out, topics, linger=args.linger)
+    counts, failure = record(args.out, topics, linger=linger)
     if failure is not None:
         raise RecordingError(failure, args.out)
     return {'out': args.out, 'messages': sum(counts.values()), 'counts': counts}
