@@ -21,11 +21,10 @@ configuration file, its namespace (``--namespace /cell1``) and the trajectory to
 simulator), and supervises them. The first SIGINT or SIGTERM (or a node that stops)
 stops them all with SIGINT, the recorder after the others; further signals while they
 stop are noted and ignored; a child still running after ``STOP_TIMEOUT`` gets SIGTERM,
-then SIGKILL. The exit status is
-0 if each stopped cleanly, else the first non-zero status. With ``--record`` the recorder
-starts first and the planner offers its service only once the recorder is subscribed
-(``wait_for_recorder``); a recorder that stops (a full disk) is reported and the planner
-and the simulator go on.
+then SIGKILL. The exit status is 0 if each stopped cleanly, else the first non-zero
+status. With ``--record`` the recorder starts first and the planner offers its service
+only once the recorder is subscribed (``wait_for_recorder``); a recorder that stops (a
+full disk) is reported and the planner and the simulator go on.
 """
 
 from __future__ import annotations

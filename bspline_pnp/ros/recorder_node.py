@@ -40,6 +40,7 @@ from typing import Optional, Sequence
 from bspline_pnp.common.errors import BsplinePnpError, InvalidRequestError
 from bspline_pnp.ros.bag import BagWriter
 from bspline_pnp.ros.conversions import message_class, status_report
+from bspline_pnp.ros.node_parameters import SPIN_TIMEOUT
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor, \
@@ -59,8 +60,6 @@ KNOWN_TYPES = {'joint_trajectory': 'trajectory_msgs/msg/JointTrajectory',
                'end_effector_acceleration': 'geometry_msgs/msg/AccelStamped'}
 DISCOVERY_PERIOD = 0.5
 STATUS_PERIOD = 1.0
-#: Longest wait of one executor turn [s]: how soon a stop signal is acted on.
-SPIN_TIMEOUT = 0.1
 #: Longest the recorder goes on writing what arrives after a stop signal [s].
 DRAIN_DEADLINE = 2.0
 #: How often a lingering recorder looks whether the publishers have left [s].
