@@ -24,9 +24,8 @@ planner_node:
     durability: volatile         # volatile | transient_local (needs stamp_policy: now)
     queue_depth: 10              # topics (transient_local keeps the last 1)
     service_queue_depth: 100     # pipelined requests the service queues while busy
-    wait_for_recorder: ''        # recorder_node: serve only once it is subscribed
     wait_for_subscribers: 0      # serve only once joint_trajectory has this many subscribers
-    recorder_timeout: 10.0       # [s] then serve anyway, status ERROR
+    subscriber_timeout: 10.0     # [s] then serve anyway, status ERROR
     effort: none                 # none: points without effort (position/velocity JTC) |
                                  # feed_forward: with the feed-forward torque (effort JTC)
     point_tolerance: 0.0         # [rad] >0: fewer points, the controller's quintic within it

@@ -19,10 +19,9 @@
 
 Starts the planner and the simulator nodes with their files (default: the package's
 planner.yaml and simulator.yaml), and with record:=true the recorder into bag:=DIR; the
-planner offers its service only once the simulator is subscribed to its trajectory
-(wait_for_subscribers) and, with record:=true, the recorder to what it records
-(wait_for_recorder). At shutdown launch signals every node at once; the recorder lingers
-(--linger) until the others, which wait for its acknowledgements, have gone.
+planner offers its service only once the simulator (and, with record:=true, the recorder)
+subscribe to its trajectory (wait_for_subscribers). At shutdown launch signals every node
+at once; each leaves within a second or two.
 Without ``ros2 launch``, ``bspline-pnp bringup`` starts the same nodes.
 """
 
@@ -41,8 +40,6 @@ def generate_launch_description():
     simulator_config = LaunchConfiguration('simulator_config')
     namespace = LaunchConfiguration('namespace')
     remap = [('joint_trajectory', LaunchConfiguration('trajectory_topic'))]
-    recorder = PythonExpression(["'recorder_node' if '", LaunchConfiguration('record'),
-                                 "'.lower() == 'true' else ''"])
     # the simulator, and the recorder when there is one, subscribe to the trajectory
     subscribers = PythonExpression(["2 if '", LaunchConfiguration('record'),
                                     "'.lower() == 'true' else 1"])
@@ -64,7 +61,7 @@ def generate_launch_description():
             description='simulator file (ROS parameter-file layout)'),
         Node(package='bspline_pnp', executable='planner_node', name='planner_node',
              namespace=namespace, output='screen', remappings=remap,
-             parameters=[{'config_file': planner_config, 'wait_for_recorder': recorder,
+             parameters=[{'config_file': planner_config,
                           'wait_for_subscribers': subscribers}]),
         DeclareLaunchArgument('record', default_value='false',
                               description='also record a bag with the recorder node'),
@@ -75,8 +72,6 @@ def generate_launch_description():
              parameters=[{'config_file': simulator_config}]),
         Node(package='bspline_pnp', executable='recorder_node', name='recorder_node',
              namespace=namespace, output='screen',
-             # ros2 launch stops every node at once: the recorder goes on while the
-             # others, stopping, wait for its acknowledgements (up to 3.5 s)
-             arguments=['--out', LaunchConfiguration('bag'), '--linger', '5'],
+             arguments=['--out', LaunchConfiguration('bag')],
              condition=IfCondition(LaunchConfiguration('record'))),
     ])

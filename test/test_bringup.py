@@ -185,35 +185,33 @@ def test_call_refuses_bad_arguments_with_status_2():
     assert out.returncode == 2 and 'timeout' in out.stderr
 
 
-def test_bringup_stops_the_recorder_after_the_motion_nodes():
-    # The motion nodes wait, when stopped, until their subscribers acknowledged what they
-    # published; a recorder stopped at the same time would leave before that.
+def test_bringup_stops_every_child_at_once_and_escalates_as_launch_does(monkeypatch):
+    # ros2 launch signals every node at once and escalates by itself; bring-up does the
+    # same: SIGINT to all, SIGTERM to what is left after STOP_TIMEOUT, then SIGKILL.
     from bspline_pnp.ros import bringup
+    monkeypatch.setattr(bringup, 'STOP_TIMEOUT', 0.05)
     events = []
 
     class Child:
-        def __init__(self, name, turns):
-            self.name, self.turns, self.code = name, turns, None
+        def __init__(self, name, stops_on):
+            self.name, self.stops_on, self.code = name, stops_on, None
 
         def send_signal(self, signum):
             events.append((self.name, signum))
+            if signum == self.stops_on:
+                self.code = -signum if signum == signal.SIGKILL else 0
 
         def poll(self):
-            if self.code is None and any(n == self.name for n, _ in events):
-                self.turns -= 1
-                if self.turns <= 0:
-                    self.code = 0
-                    events.append((self.name, 'exited'))
             return self.code
 
         def wait(self):
             return self.code
 
-    children = [(bringup.RECORDER, Child(bringup.RECORDER, 1)),
-                ('planner_node', Child('planner_node', 3)),
-                ('simulator_node', Child('simulator_node', 5))]
-    assert bringup._stop(children, lambda line: None) == 0
-    recorder_signal = events.index((bringup.RECORDER, signal.SIGINT))
-    assert events.index(('planner_node', 'exited')) < recorder_signal
-    assert events.index(('simulator_node', 'exited')) < recorder_signal
-    assert (bringup.RECORDER, 'exited') in events
+    children = [(bringup.RECORDER, Child(bringup.RECORDER, signal.SIGINT)),
+                ('planner_node', Child('planner_node', signal.SIGINT)),
+                ('simulator_node', Child('simulator_node', signal.SIGKILL))]
+    lines = []
+    assert bringup._stop(children, lines.append) == 1  # a child needed SIGKILL
+    assert events[:3] == [(name, signal.SIGINT) for name, _ in children]
+    assert events[3:] == [('simulator_node', signal.SIGTERM), ('simulator_node', signal.SIGKILL)]
+    assert any('simulator_node did not stop' in line for line in lines)

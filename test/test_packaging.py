@@ -161,7 +161,7 @@ def test_launch_file_starts_installed_executables_with_their_configuration():
         if 'executable' in keywords and 'parameters' in keywords:
             names = {key.value for d in keywords['parameters'].elts for key in d.keys}
             given[keywords['executable'].value] = names
-    assert given['planner_node'] >= {'config_file', 'wait_for_recorder', 'wait_for_subscribers'}
+    assert given['planner_node'] >= {'config_file', 'wait_for_subscribers'}
     for executable, names in given.items():
         assert names <= known[executable], (executable, names - known[executable])
 

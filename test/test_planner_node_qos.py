@@ -69,9 +69,9 @@ def test_the_service_waits_for_a_trajectory_subscriber_or_the_timeout():
     # nobody: with wait_for_subscribers the service appears only once one is matched.
     rclpy.init()
     process = start_node('bspline_pnp.ros.planner_node', '-p', 'wait_for_subscribers:=1',
-                         '-p', 'recorder_timeout:=60.0')
+                         '-p', 'subscriber_timeout:=60.0')
     late = start_node('bspline_pnp.ros.planner_node', '-r', '__ns:=/late', '-p',
-                      'wait_for_subscribers:=1', '-p', 'recorder_timeout:=1.0')
+                      'wait_for_subscribers:=1', '-p', 'subscriber_timeout:=1.0')
     node = rclpy.create_node('subscriber_wait_test')
     statuses = []
     node.create_subscription(DiagnosticArray, '/diagnostics', lambda m: statuses.extend(

@@ -16,8 +16,10 @@
 """The quintic B-spline profile against independent references (Eqs. 3-16)."""
 
 from bspline_pnp.common.errors import InvalidRequestError
-from bspline_pnp.motion.bspline_profile import BSplineProfile, knot_vector
+from bspline_pnp.motion.bspline_profile import basis_power_coeffs, BSplineProfile, \
+    collocation_matrix, DEGREE, knot_vector, N_CONTROL
 from bspline_pnp.motion.path import U_VIA
+from bspline_pnp.motion.ppoly import PiecewisePolynomial
 from exact_bspline import ExactSpline
 from helpers import continuity_gaps
 import numpy as np
@@ -39,19 +41,106 @@ def test_knot_vector_is_eq14():
     np.testing.assert_allclose(knots, expected, rtol=0, atol=1e-15)
 
 
+#: Unit roundoff of doubles, and of the extended precision the refinement's residual uses.
+U = np.finfo(float).eps / 2
+U_EXTENDED = np.finfo(np.longdouble).eps / 2
+#: Rounding operations between the control points and one value, each bounded by u times
+#: ``_majorant``: about 100 (five levels of the derivative recursion over the support, the
+#: power-basis conversion, Horner's rule of degree 5), with a margin of 10.
+OPERATIONS = 1024
+
+
+def _majorant(knots, control, order):
+    r"""Largest magnitude met on the way to an order-r value, per axis, shape (d,).
+
+    The r-th derivative of a degree-5 spline has the control points of r nested divided
+    differences, :math:`p (Q_i - Q_{i-1}) / (t_{i+p} - t_i)` at each level (de Boor);
+    with absolute values and sums in place of differences this bounds every intermediate
+    of an evaluation, however the knot spans magnify (k1 or k2 near 0 or 1).
+    """
+    d = np.abs(np.asarray(control, dtype=float))
+    for level in range(1, order + 1):
+        degree = DEGREE - level + 1
+        width = knots[1 + degree:d.shape[0] + degree] - knots[1:d.shape[0]]
+        safe = np.where(width > 0, width, 1.0)[:, None]  # an empty span carries nothing
+        d = np.where(width[:, None] > 0, degree * (d[1:] + d[:-1]) / safe, 0.0)
+    return np.max(d, axis=0)
+
+
+def _absolute_basis(knots, tau, order):
+    r"""Sum over k of :math:`|b_{ijk}| k!/(k-r)! |x|^{k-r}` for each basis function on the
+    span of each tau, shape (tau.size, 11): the magnitudes Horner's rule meets in the power
+    basis. At a knot either span may be the one evaluated, so the larger counts.
+    """
+    basis = np.abs(basis_power_coeffs(knots))  # (11, spans, 6), lowest power first
+    breaks = knots[DEGREE:N_CONTROL + 1]
+    powers = np.arange(DEGREE + 1)
+    falling = np.ones(DEGREE + 1)
+    for q in range(order):
+        falling = falling * np.maximum(powers - q, 0)
+    out = np.zeros((tau.size, N_CONTROL))
+    for side in (-1, 1):
+        nudged = tau + side * 8 * np.finfo(float).eps
+        index = np.clip(np.searchsorted(breaks, nudged, side='right') - 1, 0, breaks.size - 2)
+        terms = falling * np.abs(tau - breaks[index])[:, None] ** np.maximum(powers - order, 0)
+        out = np.maximum(out, np.einsum('itk,tk->ti', basis[:, index, :], terms))
+    return out
+
+
+def _bound(knots, tau, control, order, relative_error=0.0):
+    """Rounding bound of order-r values from control points known to ``relative_error``.
+
+    The larger of the two majorants (de Boor's divided differences, the power basis), for
+    the control points' own magnitudes and for their uncertainty.
+    """
+    ones = np.ones_like(np.asarray(control, dtype=float))
+    absolute = _absolute_basis(knots, tau, order)
+
+    def majorant(values):
+        return np.maximum(_majorant(knots, values, order)[None, :], absolute @ np.abs(values))
+    return OPERATIONS * U * majorant(control) + relative_error * np.max(
+        np.abs(control), axis=0) * majorant(ones)
+
+
+def _curve_from_control_points(knots, control):
+    """Our piecewise power-basis evaluation of the B-spline with the given control points."""
+    coeffs = np.einsum('ijk,id->jkd', basis_power_coeffs(knots), control)
+    return PiecewisePolynomial.from_arrays(knots[DEGREE:N_CONTROL + 1], coeffs)
+
+
+def _condition(profile):
+    """Condition number of Eq. 10's matrix (infinity norm)."""
+    return np.linalg.cond(collocation_matrix(profile.knots, basis_power_coeffs(profile.knots)),
+                          np.inf)
+
+
 @pytest.mark.parametrize('k1, k2, lam, eta', CASES)
-def test_matches_scipy_bspline_with_eq10_control_points(k1, k2, lam, eta):
+def test_our_evaluation_matches_scipy_bspline_on_the_same_control_points(k1, k2, lam, eta):
+    # The same control points in both, so only the evaluation is compared: its rounding
+    # error is bounded by ``_bound`` whatever the CPU, and however ill-conditioned Eq. 10
+    # is for these k1, k2.
     profile = _profile(k1, k2, lam, eta)
-    reference = BSpline(profile.knots, profile.control_points, 5)
+    control = profile.control_points
+    ours = _curve_from_control_points(profile.knots, control)
+    reference = BSpline(profile.knots, control, 5)
     tau = np.linspace(0.0, 1.0, 2001)
-    # Rounding the control points to doubles alone costs scipy's higher derivatives
-    # accuracy (differences of nearby Q over small knot spans): about 1e-11 relative at
-    # orders 2-4, measured against the exact reference. Orders 0-1 are compared at 1e-12.
-    for order, tolerance in enumerate((1e-12, 1e-12, 1e-10, 1e-10, 1e-10)):
-        ours = profile.evaluate(tau, order)
-        theirs = reference(tau, order)
-        scale = np.max(np.abs(theirs), axis=0)
-        assert np.all(np.abs(ours - theirs) <= tolerance * scale + 1e-15), order
+    for order in range(5):
+        error = np.abs(ours.evaluate(tau, order) - reference(tau, order))
+        assert np.all(error <= _bound(profile.knots, tau, control, order)), order
+
+
+@pytest.mark.parametrize('k1, k2, lam, eta', CASES)
+def test_the_kernel_spline_is_the_eq10_spline_within_its_conditioning(k1, k2, lam, eta):
+    # The planner's kernel solves the same interpolation span by span. Two stable solves of
+    # one problem agree to about n * cond(A) * u relative to the control points.
+    profile = _profile(k1, k2, lam, eta)
+    control = profile.control_points
+    tau = np.linspace(0.0, 1.0, 2001)
+    relative = N_CONTROL * _condition(profile) * U
+    for order in range(5):
+        error = np.abs(profile.evaluate(tau, order)
+                       - BSpline(profile.knots, control, 5)(tau, order))
+        assert np.all(error <= _bound(profile.knots, tau, control, order, relative)), order
 
 
 @pytest.mark.parametrize('k1, k2, lam, eta', CASES[:2])
@@ -59,14 +148,23 @@ def test_matches_exact_rational_reference(k1, k2, lam, eta):
     profile = _profile(k1, k2, lam, eta)
     exact_u = ExactSpline(k1, k2, U_VIA)
     exact_v = ExactSpline(k1, k2, profile.via[:, 1])
-    np.testing.assert_allclose(profile.control_points[:, 0],
-                               [float(q) for q in exact_u.control], rtol=0, atol=1e-12)
+    exact = np.array([[float(q) for q in exact_u.control], [float(q) for q in exact_v.control]]).T
+    # One step of refinement with the residual in extended precision (``_refined_solve``),
+    # from a first solution within n * cond * u: the error is at most about
+    # cond * u * (n * cond * u) + cond * u_extended + u relative to max |Q| (iterative
+    # refinement, Higham, Accuracy and Stability of Numerical Algorithms, ch. 12), times 10.
+    condition = _condition(profile)
+    relative = 10 * (condition * U * N_CONTROL * condition * U + condition * U_EXTENDED + U)
+    scale = np.max(np.abs(exact), axis=0)
+    assert np.all(np.abs(profile.control_points - exact) <= relative * scale)
+    # The kernel's values against the exact spline: control points within n * cond * u,
+    # carried through the derivative recursion, plus the evaluation's own rounding.
     tau = np.array([0.0, 0.013, 0.1, 0.333, 0.5, 0.71, 0.9, 0.999, 1.0])
     for order in range(5):
         ours = profile.evaluate(tau, order)
         reference = np.array([[float(exact_u(t, order)), float(exact_v(t, order))] for t in tau])
-        scale = np.max(np.abs(profile.evaluate(np.linspace(0, 1, 501), order)), axis=0)
-        assert np.all(np.abs(ours - reference) <= 1e-12 * scale + 1e-15), order
+        bound = _bound(profile.knots, tau, exact, order, N_CONTROL * condition * U)
+        assert np.all(np.abs(ours - reference) <= bound), order
 
 
 @pytest.mark.parametrize('k1, k2, lam, eta', CASES)

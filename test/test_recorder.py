@@ -54,10 +54,9 @@ def _simulator_config(tmp_path):
 
 @pytest.mark.parametrize('stop', ['recorder_last', 'all_at_once'])
 def test_every_message_of_a_run_is_in_the_bag(tmp_path, stop):
-    # recorder_last: as bring-up stops a cell; all_at_once: as ros2 launch does, with the
-    # launch file's --linger.
+    # all_at_once: as ros2 launch and bring-up stop a cell; recorder_last: by hand.
     bag = tmp_path / 'bag'
-    recorder = _start_recorder(bag, *(['--linger', '5'] if stop == 'all_at_once' else []))
+    recorder = _start_recorder(bag)
     nodes = [start_node('bspline_pnp.ros.planner_node'),
              start_node('bspline_pnp.ros.simulator_node', '-p',
                         f'config_file:={_simulator_config(tmp_path)}')]
@@ -120,20 +119,22 @@ def test_every_message_of_a_run_is_in_the_bag(tmp_path, stop):
             if 'status' not in s.name or 'simulator' in s.name][-12:] + [
             {t: len(m) for t, m in received.items()}] + [
             read_output(p)[1][-3000:] for p in nodes]
-        # A stopping node waits until its subscribers have acknowledged what it published,
-        # and the recorder, told to stop, writes what it has received before it closes:
-        # nothing more to wait for here (a fixed spin here once hid a lost last message).
+        # The window compared ends at the move report. The barrier before the stop: a
+        # recorder status published after that report, so the recorder has taken in what
+        # was published before it (the stop itself waits for no publisher, as rosbag2's).
+        cut = time.monotonic()
+        seen = len(statuses)
+        assert _spin(node, 30, lambda: len(statuses) > seen)
         if stop == 'all_at_once':
             for process in nodes + [recorder]:
                 process.send_signal(signal.SIGINT)
         for process in nodes:
             code, _, err = stop_node(process)
-            assert code == 0 and 'not acknowledged' not in err, err
+            assert code == 0 and 'Traceback' not in err, err
         recorder.send_signal(signal.SIGINT)
         code, out, err = stop_node(recorder, timeout=30)
         assert code == 0, err
-        if stop == 'all_at_once':  # it went on until the nodes had gone, not to the deadline
-            assert 'publishers left on the recorded topics: 0' in err, err
+        assert 'lost before they reached the recorder: 0' in out, out
     finally:
         node.destroy_node()
         rclpy.shutdown()
@@ -141,7 +142,7 @@ def test_every_message_of_a_run_is_in_the_bag(tmp_path, stop):
             stop_node(process)
     in_bag = bag_messages(bag)
     for topic in TOPICS:  # every message seen while both were listening is in the bag
-        window = [data for t, data in received[topic] if t >= began]
+        window = [data for t, data in received[topic] if began <= t <= cut]
         assert window, topic
         # Compared as messages: the CDR padding bytes are not defined (two serializations
         # of one message may differ there), the fields are.
@@ -257,12 +258,3 @@ def test_what_arrived_before_the_stop_is_taken_by_the_drain():
         writer.destroy_node()
     finally:
         rclpy.try_shutdown()
-
-
-def test_a_linger_out_of_range_is_refused_before_anything_is_created(tmp_path, capsys):
-    from bspline_pnp.ros.recorder_node import main
-    for value in ('9', '-1', 'nan'):
-        assert main(['--out', str(tmp_path / 'bag'), '--linger', value]) == 2
-        assert f'--linger = {float(value)} is outside the allowed range 0 to 8 s' in \
-            capsys.readouterr().err
-    assert not (tmp_path / 'bag').exists()

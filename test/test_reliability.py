@@ -385,42 +385,12 @@ def test_planner_fuzz_pipelined_burst_and_transient_local(ros, tmp_path):
         _stopped_cleanly(planner)
 
 
-def test_a_second_server_is_named_once_the_graph_names_it(monkeypatch):
-    # CI: the graph counted the first planner's service before it named the node behind it
-    # (two discovery paths), and the refusal named nobody. Start-up now waits for the name.
-    from bspline_pnp.ros import planner_node
-
-    class Graph:
-        answers = [[planner_node.UNNAMED], [planner_node.UNNAMED], ['/planner_node']]
-        _other_servers = (lambda self: self.answers.pop(0))
-
-    monkeypatch.setattr(planner_node, 'MATCH_CHECK', 0.0)
-    graph = Graph()
-    assert planner_node.PlannerNode._named_servers(graph) == ['/planner_node']
-    assert graph.answers == []
-    # A name that never comes (a node with our own name) is said so after the deadline.
-    monkeypatch.setattr(planner_node, 'GRAPH_NAMING', 0.0)
-    graph.answers = [[planner_node.UNNAMED], ['/late']]
-    assert planner_node.PlannerNode._named_servers(graph) == [planner_node.UNNAMED]
-    # The status report (CI, the same lag at runtime) says nothing of an unnamed server
-    # until it stayed unnamed for GRAPH_NAMING, and names a named one at once.
-    monkeypatch.setattr(planner_node, 'GRAPH_NAMING', 60.0)
-    graph._unnamed_since = None
-    graph.answers = [[planner_node.UNNAMED], [planner_node.UNNAMED], ['/planner_two']]
-    assert planner_node.PlannerNode._reported_servers(graph) == []
-    assert planner_node.PlannerNode._reported_servers(graph) == []
-    assert planner_node.PlannerNode._reported_servers(graph) == ['/planner_two']
-    monkeypatch.setattr(planner_node, 'GRAPH_NAMING', 0.0)
-    graph.answers = [[planner_node.UNNAMED]]
-    assert planner_node.PlannerNode._reported_servers(graph) == [planner_node.UNNAMED]
-
-
 def test_an_answer_is_resent_until_the_client_is_matched(monkeypatch):
     # Stress runs: a request sent right after wait_for_service was planned and published but
     # never answered: Fast DDS had not matched the client's response reader within 100 ms
     # and dropped the answer; rclpy only warns. The planner now sends it again.
     import warnings
-    from bspline_pnp.ros import planner_node
+    from bspline_pnp.ros import answers
 
     class Logger:
         def __init__(self):
@@ -432,14 +402,6 @@ def test_an_answer_is_resent_until_the_client_is_matched(monkeypatch):
         def error(self, text):
             self.lines.append(('error', text))
 
-    class Planner:
-        def __init__(self):
-            self._counts = {'answers_lost': 0}
-            self.logger = Logger()
-
-        def get_logger(self):
-            return self.logger
-
     def sender(drops):
         sent = []
 
@@ -450,21 +412,32 @@ def test_an_answer_is_resent_until_the_client_is_matched(monkeypatch):
             sent.append((response, header))
         return send, sent
 
-    planner = Planner()
+    logger, lost = Logger(), []
     send, sent = sender(2)
-    assert planner_node.PlannerNode._answer(planner, send, 'response', 'header')
-    assert len(sent) == 3 and planner._counts['answers_lost'] == 0
-    assert 'try 3' in planner.logger.lines[-1][1]
+    assert answers.send_until_taken(send, 'response', 'header', logger, lambda: lost.append(1))
+    assert len(sent) == 3 and lost == []
+    assert 'try 3' in logger.lines[-1][1]
     # Never matched: lost after the deadline, counted and logged, not raised.
-    monkeypatch.setattr(planner_node, 'ANSWER_DEADLINE', 0.0)
+    monkeypatch.setattr(answers, 'ANSWER_DEADLINE', 0.0)
     send, sent = sender(10)
-    assert not planner_node.PlannerNode._answer(planner, send, 'response', 'header')
-    assert len(sent) == 1 and planner._counts['answers_lost'] == 1
-    assert planner.logger.lines[-1][0] == 'error'
+    assert not answers.send_until_taken(send, 'r', 'h', logger, lambda: lost.append(1))
+    assert len(sent) == 1 and lost == [1]
+    assert logger.lines[-1][0] == 'error'
     # Other warnings are passed on, not swallowed.
     with pytest.warns(DeprecationWarning):
-        planner_node.PlannerNode._answer(
-            planner, lambda r, h: warnings.warn('old', DeprecationWarning), 'r', 'h')
+        answers.send_until_taken(lambda r, h: warnings.warn('old', DeprecationWarning), 'r',
+                                 'h', logger, lambda: None)
+
+    # Only Fast DDS drops answers so: with another middleware the service is left alone.
+    class Service:
+        def send_response(self, response, header):
+            pass
+    for middleware, wrapped in (('rmw_fastrtps_cpp', True), ('rmw_cyclonedds_cpp', False)):
+        monkeypatch.setattr(answers, 'get_rmw_implementation_identifier', lambda: middleware)
+        service = Service()
+        original = service.send_response
+        answers.resend_dropped_answers(service, logger, lambda: None)
+        assert (service.send_response != original) == wrapped
 
 
 @pytest.mark.ros
@@ -493,7 +466,8 @@ def test_planner_refuses_mistyped_overrides_and_a_second_server(ros):
         if second.poll() is not None:
             _, err = read_output(second)
             assert second.returncode == 1, err
-            assert '/plan_pick_place' in err and 'served by /planner_node' in err, err
+            # named as far as the graph knows it at that moment
+            assert '/plan_pick_place' in err and 'served by' in err, err
         else:
             message = next(s.message for s in probe.reports if s.name.endswith(': status')
                            and 'also served by' in s.message)
@@ -669,7 +643,8 @@ def _bringup(*args):
 @pytest.mark.ros
 def test_with_record_no_plan_is_missing_from_the_bag(ros, tmp_path):
     # Item 9: a request sent as soon as the service answered could reach joint_trajectory
-    # before the recorder had subscribed.
+    # before the recorder had subscribed. And one SIGINT stops the cell (every node at
+    # once, as ros2 launch does) with no escalation, the bag holding every plan.
     bag = tmp_path / 'bag'
     planner = tmp_path / 'planner.yaml'  # plans from the given starts, wherever the robot is
     planner.write_text('planner_node:\n  ros__parameters:\n    state_tolerance: 0.0\n')
@@ -684,12 +659,19 @@ def test_with_record_no_plan_is_missing_from_the_bag(ros, tmp_path):
         plans = [probe.call(_pose([*home, 0, 0, 0, 1]), _pose([x, 0.1, -0.8, 0, 0, 0, 1]),
                             30.0) for x in (0.3, -0.25, 0.35)]
         assert [len(p.poses) for p in plans] == [5, 5, 5]
-        assert spin_until(probe.node, lambda: len(probe.named('plan_pick_place')) >= 3, 10.0)
+        assert spin_until(probe.node, lambda: len(probe.named('plan_pick_place')) >= 3
+                          and len(probe.trajectories) == 3, 10.0)
+        assert spin_until(probe.node, lambda: any(  # the last move executed
+            'move done' in s.message for s in probe.named(SIMULATOR_DIAGNOSTIC)), 30.0)
     finally:
         probe.close()
-        _stopped_cleanly(cell)
+        began = time.monotonic()
+        out, _ = _stopped_cleanly(cell)
+    print(f'bring-up with a recording stopped in {time.monotonic() - began:.2f} s')
+    assert 'did not stop' not in out, out  # nobody needed SIGTERM
     counts = bag_messages(bag)
-    assert len(counts.get('/joint_trajectory', [])) == 3
+    recorded = [deserialize_message(d, JointTrajectory) for d in counts['/joint_trajectory']]
+    assert recorded == probe.trajectories
     assert len(counts.get('/planned_path', [])) == 3
     # the planner's three reports are in the bag as well
     reports = [s for data in counts['/diagnostics']
@@ -704,23 +686,19 @@ def test_a_recorder_that_fails_does_not_stop_the_cell(ros, tmp_path):
     blocker = tmp_path / 'file'
     blocker.write_text('not a folder')
     planner = tmp_path / 'planner.yaml'
-    planner.write_text('planner_node:\n  ros__parameters:\n    recorder_timeout: 1.0\n')
+    planner.write_text('planner_node:\n  ros__parameters:\n    subscriber_timeout: 1.0\n')
     cell = _bringup('--record', str(blocker / 'bag'), '--planner-config', str(planner))
     probe = Probe('reliability_no_bag')
     try:
         probe.ready()
         assert len(probe.call(_pose([*EAC_START, 0, 0, 0, 0]),
                               _pose([*EAC_GOAL, 0, 0, 0, 1])).poses) == 5
-        assert spin_until(probe.node, lambda: any(
-            s.level == DiagnosticStatus.ERROR and 'missing ' in s.message
-            and 'recorder_node on /joint_trajectory' in s.message
-            for s in probe.named('planner_node: status')), 10.0)
         assert cell.poll() is None
     finally:
         probe.close()
         code, out, err = stop_node(cell, timeout=30)
     assert 'recorder_node exited with status 1' in out and 'keep running' in out
-    assert 'cannot record to' in err and 'Traceback' not in err
+    assert 'recorder_node: could not start' in err and 'Traceback' not in err
     assert code == 1  # the recorder did not stop cleanly: bring-up says so
 
 
@@ -753,46 +731,50 @@ def test_bringup_stops_every_child_for_any_signal_sequence(ros, sequence):
     assert 'Traceback' not in err
 
 
-def test_a_clean_up_that_hangs_after_a_stop_ends_the_node_with_its_stacks():
+def test_a_stop_that_hangs_ends_the_node_with_its_stacks_and_status_1():
     # A simulator once hung in the middleware's clean-up after SIGINT, until bring-up
-    # killed it (exit -9, bring-up 1): the node now exits on its own and says where it hung.
+    # killed it. A stop that hangs now ends after STOP_DEADLINE with every thread's stack on
+    # stderr and a non-zero status (a hang is a bad stop, and a supervisor must see it).
     code = ('import time\nfrom bspline_pnp.ros import node_parameters as n\n'
-            'n.STOP_DEADLINE = 0.2\nn._watch_clean_up("probe_node")\ntime.sleep(30)\n')
+            'class Hanging(n.Node):\n'
+            '    def on_stop(self, executor):\n'
+            '        time.sleep(30)\n'
+            'n.STOP_DEADLINE = 0.5\n'
+            'import os, signal, threading\n'
+            'threading.Timer(1.0, os.kill, (os.getpid(), signal.SIGINT)).start()\n'
+            'n.run_node(lambda: Hanging("probe_node"), "probe_node")\n')
     run = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
-                         timeout=20)
-    assert run.returncode == 0
-    assert 'probe_node: the stop did not finish in 0.2 s' in run.stderr
-    assert 'time.sleep' in run.stderr or 'line 5' in run.stderr  # the stack it waited in
+                         timeout=60)
+    assert run.returncode == 1, run.stderr
+    assert 'Timeout' in run.stderr and 'on_stop' in run.stderr  # where it hung
 
 
 @pytest.mark.ros
-def test_a_stopping_node_waits_for_its_subscribers_acknowledgements(ros):
-    # The recorder test once missed a message the test had got: its publisher stopped while
-    # the message was still being repaired. A subscriber that cannot answer (stopped) holds
-    # the stop only up to the deadline, and is named.
-    from bspline_pnp.ros.node_parameters import unacknowledged
-    from std_msgs.msg import String
-    listener = start_process([sys.executable, '-c', (
-        'import rclpy\nfrom rclpy.qos import QoSProfile, ReliabilityPolicy\n'
-        'from std_msgs.msg import String\nrclpy.init()\nn = rclpy.create_node("ack_listener")\n'
-        'n.create_subscription(String, "ack_test", lambda m: None, '
-        'QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))\nrclpy.spin(n)\n')])
-    node = rclpy.create_node('ack_talker')
+@pytest.mark.parametrize('delay', [0.002, 0.006])
+def test_a_stop_signal_during_a_request_publishes_its_trajectory(ros, delay):
+    # Campaign 2, item 6: SIGINT 0-12 ms after a request: the client got its plan, but the
+    # trajectory was never published (7 of 9 trials: the stop came between the answer and
+    # the publish). Answered means published: the stop publishes what was answered.
+    planner = start_node('bspline_pnp.ros.planner_node', '-p', 'state_tolerance:=0.0')
+    probe = Probe('reliability_stop_request')
     try:
-        publisher = node.create_publisher(String, 'ack_test', QoSProfile(
-            depth=100, reliability=ReliabilityPolicy.RELIABLE))
-        assert spin_until(node, lambda: publisher.get_subscription_count() == 1, 60.0)
-        for k in range(5):
-            publisher.publish(String(data=str(k)))
-        assert unacknowledged(node, 10.0) == []  # acknowledged by the next heartbeat at most
-        listener.send_signal(signal.SIGSTOP)  # matched still, but it cannot acknowledge
-        publisher.publish(String(data='held'))
+        probe.ready()
+        robot = load_robot('delta')
+        home = robot.forward_kinematics(robot.home[None])[0][0]
+        future = probe.client.call_async(GetPlan.Request(
+            start=_pose([*home, 0, 0, 0, 1]), goal=_pose([*EAC_GOAL, 0, 0, 0, 1])))
         began = time.monotonic()
-        assert unacknowledged(node, 0.5) == ['/ack_test']
-        assert 0.5 <= time.monotonic() - began < 2.0
-        listener.send_signal(signal.SIGCONT)
-        assert unacknowledged(node, 10.0) == []
+        while time.monotonic() < began + delay:  # the stimulus: the stop while it plans
+            pass
+        planner.send_signal(signal.SIGINT)
+        # Bounds, not waits: the planner is gone by then, so an answer has arrived or never
+        # will; an answer must bring its trajectory.
+        assert spin_until(probe.node, lambda: planner.poll() is not None, 20.0)
+        if spin_until(probe.node, future.done, 2.0):
+            assert len(future.result().plan.poses) == 5
+            assert spin_until(probe.node, lambda: probe.trajectories, 10.0)
+        code, _, err = stop_node(planner)
+        assert code == 0 and 'Traceback' not in err, err
     finally:
-        listener.send_signal(signal.SIGCONT)
-        node.destroy_node()
-        stop_node(listener)
+        probe.close()
+        stop_node(planner)

@@ -19,12 +19,13 @@ install (the planner, the simulator and, optionally, the recorder), passes each 
 configuration file, its namespace (``--namespace /cell1``) and the trajectory topic
 (``--trajectory-topic``, a remap of ``joint_trajectory`` in both the planner and the
 simulator), and supervises them. The first SIGINT or SIGTERM (or a node that stops)
-stops them all with SIGINT, the recorder after the others; further signals while they
+stops them all at once with SIGINT, as ``ros2 launch`` does; further signals while they
 stop are noted and ignored; a child still running after ``STOP_TIMEOUT`` gets SIGTERM,
-then SIGKILL. The exit status is 0 if each stopped cleanly, else the first non-zero
-status. With ``--record`` the recorder starts first and the planner offers its service
-only once the recorder is subscribed (``wait_for_recorder``); a recorder that stops (a
-full disk) is reported and the planner and the simulator go on.
+and ``STOP_TIMEOUT`` later SIGKILL (launch's escalation). The exit status is 0 if each
+stopped cleanly, else the first non-zero status. With ``--record`` the recorder starts
+first and the planner offers its service once the simulator and the recorder subscribe
+to its trajectory (``wait_for_subscribers`` 2); a recorder that stops (a full disk) is
+reported and the planner and the simulator go on.
 """
 
 from __future__ import annotations
@@ -40,7 +41,7 @@ from typing import Optional, Sequence
 NODES = ('planner_node', 'simulator_node')
 ENTRY = 'bspline_pnp.ros.entry'
 RECORDER = 'recorder_node'
-STOP_TIMEOUT = 10.0
+STOP_TIMEOUT = 5.0
 #: Exit statuses that mean "stopped cleanly by our signal".
 CLEAN = (0, -signal.SIGINT, -signal.SIGTERM)
 
@@ -62,27 +63,21 @@ def ros_arguments(config: Optional[str], namespace: str = '',
 
 
 def _stop(children, echo) -> int:
-    """Stop every child (SIGINT, then SIGTERM, then SIGKILL); return the exit status.
-
-    The recorder is stopped last, once the motion nodes are gone: they wait until their
-    subscribers have acknowledged what they published, so the bag gets it all.
-    """
+    """Stop every child at once (SIGINT, then SIGTERM, then SIGKILL); return the status."""
     status = 0
-    for group in ([c for c in children if c[0] != RECORDER],
-                  [c for c in children if c[0] == RECORDER]):
-        for _, child in group:
+    for _, child in children:
+        if child.poll() is None:
+            child.send_signal(signal.SIGINT)
+    for escalation in (signal.SIGTERM, signal.SIGKILL):
+        deadline = time.monotonic() + STOP_TIMEOUT
+        while any(c.poll() is None for _, c in children) and time.monotonic() < deadline:
+            time.sleep(0.02)
+        for name, child in children:
             if child.poll() is None:
-                child.send_signal(signal.SIGINT)
-        for escalation in (signal.SIGTERM, signal.SIGKILL):
-            deadline = time.monotonic() + STOP_TIMEOUT
-            while any(c.poll() is None for _, c in group) and time.monotonic() < deadline:
-                time.sleep(0.02)
-            for name, child in group:
-                if child.poll() is None:
-                    echo(f'bringup: {name} did not stop in {STOP_TIMEOUT:g} s; sending '
-                         f'{signal.Signals(escalation).name}')
-                    child.send_signal(escalation)
-                    status = status or 1
+                echo(f'bringup: {name} did not stop in {STOP_TIMEOUT:g} s; sending '
+                     f'{signal.Signals(escalation).name}')
+                child.send_signal(escalation)
+                status = status or 1
     for name, child in children:
         code = child.wait()
         echo(f'bringup: {name} exited with status {code}')
@@ -133,11 +128,9 @@ def bringup(planner_config: Optional[str] = None, simulator_config: Optional[str
     children = []
     try:
         configs = {'planner_node': planner_config, 'simulator_node': simulator_config}
-        # The planner serves only once the simulator is subscribed to its trajectory (a
-        # plan sent before would be executed by nobody) and, with a recording, the
-        # recorder to everything it records.
-        extra = {'planner_node': [f'wait_for_subscribers:={2 if record else 1}'] + (
-            [f'wait_for_recorder:={RECORDER}'] if record else [])}
+        # The planner serves only once the simulator (and the recorder) subscribe to its
+        # trajectory: a plan sent before would be executed (recorded) by nobody.
+        extra = {'planner_node': [f'wait_for_subscribers:={2 if record else 1}']}
         commands = []
         if record:  # first, so that its subscriptions exist before the publishers
             from bspline_pnp.ros.recorder_node import DEFAULT_TOPICS

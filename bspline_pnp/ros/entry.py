@@ -12,20 +12,17 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Entry points of the nodes: SIGINT and SIGTERM are caught before the heavy imports.
+"""Entry points of the nodes (console scripts and ``python -m bspline_pnp.ros.entry NODE``).
 
 Importing a node module takes a second or more (rclpy, NumPy, SciPy, Pinocchio, the
-compiled kernels). A stop signal in that time (``ros2 launch`` or ``bringup`` shut down
-at once) would otherwise end the process with a KeyboardInterrupt traceback or a
-SIGTERM status. Here a signal is only noted; the node's ``main`` sees it and exits 0
-without starting. ``python -m bspline_pnp.ros.entry NODE [ARGS]`` does the same for a
-node by its executable name (what ``bringup`` runs). ``faulthandler`` is on, so a crash in
+compiled kernels); a SIGINT in that time (``ros2 launch`` or ``bringup`` stopped at once)
+ends the process with status 0 instead of a KeyboardInterrupt traceback. Once the node's
+``main`` runs, its own handlers take the signals. ``faulthandler`` is on, so a crash in
 native code leaves the Python stacks on stderr.
 """
 
 import faulthandler
 import importlib
-import signal
 import sys
 
 #: Module of every node, by its executable name.
@@ -35,19 +32,12 @@ NODES = {'planner_node': 'bspline_pnp.ros.planner_node',
 
 
 def run(name: str, argv=None) -> int:
-    """Note stop signals, import the node's module, and run its main with them."""
-    # A crash in native code (the middleware) prints the Python stacks on stderr
-    # instead of ending the process silently.
+    """Import the node's module and run its main; a SIGINT before its handlers is a stop."""
     faulthandler.enable()
-    stops = []
-
-    def note(signum, frame):
-        stops.append(signum)
-
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, note)
-    module = importlib.import_module(NODES[name])
-    return module.main(argv, stops=stops)
+    try:
+        return importlib.import_module(NODES[name]).main(argv)
+    except KeyboardInterrupt:
+        return 0
 
 
 def planner_node() -> int:

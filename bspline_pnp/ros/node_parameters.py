@@ -18,23 +18,18 @@ from __future__ import annotations
 
 import difflib
 import faulthandler
-import os
 import signal
 import sys
-import threading
-import time
-from typing import Callable, Optional, Sequence
+from typing import Callable, Sequence
 
 from bspline_pnp.common.errors import BsplinePnpError, ConfigurationError
 from bspline_pnp.common.parameters import ParameterSpec
 from bspline_pnp.ros.conversions import parameter_descriptor
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 import rclpy
-from rclpy.duration import Duration
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
 OVERRIDES = '<ros parameters>'
@@ -42,54 +37,10 @@ OVERRIDES = '<ros parameters>'
 STANDARD_PARAMETERS = ('use_sim_time', 'start_type_description_service')
 #: Longest wait of one executor turn [s]: how soon a stop signal is acted on.
 SPIN_TIMEOUT = 0.1
-#: Longest a node may take to stop after a stop signal [s] (its last callback and the
-#: clean-up); then it prints where it waits and exits anyway (a bring-up escalates to
-#: SIGTERM after 10 s, which a stopping node ignores).
-STOP_DEADLINE = 8.0
-#: Longest a stopping node waits for its subscribers to acknowledge what it published [s]:
-#: a reliable message still being repaired when its publisher goes is lost to a recorder.
-#: Fast DDS readers acknowledge when the writer's heartbeat asks (every 3 s by default).
-ACK_DEADLINE = 3.5
-
-
-def _watch_clean_up(name: str) -> threading.Event:
-    """Start a watchdog over the clean-up after a stop; set the event it returns when done.
-
-    The middleware's clean-up (destroying the node, shutting the context down) was seen
-    to hang now and then in the simulator under load; a node told to stop must stop.
-    """
-    done = threading.Event()
-
-    def watch():
-        if not done.wait(STOP_DEADLINE):
-            print(f'{name}: the stop did not finish in {STOP_DEADLINE:g} s; exiting anyway. '
-                  'Where it waits:', file=sys.stderr, flush=True)
-            faulthandler.dump_traceback(file=sys.stderr, all_threads=True)
-            sys.stderr.flush()
-            os._exit(0)
-    threading.Thread(target=watch, daemon=True).start()
-    return done
-
-
-def unacknowledged(node: Node, deadline: float = ACK_DEADLINE) -> list:
-    """Wait until every subscriber has acknowledged the node's reliable messages.
-
-    Returns:
-        The topics whose messages some subscriber had not acknowledged within ``deadline``
-        seconds in all (a subscriber that died without leaving the graph never does).
-    """
-    end = time.monotonic() + deadline
-    late = []
-    for publisher in list(node.publishers):
-        if publisher.qos_profile.reliability != ReliabilityPolicy.RELIABLE:
-            continue
-        left = max(0.0, end - time.monotonic())
-        try:
-            if not publisher.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
-                late.append(publisher.topic_name)
-        except Exception:  # noqa: B902 - a context already shut down: nothing to wait for
-            break
-    return late
+#: Longest a node may take to stop after a stop signal [s]; then the stacks of every thread
+#: go to stderr and the process exits with status 1 (``ros2 launch`` escalates to SIGTERM
+#: 5 s after its SIGINT).
+STOP_DEADLINE = 4.0
 
 
 def declare_config_file(node: Node) -> str:
@@ -187,58 +138,49 @@ def apply_or_refuse(apply: Callable[[], None]) -> SetParametersResult:
     return SetParametersResult(successful=True)
 
 
-def run_node(factory: Callable[[], Node], name: str, args=None,
-             stops: Optional[list] = None) -> int:
+def run_node(factory: Callable[[], Node], name: str, args=None) -> int:
     """Create a node and spin it until SIGINT or SIGTERM; exit status 1 if it cannot start.
 
-    rclpy's own signal handler shuts the context down at once, while a timer callback may
-    still be publishing (which then raises); here a signal only sets a flag, the executor
-    finishes the callback it is in, and the node is destroyed before the context is shut
-    down, so a stop by signal is always clean (status 0, no traceback). A second signal
-    while stopping changes nothing. ``stops`` are the signals noted before (``entry``):
-    with any, the node is not started at all.
+    A stop signal only sets a flag: the executor finishes the callback it is in, the
+    node's ``on_stop(executor)`` runs if it has one (what was accepted before the stop is
+    finished there), and the node is destroyed before the context is shut down, so a
+    timer never publishes into a shut-down context. Should the stop not finish within
+    ``STOP_DEADLINE``, faulthandler prints every thread's stack and exits with status 1.
     """
-    stop = stops if stops is not None else []
-    watched = []  # the watchdog over the stop, started by the first stop signal
+    stopping = []
 
     def note(signum, frame):
-        stop.append(signum)
-        if not watched:
-            watched.append(_watch_clean_up(name))
+        if not stopping:
+            faulthandler.dump_traceback_later(STOP_DEADLINE, exit=True)
+        stopping.append(signum)
 
     previous = {s: signal.signal(s, note) for s in (signal.SIGINT, signal.SIGTERM)}
-    if stop:
-        return 0
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     try:
         node = factory()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        while not stop and rclpy.ok():
+        while not stopping:
             executor.spin_once(timeout_sec=SPIN_TIMEOUT)
+        on_stop = getattr(node, 'on_stop', None)
+        if on_stop is not None:
+            on_stop(executor)
+    except ExternalShutdownException:
+        pass
     except BsplinePnpError as error:
         print(f'{name}: configuration error: {error}', file=sys.stderr)
         return 1
-    except ExternalShutdownException:
-        pass
     except Exception as error:  # noqa: B902 - a start-up failure is one line, not a trace
-        if stop:  # a signal arrived while the node was being built
-            return 0
         print(f'{name}: could not start: {type(error).__name__}: {error}', file=sys.stderr)
         return 1
     finally:
-        for signum in previous:
-            signal.signal(signum, signal.SIG_IGN)
         if node is not None:
-            late = unacknowledged(node) if rclpy.ok() else []
-            if late:
-                print(f'{name}: stopped with messages on {", ".join(late)} not acknowledged '
-                      f'by every subscriber within {ACK_DEADLINE:g} s', file=sys.stderr)
             node.destroy_node()
         rclpy.try_shutdown()
-        for event in watched:
-            event.set()
-        for signum, handler in previous.items():  # after a stop, later signals stay ignored
-            signal.signal(signum, signal.SIG_IGN if stop else handler)
+        faulthandler.cancel_dump_traceback_later()
+        # After a stop, later signals are ignored: the interpreter's finalization puts the
+        # default handlers back, and one arriving then would end the process by signal.
+        for signum, handler in previous.items():
+            signal.signal(signum, signal.SIG_IGN if stopping else handler)
     return 0

@@ -26,12 +26,13 @@ always has its trajectory); on failure only an ERROR report and a log line. Ever
 ``status_period`` a status report (plans, failures, whether a joint state arrives) goes to
 ``/diagnostics`` as well. Requests are served one at a time (one mutually exclusive
 callback group on a single-threaded executor); up to ``service_queue_depth`` pipelined
-requests wait their turn; the callback never raises. With ``wait_for_recorder`` the
-service is offered only once that recorder is matched on every topic the planner
-publishes, so that no plan is missing from the bag. A second node serving the same
-service name stops the planner at start-up (or, if it appears later, is reported as an
-ERROR every ``status_period``). An override (``-p``) of a parameter the node does not have
-is refused at start-up.
+requests wait their turn; the callback never raises. With ``wait_for_subscribers`` the
+service is offered only once that many subscriptions (the simulator, a drive bridge, a
+recorder) are matched on ``joint_trajectory``. A request answered before a stop signal
+has its trajectory published before the node goes. Another server of the same service
+name stops the planner at start-up (or, if it appears later, is reported as an ERROR every
+``status_period``). An override (``-p``) of a parameter the node does not have is refused
+at start-up.
 
 Configuration: the parameter ``config_file`` names a planner file (default
 ``share/bspline_pnp/config/planner.yaml``), read and checked before anything starts; the
@@ -48,12 +49,12 @@ import gc
 import sys
 import time
 import traceback
-import warnings
 
 from bspline_pnp.common.errors import BsplinePnpError, ConfigurationError
 from bspline_pnp.motion import planner
 from bspline_pnp.robots import joint_timing, thinning
 from bspline_pnp.ros import conversions
+from bspline_pnp.ros.answers import resend_dropped_answers
 from bspline_pnp.ros.node_parameters import apply_or_refuse, configure, OVERRIDES, run_node, \
     updated_values
 from bspline_pnp.ros.pick_place import NO_STATE, plan_request
@@ -63,20 +64,17 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Path
 from nav_msgs.srv import GetPlan
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-#: How often the planner looks whether what it waits for has subscribed [s].
+#: How often the planner looks whether its trajectory has its subscribers [s].
 MATCH_CHECK = 0.05
-#: The graph counts a service's server (endpoint discovery) before it names the node behind
-#: it (ROS discovery info, a separate topic): how long start-up waits for the name [s].
-GRAPH_NAMING = 3.0
-#: Longest the planner tries to answer a client whose response reader it has not matched.
-ANSWER_DEADLINE = 2.0
-#: What the planner says of a server the graph does not name.
-UNNAMED = 'a node the graph does not name (or one with our own name)'
+#: Longest a stopping planner waits for the subscribers of a trajectory it published in
+#: its stop (answered just before the signal) to acknowledge it [s].
+LAST_PLAN_ACK = 1.0
 
 
 class PlannerNode(Node):
@@ -109,7 +107,6 @@ class PlannerNode(Node):
         self._state_ns = 0
         self._counts = {'planned': 0, 'failed': 0, 'ignored_states': 0, 'answers_lost': 0}
         self._service = None
-        self._unnamed_since = None  # since when the graph counts a server it does not name
         self._missing = []
         # Best effort takes a reliable publisher too (joint_state_broadcaster, the simulator).
         self.create_subscription(JointState, 'joint_states', self._on_state, QoSProfile(
@@ -121,15 +118,14 @@ class PlannerNode(Node):
         joint_timing.warm_up()
         thinning.warm_up()
         self._service_name = self.resolve_service_name('plan_pick_place')
-        others = self._named_servers()
-        if others:
+        if self.count_services(self._service_name):
             raise ConfigurationError(OVERRIDES, 'plan_pick_place', self._service_name,
                                      'a service name no other node serves; served by '
-                                     f'{", ".join(others)} (two planners would both answer '
-                                     'and both publish); use another namespace')
+                                     f'{self._other_servers()} (two planners would both '
+                                     'answer and both publish); use another namespace')
         self._source = source
         self._waiting_since = time.monotonic()
-        if settings.wait_for_recorder or settings.wait_for_subscribers:
+        if settings.wait_for_subscribers:
             self._wait_timer = self.create_timer(MATCH_CHECK, self._check_matched)
             self.get_logger().info(f'waiting for {self._awaited()} before serving '
                                    'plan_pick_place')
@@ -138,13 +134,8 @@ class PlannerNode(Node):
 
     def _awaited(self) -> str:
         """Say in words what the node waits for before it serves."""
-        settings = self._settings
-        parts = [f'{settings.wait_for_recorder} to subscribe'] if settings.wait_for_recorder \
-            else []
-        if settings.wait_for_subscribers:
-            parts.append(f'{settings.wait_for_subscribers} subscription(s) on '
-                         f'{self._trajectory.topic_name}')
-        return ' and '.join(parts)
+        return (f'{self._settings.wait_for_subscribers} subscription(s) on '
+                f'{self._trajectory.topic_name}')
 
     def _offer_service(self) -> None:
         settings = self._settings
@@ -152,11 +143,7 @@ class PlannerNode(Node):
             GetPlan, 'plan_pick_place', self._on_request, qos_profile=QoSProfile(
                 depth=settings.service_queue_depth, history=HistoryPolicy.KEEP_LAST,
                 reliability=ReliabilityPolicy.RELIABLE))
-        # The executor answers through send_response: ours resends an answer the middleware
-        # dropped (see _answer).
-        send = self._service.send_response
-        self._service.send_response = lambda response, header: self._answer(
-            send, response, header)
+        resend_dropped_answers(self._service, self.get_logger(), self._count_lost_answer)
         # What exists now lives as long as the node: keep it out of the collector's full
         # passes, which otherwise stall a request for tens of milliseconds now and then.
         gc.freeze()
@@ -164,70 +151,11 @@ class PlannerNode(Node):
             f'serving plan_pick_place for {settings.robot.name} in {settings.base_frame} '
             f'(policy {settings.policy}, {self._source})')
 
-    def _answer(self, send, response, header) -> bool:
-        """Send a response; resend while the client's response reader is not matched yet.
+    def _count_lost_answer(self) -> None:
+        self._counts['answers_lost'] += 1
 
-        A new client can send its request before this node's response writer has discovered
-        the client's response reader (service discovery is two endpoints); Fast DDS then
-        waits up to the writer's blocking time (100 ms), drops the answer and rclpy only
-        warns. Nothing was sent in that case, so sending again cannot answer twice.
-
-        Returns:
-            False if the answer was lost (after ``ANSWER_DEADLINE``): logged, counted.
-        """
-        deadline = time.monotonic() + ANSWER_DEADLINE
-        tries = 0
-        while True:
-            with warnings.catch_warnings(record=True) as caught:
-                warnings.simplefilter('always')
-                send(response, header)
-            lost = False
-            for warning in caught:
-                if issubclass(warning.category, RuntimeWarning) and \
-                        'failed to send response' in str(warning.message):
-                    lost = True
-                else:  # not ours to swallow
-                    warnings.warn_explicit(warning.message, warning.category,
-                                           warning.filename, warning.lineno)
-            if not lost:
-                if tries:
-                    self.get_logger().warning(
-                        f'the answer reached its client only at try {tries + 1} (its '
-                        'response reader was discovered late)')
-                return True
-            tries += 1
-            if time.monotonic() >= deadline:
-                self._counts['answers_lost'] += 1
-                self.get_logger().error(
-                    f'an answer was lost: its client was not matched within '
-                    f'{ANSWER_DEADLINE:g} s ({tries} tries); its trajectory is published')
-                return False
-
-    def _named_servers(self) -> list:
-        """Other servers of our service, waiting (a bounded time) until the graph names them."""
-        others = self._other_servers()
-        deadline = time.monotonic() + GRAPH_NAMING
-        while others == [UNNAMED] and time.monotonic() < deadline:
-            time.sleep(MATCH_CHECK)
-            others = self._other_servers()
-        return others
-
-    def _reported_servers(self) -> list:
-        """Other servers for the status: an unnamed one only once it stayed so GRAPH_NAMING."""
-        others = self._other_servers()
-        if others != [UNNAMED]:
-            self._unnamed_since = None
-            return others
-        now = time.monotonic()
-        if self._unnamed_since is None:
-            self._unnamed_since = now
-        return others if now - self._unnamed_since >= GRAPH_NAMING else []
-
-    def _other_servers(self) -> list:
-        """Fully qualified names of other nodes that serve our plan_pick_place."""
-        own = 0 if self._service is None else 1
-        if self.count_services(self._service_name) <= own:
-            return []
+    def _other_servers(self) -> str:
+        """Name the other nodes that serve our plan_pick_place, as far as the graph knows."""
         me = self.get_fully_qualified_name()
         out = []
         for name, namespace in self.get_node_names_and_namespaces():
@@ -240,40 +168,27 @@ class PlannerNode(Node):
                 continue
             if any(service == self._service_name for service, _ in served):
                 out.append(full)
-        return out or [UNNAMED]
+        # The graph counts a server (endpoint discovery) before it names its node.
+        return ', '.join(out) or 'a node the graph does not name yet'
 
     def _not_matched(self) -> list:
-        """List what is not matched yet: the subscribers' count, the recorder's topics."""
-        missing = []
+        """List what the node still waits for: the trajectory's subscribers, if too few."""
         wanted = self._settings.wait_for_subscribers
-        if wanted and self._trajectory.get_subscription_count() < wanted:
-            missing.append(f'{self._trajectory.topic_name} subscribers '
-                           f'({self._trajectory.get_subscription_count()} of {wanted})')
-        name = self._settings.wait_for_recorder
-        if not name:
-            return missing
-        namespace = self.get_namespace()
-        wanted = name if name.startswith('/') else namespace.rstrip('/') + '/' + name
-        for publisher in (self._trajectory, self._path, self._diagnostics):
-            infos = self.get_subscriptions_info_by_topic(publisher.topic_name)
-            present = any(i.node_namespace.rstrip('/') + '/' + i.node_name == wanted
-                          for i in infos)
-            # Every subscription the graph shows, the recorder's among them, is matched.
-            if not present or publisher.get_subscription_count() < len(infos):
-                missing.append(f'{name} on {publisher.topic_name}')
-        return missing
+        count = self._trajectory.get_subscription_count()
+        if count >= wanted:
+            return []
+        return [f'{self._trajectory.topic_name} subscribers ({count} of {wanted})']
 
     def _check_matched(self) -> None:
         missing = self._not_matched()
         waited = time.monotonic() - self._waiting_since
-        if missing and waited < self._settings.recorder_timeout:
+        if missing and waited < self._settings.subscriber_timeout:
             return
         self.destroy_timer(self._wait_timer)
         if missing:
             self.get_logger().error(
-                f'still missing after {waited:.3g} s: {missing}; serving anyway (a recorder '
-                'misses what it is not subscribed to, and plans sent to no subscriber are '
-                'executed by nobody)')
+                f'still missing after {waited:.3g} s: {missing}; serving anyway (plans sent '
+                'to no subscriber are executed by nobody)')
             self._missing = missing
         self._offer_service()
 
@@ -311,12 +226,12 @@ class PlannerNode(Node):
         elif self._missing:
             level = DiagnosticStatus.ERROR
             serving += f'; missing {", ".join(self._missing)}'
-        others = self._reported_servers() if self._service is not None else []
-        if others:
+        if self._service is not None and self.count_services(self._service_name) > 1:
+            others = self._other_servers()
             level = DiagnosticStatus.ERROR
-            serving += f'; also served by {", ".join(others)}: two planners answer'
-            self.get_logger().error(f'{self._service_name} is also served by '
-                                    f'{", ".join(others)}: every request gets two plans')
+            serving += f'; also served by {others}: two planners answer'
+            self.get_logger().error(f'{self._service_name} is also served by {others}: '
+                                    'every request gets two plans')
         values = [('robot', settings.robot.name), ('plans', str(self._counts['planned'])),
                   ('failures', str(self._counts['failed'])),
                   ('ignored_joint_states', str(self._counts['ignored_states'])),
@@ -380,6 +295,18 @@ class PlannerNode(Node):
             except Exception:  # noqa: B902 - a callback must never raise
                 self.get_logger().error('could not publish a plan:\n' + traceback.format_exc())
 
+    def on_stop(self, executor) -> None:
+        """Publish what was answered before the stop signal, and see it acknowledged."""
+        if not self._outbox:
+            return
+        self._publish_pending()
+        wait = Duration(nanoseconds=int(LAST_PLAN_ACK * 1e9))
+        for publisher in (self._trajectory, self._path):
+            if not publisher.wait_for_all_acked(wait):
+                self.get_logger().warning(f'stopped with the last plan on '
+                                          f'{publisher.topic_name} not acknowledged by every '
+                                          f'subscriber within {LAST_PLAN_ACK:g} s')
+
     def _fail(self, error, robot, now_ns, start_text, goal_text) -> None:
         self._counts['failed'] += 1
         self.get_logger().error(f'plan_pick_place failed: {error}')
@@ -391,12 +318,9 @@ class PlannerNode(Node):
                                     + traceback.format_exc())
 
 
-def main(args=None, stops=None) -> int:
-    """Run the planner node until shutdown; exit status 1 on a configuration error.
-
-    ``stops`` holds the stop signals noted before this module was imported (``entry``).
-    """
-    return run_node(PlannerNode, NODE_NAME, args, stops)
+def main(args=None) -> int:
+    """Run the planner node until shutdown; exit status 1 on a configuration error."""
+    return run_node(PlannerNode, NODE_NAME, args)
 
 
 if __name__ == '__main__':

@@ -102,17 +102,13 @@ PARAMETERS = (
     ParameterSpec('service_queue_depth', 'integer', 100, '',
                   'requests plan_pick_place queues while it is busy (pipelined requests '
                   'beyond it are dropped by the middleware)', 1, 10000, read_only=True),
-    ParameterSpec('wait_for_recorder', 'string', '', '',
-                  'name of a recorder node (recorder_node): plan_pick_place is offered only '
-                  'once it is subscribed to joint_trajectory, planned_path and /diagnostics '
-                  "(or after recorder_timeout); '': do not wait", read_only=True),
     ParameterSpec('wait_for_subscribers', 'integer', 0, '',
                   'plan_pick_place is offered only once joint_trajectory is matched with at '
                   'least this many subscriptions (the simulator, a drive bridge, the '
-                  'controller), or after recorder_timeout; 0: do not wait', 0, 100,
-                  read_only=True),
-    ParameterSpec('recorder_timeout', 'double', 10.0, 's',
-                  'longest wait for the recorder and the subscribers; then the service is '
+                  'controller, a recorder), or after subscriber_timeout; 0: do not wait', 0,
+                  100, read_only=True),
+    ParameterSpec('subscriber_timeout', 'double', 10.0, 's',
+                  'longest wait for the trajectory subscribers; then the service is '
                   'offered with an ERROR', 0.0, 600.0, read_only=True),
     ParameterSpec('effort', 'string', 'none', '',
                   'feed-forward torque in the trajectory points: none (what a position or '

@@ -19,8 +19,11 @@ configured topic, with reliable, volatile QoS, and writes every message with its
 time to an MCAP bag (``bag.BagWriter``). The package's own topics (``KNOWN_TYPES``, by
 their last name segment) are subscribed at once, before any publisher exists, so that
 nothing published after the planner has seen the recorder is lost; other topics as soon
-as they appear in the graph (checked twice a second). SIGINT and SIGTERM close the bag
-cleanly (last chunk, summary, metadata.yaml with the message counts).
+as they appear in the graph (checked twice a second). SIGINT and SIGTERM stop it as
+rosbag2's recorder stops: what has arrived is written, the bag is closed (last chunk,
+summary, metadata.yaml with the message counts), and the messages the middleware reports
+lost on the way (its message-lost events) are counted and said; a stop never waits for
+the publishers.
 
 A failure to write (a full disk, a file-size limit, a folder that goes away) stops the
 recording, not the node: the bag is closed as far as the disk allows (every chunk
@@ -32,22 +35,18 @@ count of messages dropped since. The motion nodes never depend on the recorder.
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 import time
-from typing import Optional, Sequence
+from typing import NamedTuple, Optional, Sequence
 
-from bspline_pnp.common.errors import BsplinePnpError, InvalidRequestError
 from bspline_pnp.ros.bag import BagWriter
 from bspline_pnp.ros.conversions import message_class, status_report
-from bspline_pnp.ros.node_parameters import SPIN_TIMEOUT
+from bspline_pnp.ros.node_parameters import run_node
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor, \
-    TimeoutException
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.executors import SingleThreadedExecutor, TimeoutException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
 
 #: Relative names resolve in the recorder's namespace (``/cell1/joint_trajectory``).
 DEFAULT_TOPICS = ('joint_trajectory', 'joint_states', 'planned_path', '/diagnostics',
@@ -60,12 +59,8 @@ KNOWN_TYPES = {'joint_trajectory': 'trajectory_msgs/msg/JointTrajectory',
                'end_effector_acceleration': 'geometry_msgs/msg/AccelStamped'}
 DISCOVERY_PERIOD = 0.5
 STATUS_PERIOD = 1.0
-#: Longest the recorder goes on writing what arrives after a stop signal [s].
-DRAIN_DEADLINE = 2.0
-#: How often a lingering recorder looks whether the publishers have left [s].
-LINGER_CHECK = 0.05
-#: The longest linger accepted [s] (ros2 launch sends SIGKILL 10 s after its SIGINT).
-MAX_LINGER = 8.0
+#: Longest the recorder goes on writing what has arrived after a stop signal [s].
+DRAIN_DEADLINE = 1.0
 
 
 def namespaced(topics: Sequence[str], namespace: str) -> list:
@@ -88,6 +83,7 @@ class RecorderNode(Node):
         self._mismatched = set()
         self._failure = None  # why writing stopped
         self._dropped = 0
+        self.lost = 0  # messages the middleware reports lost before they reached us
         self._out = out
         self._qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
         # Its own status reports go to /diagnostics too, and are recorded with the rest.
@@ -104,7 +100,8 @@ class RecorderNode(Node):
     def _report_status(self) -> None:
         missing = [t for t in self._wanted if t not in self._recording]
         counts = self.bag.counts
-        values = [('bag', self._out), ('messages', str(sum(counts.values())))]
+        values = [('bag', self._out), ('messages', str(sum(counts.values()))),
+                  ('lost', str(self.lost))]
         values += [(f'messages.{t}', str(counts.get(t, 0))) for t in self._wanted]
         # Matched publishers per topic: from then on nothing they publish is lost.
         values += [(f'publishers.{t}', str(s.get_publisher_count()))
@@ -122,14 +119,6 @@ class RecorderNode(Node):
             self.get_fully_qualified_name(), level, message, 'recorder', time.time_ns(),
             values))
 
-    def publishers_left(self) -> int:
-        """Count the other nodes' publishers on the recorded topics (not our own status)."""
-        own = {}
-        for publisher in self.publishers:
-            own[publisher.topic_name] = own.get(publisher.topic_name, 0) + 1
-        return sum(max(0, subscription.get_publisher_count() - own.get(topic, 0))
-                   for topic, subscription in self._recording.items())
-
     @property
     def failure(self) -> Optional[str]:
         """Why the recording stopped, or None while it runs."""
@@ -145,7 +134,8 @@ class RecorderNode(Node):
         self._types[topic] = msgtype
         self._recording[topic] = self.create_subscription(
             kind, topic, lambda data, topic=topic: self._on_message(topic, data),
-            self._qos, raw=True)
+            self._qos, raw=True, event_callbacks=SubscriptionEventCallbacks(
+                message_lost=lambda info, topic=topic: self._on_lost(topic, info)))
         self.get_logger().info(f'recording {topic} ({msgtype})')
 
     def _discover(self) -> None:
@@ -172,6 +162,31 @@ class RecorderNode(Node):
             self._dropped += 1
             self._fail(f'writing {topic} failed: {type(error).__name__}: {error}')
 
+    def _on_lost(self, topic: str, info) -> None:
+        self.lost += info.total_count_change
+        self.get_logger().warning(f'{info.total_count_change} message(s) on {topic} lost '
+                                  'before they reached the recorder')
+
+    def on_stop(self, executor: SingleThreadedExecutor) -> None:
+        """Write what has arrived (``drain``), then close the bag."""
+        if not drain(executor):
+            self.get_logger().warning(f'the publishers were still sending '
+                                      f'{DRAIN_DEADLINE:g} s after the stop; recorded until '
+                                      'then')
+        self.close()
+
+    def close(self) -> None:
+        """Close the bag (once); a disk that refuses is said, not raised."""
+        try:
+            self.bag.close()
+        except Exception as error:  # noqa: B902 - a full disk: say so, exit cleanly
+            print(f'recorder_node: closing the bag failed: {error}', file=sys.stderr)
+
+    def destroy_node(self) -> None:
+        """Close the bag on every way out, then leave the graph."""
+        self.close()
+        super().destroy_node()
+
     def _fail(self, reason: str) -> None:
         """Stop recording: log once, close the bag as far as the disk allows."""
         if self._failure is not None:
@@ -183,13 +198,6 @@ class RecorderNode(Node):
             self.bag.close()
         except Exception as error:  # noqa: B902 - the disk may refuse the summary too
             self.get_logger().error(f'closing the bag after the failure: {error}')
-
-
-def checked_linger(value: float) -> float:
-    """Return ``value`` if it is a linger the recorder accepts, else raise the refusal."""
-    if not 0.0 <= value <= MAX_LINGER:
-        raise InvalidRequestError('--linger', value, f'0 to {MAX_LINGER:g} s')
-    return value
 
 
 def drain(executor: SingleThreadedExecutor, deadline: float = DRAIN_DEADLINE) -> bool:
@@ -217,91 +225,43 @@ def drain(executor: SingleThreadedExecutor, deadline: float = DRAIN_DEADLINE) ->
     return False
 
 
+class Recording(NamedTuple):
+    """What a recording run gave: its exit status, counts, failure and losses."""
+
+    status: int
+    counts: dict
+    failure: Optional[str]
+    lost: int
+
+
 def record(out: str, topics: Sequence[str] = DEFAULT_TOPICS, args: Optional[list] = None,
-           chunk_period: float = 0.5, stops: Optional[list] = None, linger: float = 0.0
-           ) -> tuple[dict, Optional[str]]:
-    """Record until SIGINT or SIGTERM (or not at all if ``stops`` has one already).
+           chunk_period: float = 0.5) -> Recording:
+    """Record until SIGINT or SIGTERM, then write what has arrived and close the bag."""
+    made = []
 
-    A stop signal only sets a flag. With ``linger`` > 0 the recorder goes on recording
-    while the recorded topics still have publishers, for at most ``linger`` seconds: when
-    a whole cell is stopped at once (``ros2 launch``), the other nodes wait until the
-    recorder has acknowledged what they published, then leave. Then what has arrived is
-    written (``drain``) and the bag is closed; a second signal changes nothing.
-
-    Returns:
-        The message counts per topic, and why the recording stopped early (or None).
-    """
-    stop = stops if stops is not None else []
-    previous = {s: signal.signal(s, lambda signum, frame: stop.append(signum))
-                for s in (signal.SIGINT, signal.SIGTERM)}
-    if stop:  # a signal arrived before these handlers were in place
-        return {}, None
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    node = None
-    try:
-        node = RecorderNode(out, topics, chunk_period)
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        while not stop and rclpy.ok():
-            executor.spin_once(timeout_sec=SPIN_TIMEOUT)
-        if linger > 0 and rclpy.ok():
-            began = time.monotonic()
-            while node.publishers_left() and time.monotonic() < began + linger:
-                executor.spin_once(timeout_sec=LINGER_CHECK)
-            print(f'recorder_node: recorded {time.monotonic() - began:.2f} s past the stop; '
-                  f'publishers left on the recorded topics: {node.publishers_left()}',
-                  file=sys.stderr)
-        if rclpy.ok() and not drain(executor):
-            print(f'recorder_node: the publishers were still sending {DRAIN_DEADLINE:g} s '
-                  'after the stop; recorded until then', file=sys.stderr)
-    except ExternalShutdownException:
-        pass
-    finally:
-        for signum in previous:  # a second signal must not cut the close
-            signal.signal(signum, signal.SIG_IGN)
-        counts, failure = {}, None
-        if node is not None:
-            failure = node.failure
-            try:
-                node.bag.close()
-            except Exception as error:  # noqa: B902 - a full disk: say so, exit cleanly
-                print(f'recorder_node: closing the bag failed: {error}', file=sys.stderr)
-            counts = dict(node.bag.counts)
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return counts, failure
+    def factory():
+        made.append(RecorderNode(out, topics, chunk_period))
+        return made[0]
+    status = run_node(factory, 'recorder_node', args)
+    if not made:  # the bag could not be created (said by run_node)
+        return Recording(status, {}, None, 0)
+    node = made[0]
+    return Recording(status, dict(node.bag.counts), node.failure, node.lost)
 
 
-def main(argv: Optional[list] = None, stops: Optional[list] = None) -> int:
-    """Entry point of ``recorder_node --out DIR [--topics T ...] [--linger SECONDS]``.
-
-    ``stops`` holds the stop signals noted before this module was imported (``entry``):
-    with any, nothing is recorded and the exit status is 0.
-    """
+def main(argv: Optional[list] = None) -> int:
+    """Entry point of ``recorder_node --out DIR [--topics T ...]``."""
     parser = argparse.ArgumentParser(prog='recorder_node', description=__doc__.splitlines()[0])
     parser.add_argument('--out', required=True, help='bag folder to create')
     parser.add_argument('--topics', nargs='+', default=list(DEFAULT_TOPICS))
-    parser.add_argument('--linger', type=float, default=0.0, metavar='SECONDS',
-                        help='after a stop signal, go on recording while the recorded '
-                        'topics have publishers, at most this long (for a cell stopped at '
-                        'once, as ros2 launch does: its nodes wait for the acknowledgements)')
     args, ros_args = parser.parse_known_args(argv)
-    if stops:
-        return 0
-    try:
-        checked_linger(args.linger)
-    except InvalidRequestError as error:
-        print(f'recorder_node: {error}', file=sys.stderr)
-        return 2
-    try:
-        counts, failure = record(args.out, args.topics, ros_args, stops=stops,
-                                 linger=args.linger)
-    except (BsplinePnpError, OSError) as error:  # the bag cannot be created
-        print(f'recorder_node: cannot record to {args.out}: {error}', file=sys.stderr)
-        return 1
-    print(f'recorder_node: wrote {sum(counts.values())} messages to {args.out}: {counts}')
-    if failure is not None:
-        print(f'recorder_node: the recording stopped early: {failure}', file=sys.stderr)
+    run = record(args.out, args.topics, ros_args)
+    if run.status:
+        return run.status
+    print(f'recorder_node: wrote {sum(run.counts.values())} messages to {args.out}: '
+          f'{run.counts}; lost before they reached the recorder: {run.lost}')
+    if run.failure is not None:
+        print(f'recorder_node: the recording stopped early: {run.failure}', file=sys.stderr)
         return 1
     return 0
 

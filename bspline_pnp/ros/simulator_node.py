@@ -187,12 +187,9 @@ class SimulatorNode(Node):
                 summary, self._config.robot.name, stamp, self.get_fully_qualified_name()))
 
 
-def main(args=None, stops=None) -> int:
-    """Run the simulator node until shutdown; exit status 1 on a configuration error.
-
-    ``stops`` holds the stop signals noted before this module was imported (``entry``).
-    """
-    return run_node(SimulatorNode, NODE_NAME, args, stops)
+def main(args=None) -> int:
+    """Run the simulator node until shutdown; exit status 1 on a configuration error."""
+    return run_node(SimulatorNode, NODE_NAME, args)
 
 
 if __name__ == '__main__':

@@ -308,15 +308,16 @@ def cmd_vibration(args) -> dict:
 
 def cmd_record(args) -> dict:
     """Run `record`: record topics into a bag until SIGINT or SIGTERM."""
-    from bspline_pnp.ros.recorder_node import checked_linger, DEFAULT_TOPICS, namespaced, \
-        record
+    from bspline_pnp.ros.recorder_node import DEFAULT_TOPICS, namespaced, record
     from bspline_pnp.common.errors import RecordingError
-    linger = checked_linger(args.linger)
     topics = args.topics or namespaced(DEFAULT_TOPICS, _namespace(args.namespace))
-    counts, failure = record(args.out, topics, linger=linger)
-    if failure is not None:
-        raise RecordingError(failure, args.out)
-    return {'out': args.out, 'messages': sum(counts.values()), 'counts': counts}
+    run = record(args.out, topics)
+    if run.status:
+        raise RecordingError('the recorder could not start (the reason is above)', args.out)
+    if run.failure is not None:
+        raise RecordingError(run.failure, args.out)
+    return {'out': args.out, 'messages': sum(run.counts.values()), 'counts': run.counts,
+            'lost': run.lost}
 
 
 def cmd_plot(args) -> dict:
@@ -446,9 +447,6 @@ def build_parser() -> argparse.ArgumentParser:
                    'trajectory, joint states, path, diagnostics, end-effector acceleration)')
     p.add_argument('--namespace', default='', help='namespace of the nodes whose default '
                    'topics to record, e.g. /cell1')
-    p.add_argument('--linger', type=float, default=0.0, metavar='SECONDS',
-                   help='after the stop signal, go on recording while the recorded topics '
-                   'have publishers, at most this long (a cell stopped at once)')
 
     p = add('identify', cmd_identify, 'fit the modes (frequency, damping) of the residual '
             'vibration after the moves in a bag')

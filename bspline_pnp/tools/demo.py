@@ -55,10 +55,10 @@ def main() -> int:
     folder = os.path.join('demo_output', time.strftime('%Y%m%d-%H%M%S', time.gmtime()))
     os.makedirs(folder)
     bag = os.path.join(folder, 'bag')
-    # The planner serves once the simulator and the recorder are subscribed to its
-    # trajectory and the recorder to everything it records, so that no plan is lost.
-    arguments = {'planner_node': ['--ros-args', '-p', 'wait_for_subscribers:=2', '-p',
-                                  'wait_for_recorder:=recorder_node'], 'simulator_node': []}
+    # The planner serves once the simulator and the recorder subscribe to its trajectory,
+    # so that no plan is executed or recorded by nobody.
+    arguments = {'planner_node': ['--ros-args', '-p', 'wait_for_subscribers:=2'],
+                 'simulator_node': []}
     processes = [subprocess.Popen([sys.executable, '-m', f'bspline_pnp.ros.{name}', *extra])
                  for name, extra in arguments.items()]
     recorder = subprocess.Popen([sys.executable, '-m', 'bspline_pnp.ros.recorder_node', '--out',
@@ -99,13 +99,12 @@ def main() -> int:
     finally:
         client.destroy()
         rclpy.try_shutdown()
-        # The recorder last: a stopping node waits until the recorder has acknowledged
-        # everything it published, and the recorder writes what it has before it closes.
-        for group in (processes, [recorder]):
-            for process in group:
-                process.send_signal(2)
-            for process in group:
-                process.wait(timeout=20)
+        # All at once, as ros2 launch stops a cell: the recorder writes what has arrived
+        # and closes the bag.
+        for process in processes + [recorder]:
+            process.send_signal(2)
+        for process in processes + [recorder]:
+            process.wait(timeout=20)
     _print_table(rows)
     from bspline_pnp.tools import figures
     print('\ndemo: drawing the figures ...', flush=True)
