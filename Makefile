@@ -1,17 +1,25 @@
 # bspline_pnp: set-up, tests, demo and benchmarks. Every target creates .venv from the pinned
 # requirements when it is missing (Python 3.11), so `make demo` and `make test` work on a
-# fresh clone. Anything that may start ROS nodes runs in a private network namespace with
-# loopback only and ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, on a random ROS_DOMAIN_ID.
+# fresh clone, as root or as a normal user. Anything that may start ROS nodes runs through
+# scripts/isolated: a private network namespace with loopback only (a user namespace for a
+# normal user), ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, a random ROS_DOMAIN_ID.
 
 PYTHON ?= python3.11
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 PIP := $(BIN)/pip --disable-pip-version-check
-ISOLATED := unshare -n sh -c 'ip link set lo up && exec "$$@"' sh \
-	env ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=$$(shuf -i 0-101 -n 1)
+ISOLATED := scripts/isolated
+PYTEST := $(BIN)/python -m pytest -q -p no:cacheprovider
+#: Modules whose results depend on floating point and compiled code; `make test` runs them
+#: once more with numba's generic CPU target, so a tolerance tuned to one CPU fails here.
+NUMERIC := test/test_profile.py test/test_planner.py test/test_paper.py test/test_indices.py \
+	test/test_lookup.py test/test_shaping.py test/test_thinning.py test/test_baselines.py \
+	test/test_robot_kinematics.py test/test_robot_dynamics.py test/test_robot_plan.py \
+	test/test_serial_arms.py test/test_properties.py test/test_simulation.py
+GENERIC := NUMBA_CPU_NAME=generic NUMBA_CACHE_DIR=$(VENV)/numba-generic
 
-.PHONY: setup test demo bench peers settling lint clean
+.PHONY: setup test test-fast demo bench peers settling lint clean
 
 setup: $(STAMP)
 
@@ -26,8 +34,15 @@ $(STAMP): requirements.txt setup.py setup.cfg package.xml
 	$(BIN)/python -c 'from bspline_pnp.robots import joint_timing, thinning; joint_timing.warm_up(); thinning.warm_up()'
 	touch $@
 
+# The whole suite on two workers (each with its own ROS domain), then the numeric modules
+# on numba's generic CPU target.
 test: $(STAMP)
-	$(ISOLATED) $(BIN)/python -m pytest -q -p no:cacheprovider test
+	$(ISOLATED) $(PYTEST) -n 2 --dist loadfile test
+	$(GENERIC) $(ISOLATED) $(PYTEST) -n 2 $(NUMERIC)
+
+# No ROS processes and no colcon build: what can be checked in a minute or two.
+test-fast: $(STAMP)
+	$(ISOLATED) $(PYTEST) -n 2 -m 'not ros' test
 
 demo: $(STAMP)
 	$(ISOLATED) $(BIN)/python -m bspline_pnp.tools.cli reproduce

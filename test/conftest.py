@@ -20,11 +20,23 @@ import os
 import pytest
 
 
+#: Domain IDs a run may use (ROS 2: 0-101 on Linux), one per pytest-xdist worker.
+DOMAINS = 102
+
+
 def pytest_configure(config):
-    """Refuse to run tests that could start ROS participants outside the isolation."""
+    """Refuse to run tests that could start ROS participants outside the isolation.
+
+    Under pytest-xdist every worker gets a domain of its own (the run's plus the worker's
+    number), so that the nodes of two tests running at once never see each other.
+    """
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     if os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] != 'LOCALHOST':
         raise pytest.UsageError('ROS_AUTOMATIC_DISCOVERY_RANGE must be LOCALHOST')
+    worker = os.environ.get('PYTEST_XDIST_WORKER', '')
+    if worker.startswith('gw'):
+        base = int(os.environ.get('ROS_DOMAIN_ID', '0'))
+        os.environ['ROS_DOMAIN_ID'] = str((base + int(worker[2:])) % DOMAINS)
 
 
 def pytest_runtest_setup(item):
@@ -42,3 +54,19 @@ def pytest_runtest_setup(item):
 def eac():
     """Return the paper's EAC path: b = 0.7 m, h = 0.025 m, eta = 0.5."""
     return {'start': (0.0, 0.0, 0.0), 'goal': (0.7, 0.0, 0.0), 'height': 0.025, 'eta': 0.5}
+
+
+@pytest.fixture(scope='session', autouse=True)
+def warm_kernels():
+    """Load (in a fresh clone: compile) the compiled kernels once, before the first test.
+
+    So that no test's time bound depends on whether it happens to run first.
+    """
+    from bspline_pnp.motion import planner
+    from bspline_pnp.robots import delta_kernels, joint_timing, thinning
+    from bspline_pnp.robots.config import load_robot
+    planner.warm_up()
+    delta_kernels.warm_up()
+    load_robot().warm_up()
+    joint_timing.warm_up()
+    thinning.warm_up()

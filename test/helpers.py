@@ -15,7 +15,27 @@
 
 """Helpers shared by the tests."""
 
+import contextlib
+import io
+import subprocess
+
 import numpy as np
+
+
+def run_cli(*args):
+    """Run ``bspline-pnp ARGS`` in this process; return it as a CompletedProcess.
+
+    The command's exit status, standard output and standard error as a subprocess would
+    give them (argparse's exit included), without an interpreter start per call.
+    """
+    from bspline_pnp.tools import cli
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = cli.main([str(a) for a in args])
+        except SystemExit as exit_:  # argparse refusing the arguments
+            code = exit_.code if isinstance(exit_.code, int) else 2
+    return subprocess.CompletedProcess(list(args), code, out.getvalue(), err.getvalue())
 
 
 def continuity_gaps(curve, max_order):

@@ -22,15 +22,25 @@ import pathlib
 import subprocess
 import sys
 
+from helpers import run_cli
 import pytest
 
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
-def run(*args):
-    return subprocess.run([sys.executable, '-m', 'bspline_pnp.tools.cli', *args],
-                          capture_output=True, text=True, cwd=ROOT, timeout=300)
+run = run_cli
+
+
+def test_the_console_entry_point_runs_as_a_process():
+    # The one subprocess test of bspline-pnp: the module runs as a program, exit codes and
+    # streams as a shell sees them (everything else is tested in-process).
+    out = subprocess.run([sys.executable, '-m', 'bspline_pnp.tools.cli', 'lookup', '--lambda',
+                          '60'], capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert out.returncode == 2 and out.stdout == '' and out.stderr.count('\n') == 1
+    out = subprocess.run([sys.executable, '-m', 'bspline_pnp.tools.cli', 'lookup', '--lambda',
+                          '28', '--json'], capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert out.returncode == 0 and json.loads(out.stdout)['k1'] == pytest.approx(0.313, abs=1e-3)
 
 
 def test_profile_json():

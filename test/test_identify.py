@@ -15,8 +15,6 @@
 """The robot's modes from a recording: offline bags, identification, the loop."""
 
 import json
-import subprocess
-import sys
 
 from bspline_pnp.robots.config import load_robot
 from bspline_pnp.ros.bag import BagWriter
@@ -25,6 +23,7 @@ from bspline_pnp.simulation.vibration import simulate_move
 from bspline_pnp.tools.identify import IdentificationError, identify, write_robot
 from bspline_pnp.tools.offline_bag import write_run
 from geometry_msgs.msg import AccelStamped
+from helpers import run_cli
 from mcap.reader import make_reader
 import numpy as np
 import pytest
@@ -77,9 +76,7 @@ def test_the_offline_bag_has_the_nodes_topics_and_reads_with_mcap(tmp_path):
     assert set(channels) == {'/joint_trajectory', '/joint_states',
                              '/end_effector_acceleration', '/diagnostics'}
     assert set(channels.values()) == {'cdr'}
-    run = subprocess.run([sys.executable, '-m', 'bspline_pnp.tools.cli', 'plot', bag, '--out',
-                          str(tmp_path / 'figures'), '--json'], capture_output=True,
-                         text=True, timeout=300)
+    run = run_cli('plot', bag, '--out', str(tmp_path / 'figures'), '--json')
     assert run.returncode == 0, run.stderr
     assert json.loads(run.stdout)['figures']
     assert summary['saturated_steps'] == 0
@@ -140,9 +137,7 @@ def test_a_bag_without_a_move_or_vibration_is_refused(tmp_path):
 def test_identify_cli_writes_a_robot_file_with_the_modes(tmp_path):
     bag, _ = _run(tmp_path, DRAWS[1], 0.5)
     out = tmp_path / 'robot.yaml'
-    run = subprocess.run([sys.executable, '-m', 'bspline_pnp.tools.cli', 'identify', bag,
-                          '--json', '--write-robot', str(out)], capture_output=True,
-                         text=True, timeout=300)
+    run = run_cli('identify', bag, '--json', '--write-robot', str(out))
     assert run.returncode == 0, run.stderr
     data = json.loads(run.stdout)
     robot = load_robot(str(out))
@@ -150,9 +145,7 @@ def test_identify_cli_writes_a_robot_file_with_the_modes(tmp_path):
     for mode in data['modes']:
         assert by_axis[mode['axis']].frequency == pytest.approx(mode['frequency'], rel=1e-5)
     assert robot.name == load_robot('delta').name
-    refused = subprocess.run([sys.executable, '-m', 'bspline_pnp.tools.cli', 'identify',
-                              str(tmp_path / 'missing'), '--json'], capture_output=True,
-                             text=True, timeout=300)
+    refused = run_cli('identify', str(tmp_path / 'missing'), '--json')
     assert refused.returncode == 2 and json.loads(refused.stdout)['status'] == 'invalid'
     with pytest.raises(Exception):
         write_robot('delta', [{'axis': 'sideways', 'frequency': 1.0, 'damping': 0.1}],

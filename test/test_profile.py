@@ -68,9 +68,11 @@ def _majorant(knots, control, order):
 
 
 def _absolute_basis(knots, tau, order):
-    r"""Sum over k of :math:`|b_{ijk}| k!/(k-r)! |x|^{k-r}` for each basis function on the
-    span of each tau, shape (tau.size, 11): the magnitudes Horner's rule meets in the power
-    basis. At a knot either span may be the one evaluated, so the larger counts.
+    r"""Return the magnitudes Horner's rule meets in the power basis, shape (tau.size, 11).
+
+    For each basis function on the span of each tau, the sum over k of
+    :math:`|b_{ijk}| k!/(k-r)! |x|^{k-r}`. At a knot either span may be the one
+    evaluated, so the larger counts.
     """
     basis = np.abs(basis_power_coeffs(knots))  # (11, spans, 6), lowest power first
     breaks = knots[DEGREE:N_CONTROL + 1]
@@ -88,7 +90,7 @@ def _absolute_basis(knots, tau, order):
 
 
 def _bound(knots, tau, control, order, relative_error=0.0):
-    """Rounding bound of order-r values from control points known to ``relative_error``.
+    """Bound the rounding of order-r values from control points known to ``relative_error``.
 
     The larger of the two majorants (de Boor's divided differences, the power basis), for
     the control points' own magnitudes and for their uncertainty.

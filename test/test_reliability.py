@@ -38,6 +38,7 @@ from bspline_pnp.simulation.settings import build_config, load_values as simulat
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
+from helpers import run_cli
 from mcap.exceptions import EndOfFile
 from mcap.records import Message
 from mcap.stream_reader import StreamReader
@@ -220,8 +221,7 @@ def test_limit_errors_name_the_worst_sample_and_how_many_exceed():
 def test_the_cli_plans_and_simulates_with_the_nodes_torque_headroom():
     # Item 16: `simulate` planned at the full torque limit and clipped 8 steps of the EAC.
     import json
-    run = subprocess.run([sys.executable, '-m', 'bspline_pnp.tools.cli', 'simulate', '--json'],
-                         capture_output=True, text=True, timeout=300, cwd=ROOT)
+    run = run_cli('simulate', '--json')
     assert run.returncode == 0, run.stderr
     summary = json.loads(run.stdout)
     assert summary['saturated_steps'] == 0
@@ -247,14 +247,15 @@ def _pose(values, frame=''):
 class Probe:
     """A test node: service client with a deep queue, reports, trajectories."""
 
-    def __init__(self, name, namespace='/'):
+    def __init__(self, name, namespace='/', trajectories=True):
         self.node = rclpy.create_node(name, namespace=namespace)
         self.client = self.node.create_client(GetPlan, 'plan_pick_place', qos_profile=RELIABLE)
         self.reports, self.trajectories, self.paths = [], [], []
         self.node.create_subscription(DiagnosticArray, '/diagnostics',
                                       lambda m: self.reports.extend(m.status), RELIABLE)
-        self.node.create_subscription(JointTrajectory, 'joint_trajectory',
-                                      self.trajectories.append, RELIABLE)
+        if trajectories:  # a subscriber the planner's wait_for_subscribers counts
+            self.node.create_subscription(JointTrajectory, 'joint_trajectory',
+                                          self.trajectories.append, RELIABLE)
         self.node.create_subscription(Path, 'planned_path', self.paths.append, RELIABLE)
 
     def ready(self, topics=('joint_trajectory', 'planned_path')):
@@ -649,7 +650,10 @@ def test_with_record_no_plan_is_missing_from_the_bag(ros, tmp_path):
     planner = tmp_path / 'planner.yaml'  # plans from the given starts, wherever the robot is
     planner.write_text('planner_node:\n  ros__parameters:\n    state_tolerance: 0.0\n')
     cell = _bringup('--record', str(bag), '--planner-config', str(planner))
-    probe = Probe('reliability_bag')
+    # Not subscribed to the trajectory itself: the planner waits for two subscribers, the
+    # simulator and the recorder, and this test must not be taken for one of them.
+    probe = Probe('reliability_bag', trajectories=False)
+    goals = (0.3, -0.25, 0.35)
     try:
         assert probe.client.wait_for_service(timeout_sec=60.0)
         # At once, no wait for anything else; from given starts, so that each plans
@@ -657,12 +661,12 @@ def test_with_record_no_plan_is_missing_from_the_bag(ros, tmp_path):
         robot = load_robot('delta')
         home = robot.forward_kinematics(robot.home[None])[0][0]
         plans = [probe.call(_pose([*home, 0, 0, 0, 1]), _pose([x, 0.1, -0.8, 0, 0, 0, 1]),
-                            30.0) for x in (0.3, -0.25, 0.35)]
+                            30.0) for x in goals]
         assert [len(p.poses) for p in plans] == [5, 5, 5]
-        assert spin_until(probe.node, lambda: len(probe.named('plan_pick_place')) >= 3
-                          and len(probe.trajectories) == 3, 10.0)
-        assert spin_until(probe.node, lambda: any(  # the last move executed
-            'move done' in s.message for s in probe.named(SIMULATOR_DIAGNOSTIC)), 30.0)
+        assert spin_until(probe.node, lambda: len(probe.named('plan_pick_place')) >= 3, 10.0)
+        assert spin_until(probe.node, lambda: any(  # a move executed
+            'move done' in s.message for s in probe.named(SIMULATOR_DIAGNOSTIC)), 30.0), [
+            (s.name, s.message) for s in probe.reports if 'status' not in s.name]
     finally:
         probe.close()
         began = time.monotonic()
@@ -671,7 +675,10 @@ def test_with_record_no_plan_is_missing_from_the_bag(ros, tmp_path):
     assert 'did not stop' not in out, out  # nobody needed SIGTERM
     counts = bag_messages(bag)
     recorded = [deserialize_message(d, JointTrajectory) for d in counts['/joint_trajectory']]
-    assert recorded == probe.trajectories
+    assert len(recorded) == 3  # every trajectory, each the plan that was answered
+    for trajectory, x in zip(recorded, goals):
+        goal, _ = robot.forward_kinematics(np.array(trajectory.points[-1].positions)[None])
+        assert goal[0][:3] == pytest.approx([x, 0.1, -0.8], abs=1e-9)
     assert len(counts.get('/planned_path', [])) == 3
     # the planner's three reports are in the bag as well
     reports = [s for data in counts['/diagnostics']

@@ -15,8 +15,6 @@
 """Motions that arrive settled: shapers, shaped plans, modes in the robot file, settling."""
 
 import json
-import subprocess
-import sys
 
 from bspline_pnp.common.errors import ConfigurationError, InvalidRequestError, JointLimitError
 from bspline_pnp.motion.planner import plan, retime, SHAPING_TOLERANCE
@@ -28,7 +26,7 @@ from bspline_pnp.robots.joint_timing import joint_cycle_time
 from bspline_pnp.robots.model import JointLimit, JointLimits, JointMotion
 from bspline_pnp.robots.plan import plan_for_robot, SHAPED_JOINT_TOLERANCE
 from bspline_pnp.simulation.settings import build_config, load_values
-from helpers import continuity_gaps
+from helpers import continuity_gaps, run_cli
 import numpy as np
 import pytest
 
@@ -155,8 +153,7 @@ def test_the_plant_defaults_to_the_robot_files_modes_and_the_file_can_differ():
 
 
 def _simulate(*args):
-    run = subprocess.run([sys.executable, '-m', 'bspline_pnp.tools.cli', 'simulate', '--json',
-                          *args], capture_output=True, text=True, timeout=300)
+    run = run_cli('simulate', '--json', *args)
     assert run.returncode == 0, run.stderr
     return json.loads(run.stdout)
 

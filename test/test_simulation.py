@@ -17,8 +17,6 @@
 import dataclasses
 import json
 import math
-import subprocess
-import sys
 
 from bspline_pnp.common.errors import ConfigurationError, InvalidRequestError
 from bspline_pnp.motion.timing import CartesianLimits, PAPER_LIMITS
@@ -27,9 +25,9 @@ from bspline_pnp.robots.plan import plan_for_robot
 from bspline_pnp.simulation.closed_loop import Compliance, Reference, Session, \
     SimulationSettings, Simulator, summarize, TrajectoryRejected
 from bspline_pnp.simulation.settings import build_config, load_values
+from helpers import run_cli
 import numpy as np
 import pytest
-from ros_helpers import ROOT
 
 
 @pytest.fixture(scope='module')
@@ -150,16 +148,13 @@ def test_torque_saturation_is_counted(config):
 
 
 def test_simulate_command_gives_the_documented_keys():
-    out = subprocess.run([sys.executable, '-m', 'bspline_pnp.tools.cli', 'simulate',
-                          '--trajectory', 'lame', '--T', '0.25', '--json'],
-                         capture_output=True, text=True, cwd=ROOT, timeout=300)
+    out = run_cli('simulate', '--trajectory', 'lame', '--T', '0.25', '--json')
     assert out.returncode == 0, out.stderr
     data = json.loads(out.stdout)
     assert set(data) >= {'peak_torque', 'residual_u', 'residual_v', 'tracking_error_max'}
     assert set(data['peak_torque']) == {'arm_1', 'arm_2', 'arm_3', 'tool_rotation'}
     assert data['T'] == 0.25 and data['method'] == 'lame'
-    bad = subprocess.run([sys.executable, '-m', 'bspline_pnp.tools.cli', 'simulate', '--T', '-1'],
-                         capture_output=True, text=True, cwd=ROOT, timeout=300)
+    bad = run_cli('simulate', '--T', '-1')
     assert bad.returncode == 2 and 'T = ' in bad.stderr
 
 

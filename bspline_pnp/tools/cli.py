@@ -45,9 +45,12 @@ EXIT_FAILED = 1
 class _Parser(argparse.ArgumentParser):
     """An argument parser whose errors are one line (text or JSON), exit status 2."""
 
+    #: Whether the arguments being parsed ask for JSON (set by ``main``).
+    json_errors = False
+
     def error(self, message):
         """Report a bad argument in one line and exit with status 2."""
-        _fail(self.prog, 'invalid', 'ArgumentError', message, '--json' in sys.argv[1:])
+        _fail(self.prog, 'invalid', 'ArgumentError', message, _Parser.json_errors)
         sys.exit(EXIT_BAD_INPUT)
 
 
@@ -478,7 +481,9 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``bspline-pnp``."""
     from bspline_pnp.common.errors import ConfigurationError, InvalidRequestError
+    argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
+    _Parser.json_errors = '--json' in argv
     args = parser.parse_args(argv)
     prog = f'bspline-pnp {args.command}'
     try:
