@@ -38,6 +38,8 @@ from trajectory_msgs.msg import JointTrajectory
 pytestmark = pytest.mark.ros
 
 EAC_START, EAC_GOAL = (-0.35, 0.0, -0.8), (0.35, 0.0, -0.8)
+#: The goal of the barrier's marker move, which no test asks for otherwise.
+MARKER = (0.2, 0.05, -0.8)
 
 
 class Harness:
@@ -73,8 +75,40 @@ class Harness:
         assert spin_until(self.node, future.done, timeout)
         return future.result().plan
 
-    def settle(self, seconds=0.3):
-        spin_until(self.node, lambda: False, seconds)
+    def barrier(self):
+        """Plan a marker move and wait for its trajectory and report; count what came first.
+
+        Each topic arrives in order from its one writer, so once the marker's messages are
+        here, whatever an earlier request published is here too: no fixed wait.
+
+        Returns:
+            The numbers of trajectories and of plan reports received before the marker's.
+        """
+        from bspline_pnp.robots.config import load_robot
+        robot = load_robot('delta')
+
+        def marker_trajectory():
+            for index, message in enumerate(self.trajectories):
+                tool, _ = robot.forward_kinematics(np.array(message.points[-1].positions)[None])
+                if np.allclose(tool[0], MARKER, atol=1e-9):
+                    return index
+            return None
+
+        def marker_report():
+            text = f'position {MARKER!r}'
+            return next((i for i, s in enumerate(self.reports)
+                         if any(kv.key == 'goal' and text in kv.value for kv in s.values)), None)
+        assert len(self.call(_pose(EAC_START), _pose(MARKER)).poses) == 5
+        def marker_path():
+            return next((i for i, m in enumerate(self.paths) if np.allclose(
+                [getattr(m.poses[-1].pose.position, a) for a in 'xyz'], MARKER, atol=1e-9)),
+                None)
+        assert spin_until(self.node, lambda: marker_trajectory() is not None
+                          and marker_report() is not None and marker_path() is not None, 20.0)
+        count_t, count_r = marker_trajectory(), marker_report()
+        # the marker is not counted
+        del self.trajectories[count_t], self.reports[count_r], self.paths[marker_path()]
+        return count_t, count_r
 
     def set_parameters(self, **values):
         future = self.parameters.set_parameters([Parameter(k, value=v) for k, v in
@@ -118,11 +152,8 @@ def _expect_success(harness, start, goal):
     before_t, before_r = len(harness.trajectories), len(harness.reports)
     plan = harness.call(start, goal)
     assert len(plan.poses) == 5
-    # The topics follow the response: wait for the trajectory and the report, then a
-    # little more, in which a second trajectory would show.
-    assert spin_until(harness.node, lambda: len(harness.trajectories) > before_t
-                      and len(harness.reports) > before_r, 20.0)
-    harness.settle()
+    # The topics follow the response; a second trajectory would come before the marker's.
+    assert harness.barrier() == (before_t + 1, before_r + 1)
     assert len(harness.trajectories) == before_t + 1
     new = harness.reports[before_r:]
     assert [s.level for s in new] in ([DiagnosticStatus.OK], [DiagnosticStatus.WARN])
@@ -175,8 +206,7 @@ def test_bad_request_gives_empty_plan_error_report_and_no_trajectory(planner, ne
     harness, process = planner
     before_t, before_r = len(harness.trajectories), len(harness.reports)
     plan = harness.call(start, goal)
-    assert spin_until(harness.node, lambda: len(harness.reports) > before_r, 20.0)
-    harness.settle()
+    assert harness.barrier() == (before_t, before_r + 1)
     assert len(plan.poses) == 0
     assert len(harness.trajectories) == before_t
     errors = [s for s in harness.reports[before_r:] if s.level == DiagnosticStatus.ERROR]
@@ -190,11 +220,10 @@ def test_a_violated_joint_limit_is_an_error_and_the_policy_can_change_back(plann
     assert harness.set_parameters(policy='paper') == [True]
     before_t, before_r = len(harness.trajectories), len(harness.reports)
     assert len(harness.call(_pose(EAC_START), _pose(EAC_GOAL)).poses) == 0
-    assert spin_until(harness.node, lambda: len(harness.reports) > before_r, 20.0)
-    harness.settle()
+    assert harness.set_parameters(policy='both') == [True]  # so that the marker plans
+    assert harness.barrier() == (before_t, before_r + 1)
     assert len(harness.trajectories) == before_t
     assert 'arm_1 torque' in harness.reports[-1].message
-    assert harness.set_parameters(policy='both') == [True]
     _expect_success(harness, _pose(EAC_START), _pose(EAC_GOAL))
 
 
@@ -281,13 +310,12 @@ def test_a_path_leaving_the_workspace_mid_move_is_refused(planner):
     try:
         before_t, before_r = len(harness.trajectories), len(harness.reports)
         plan = harness.call(_pose((-0.3, 0.0, -0.8)), _pose((0.3, 0.0, -0.8)), timeout=60.0)
-        assert spin_until(harness.node, lambda: len(harness.reports) > before_r, 20.0)
-        harness.settle()
-        assert len(plan.poses) == 0 and len(harness.trajectories) == before_t
-        assert 'unreachable' in harness.reports[-1].message
-        assert 't = ' in harness.reports[-1].message  # the sample time of the first bad pose
     finally:
         assert harness.set_parameters(height=0.025, out_of_domain='error') == [True, True]
+    assert harness.barrier() == (before_t, before_r + 1)
+    assert len(plan.poses) == 0 and len(harness.trajectories) == before_t
+    assert 'unreachable' in harness.reports[-1].message
+    assert 't = ' in harness.reports[-1].message  # the sample time of the first bad pose
     _expect_success(harness, _pose(EAC_START), _pose(EAC_GOAL))
 
 
