@@ -103,6 +103,7 @@ class Harness:
             return next((i for i, m in enumerate(self.paths) if np.allclose(
                 [getattr(m.poses[-1].pose.position, a) for a in 'xyz'], MARKER, atol=1e-9)),
                 None)
+
         assert spin_until(self.node, lambda: marker_trajectory() is not None
                           and marker_report() is not None and marker_path() is not None, 20.0)
         count_t, count_r = marker_trajectory(), marker_report()
