@@ -98,12 +98,12 @@ class Harness:
             text = f'position {MARKER!r}'
             return next((i for i, s in enumerate(self.reports)
                          if any(kv.key == 'goal' and text in kv.value for kv in s.values)), None)
-        assert len(self.call(_pose(EAC_START), _pose(MARKER)).poses) == 5
         def marker_path():
             return next((i for i, m in enumerate(self.paths) if np.allclose(
                 [getattr(m.poses[-1].pose.position, a) for a in 'xyz'], MARKER, atol=1e-9)),
                 None)
 
+        assert len(self.call(_pose(EAC_START), _pose(MARKER)).poses) == 5
         assert spin_until(self.node, lambda: marker_trajectory() is not None
                           and marker_report() is not None and marker_path() is not None, 20.0)
         count_t, count_r = marker_trajectory(), marker_report()
