@@ -98,6 +98,7 @@ class Harness:
             text = f'position {MARKER!r}'
             return next((i for i, s in enumerate(self.reports)
                          if any(kv.key == 'goal' and text in kv.value for kv in s.values)), None)
+
         def marker_path():
             return next((i for i, m in enumerate(self.paths) if np.allclose(
                 [getattr(m.poses[-1].pose.position, a) for a in 'xyz'], MARKER, atol=1e-9)),
