@@ -472,7 +472,9 @@ def test_planner_refuses_mistyped_overrides_and_a_second_server(ros):
         else:
             message = next(s.message for s in probe.reports if s.name.endswith(': status')
                            and 'also served by' in s.message)
-            assert '/planner_node' in message or '/planner_two' in message
+            # the other server by name, or, while the graph has not named it yet, said so
+            assert any(name in message for name in (
+                '/planner_node', '/planner_two', 'a node the graph does not name yet'))
         assert len(probe.call(_pose([*EAC_START, 0, 0, 0, 1]),
                               _pose([*EAC_GOAL, 0, 0, 0, 1])).poses) == 5
     finally:
