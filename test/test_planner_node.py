@@ -17,6 +17,7 @@
 import math
 import time
 
+from bspline_pnp.robots.config import load_robot
 from bspline_pnp.ros.client import pose_message
 from bspline_pnp.ros.conversions import DIAGNOSTIC_NAME
 from bspline_pnp.ros.pick_place import plan_request, PoseRequest
@@ -47,6 +48,7 @@ class Harness:
 
     def __init__(self):
         self.node = rclpy.create_node('planner_node_test')
+        self.robot = load_robot('delta')  # the planner's default robot, for the barrier
         qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
         self.trajectories, self.paths, self.reports = [], [], []
         self.node.create_subscription(JointTrajectory, 'joint_trajectory',
@@ -84,8 +86,7 @@ class Harness:
         Returns:
             The numbers of trajectories and of plan reports received before the marker's.
         """
-        from bspline_pnp.robots.config import load_robot
-        robot = load_robot('delta')
+        robot = self.robot
 
         def marker_trajectory():
             for index, message in enumerate(self.trajectories):

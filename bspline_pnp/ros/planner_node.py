@@ -300,9 +300,10 @@ class PlannerNode(Node):
         if not self._outbox:
             return
         self._publish_pending()
-        wait = Duration(nanoseconds=int(LAST_PLAN_ACK * 1e9))
+        deadline = time.monotonic() + LAST_PLAN_ACK  # for both topics together
         for publisher in (self._trajectory, self._path):
-            if not publisher.wait_for_all_acked(wait):
+            left = max(0.0, deadline - time.monotonic())
+            if not publisher.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
                 self.get_logger().warning(f'stopped with the last plan on '
                                           f'{publisher.topic_name} not acknowledged by every '
                                           f'subscriber within {LAST_PLAN_ACK:g} s')

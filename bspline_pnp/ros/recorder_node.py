@@ -168,19 +168,18 @@ class RecorderNode(Node):
                                   'before they reached the recorder')
 
     def on_stop(self, executor: SingleThreadedExecutor) -> None:
-        """Write what has arrived (``drain``), then close the bag."""
+        """Write what has arrived (``drain``); ``destroy_node`` then closes the bag."""
         if not drain(executor):
             self.get_logger().warning(f'the publishers were still sending '
                                       f'{DRAIN_DEADLINE:g} s after the stop; recorded until '
                                       'then')
-        self.close()
 
     def close(self) -> None:
         """Close the bag (once); a disk that refuses is said, not raised."""
         try:
             self.bag.close()
         except Exception as error:  # noqa: B902 - a full disk: say so, exit cleanly
-            print(f'recorder_node: closing the bag failed: {error}', file=sys.stderr)
+            self.get_logger().error(f'closing the bag failed: {error}')
 
     def destroy_node(self) -> None:
         """Close the bag on every way out, then leave the graph."""
@@ -194,10 +193,7 @@ class RecorderNode(Node):
         self._failure = reason
         self.get_logger().error(f'recording stopped: {reason}; the bag keeps what was '
                                 'written before; the other nodes are not affected')
-        try:
-            self.bag.close()
-        except Exception as error:  # noqa: B902 - the disk may refuse the summary too
-            self.get_logger().error(f'closing the bag after the failure: {error}')
+        self.close()
 
 
 def drain(executor: SingleThreadedExecutor, deadline: float = DRAIN_DEADLINE) -> bool:
