@@ -15,7 +15,7 @@ planner_node:
     yaw_acc_max: 0.0             # [rad/s^2] 0: none
     height: 0.025                # [m] clearance of P3 above the higher end
     eta: 0.5
-    table: paper                 # the paper's Table 2, lambda in [5, 42]
+    table: default               # lambda 0-1000 (vertical to 2 m at 2 mm); paper: Table 2, 5-42
     out_of_domain: error         # error | optimize
     w_a: 0.0                     # 0: the table's weight
     period: 0.001                # [s] 1 kHz

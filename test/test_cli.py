@@ -22,6 +22,7 @@ import pathlib
 import subprocess
 import sys
 
+from bspline_pnp.motion.lookup import default_table, load_table
 from helpers import run_cli
 import pytest
 
@@ -36,11 +37,12 @@ def test_the_console_entry_point_runs_as_a_process():
     # The one subprocess test of bspline-pnp: the module runs as a program, exit codes and
     # streams as a shell sees them (everything else is tested in-process).
     out = subprocess.run([sys.executable, '-m', 'bspline_pnp.tools.cli', 'lookup', '--lambda',
-                          '60'], capture_output=True, text=True, cwd=ROOT, timeout=300)
+                          '1200'], capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert out.returncode == 2 and out.stdout == '' and out.stderr.count('\n') == 1
     out = subprocess.run([sys.executable, '-m', 'bspline_pnp.tools.cli', 'lookup', '--lambda',
                           '28', '--json'], capture_output=True, text=True, cwd=ROOT, timeout=300)
-    assert out.returncode == 0 and json.loads(out.stdout)['k1'] == pytest.approx(0.313, abs=1e-3)
+    assert out.returncode == 0
+    assert json.loads(out.stdout)['k1'] == pytest.approx(default_table()(28.0)[0], abs=1e-12)
 
 
 def test_profile_json():
@@ -59,11 +61,16 @@ def test_optimize_json():
 
 
 def test_lookup_and_domain_error():
-    assert json.loads(run('lookup', '--lambda', '28', '--json').stdout)['k1'] == \
-        pytest.approx(0.313, abs=1e-3)
-    out = run('lookup', '--lambda', '60')
-    assert out.returncode == 2
-    assert out.stderr.count('\n') == 1 and '[5, 42]' in out.stderr
+    data = json.loads(run('lookup', '--lambda', '28', '--json').stdout)
+    assert data['k1'] == pytest.approx(default_table()(28.0)[0], abs=1e-12)
+    assert (data['lambda_min'], data['lambda_max']) == (0.0, 1000.0)
+    assert json.loads(run('lookup', '--lambda', '28', '--table', 'paper', '--json').stdout)[
+        'k1'] == pytest.approx(0.313, abs=1e-3)
+    for args, domain in ((('--lambda', '1200'), '[0, 1000]'),
+                         (('--lambda', '60', '--table', 'paper'), '[5, 42]')):
+        out = run('lookup', *args)
+        assert out.returncode == 2
+        assert out.stderr.count('\n') == 1 and domain in out.stderr
 
 
 def test_plan_json_and_csv(tmp_path):
@@ -101,10 +108,20 @@ def test_nan_on_the_command_line_is_refused():
 
 def test_lut_writes_a_table(tmp_path):
     path = tmp_path / 'lut.yaml'
-    out = run('lut', '--eta', '0.5', '--w-a', '0.5', '--lambda-min', '10', '--lambda-max', '20',
-              '--count', '4', '--out', str(path), '--json')
+    out = run('lut', '--kind', 'cubic', '--eta', '0.5', '--w-a', '0.5', '--lambda-min', '10',
+              '--lambda-max', '20', '--count', '4', '--out', str(path), '--json')
     assert out.returncode == 0, out.stderr
     assert json.loads(out.stdout)['lambda_max'] == 20.0 and path.exists()
+    nodes = tmp_path / 'nodes.yaml'
+    out = run('lut', '--lambda-max', '5', '--count', '3', '--checks', '1', '--source', 'mine',
+              '--out', str(nodes), '--json')
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    assert (data['kind'], data['nodes'], data['points']) == ('nodes', 3, 2)
+    assert load_table(str(nodes)).data['source'] == 'mine'
+    for args in (('--lambda-min', '1'), ('--kind', 'cubic', '--lambda-max', '5')):
+        out = run('lut', *args, '--out', str(tmp_path / 'never.yaml'))
+        assert out.returncode == 2 and 'lambda-min' in out.stderr
 
 
 def test_reproduce_json():

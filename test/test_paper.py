@@ -45,9 +45,11 @@ def test_cycle_times_of_section4(eac, method, k, cycle):
 
 
 def test_eac_cycle_time_with_the_table_lookup(eac):
-    result = plan(eac['start'], eac['goal'], eac['height'], PAPER_LIMITS, eta=eac['eta'])
-    assert result.T == pytest.approx(0.198, rel=0.01)
-    assert result.k_source == 'paper'
+    for table, source in ((paper_table(), 'paper'), (None, 'default')):
+        result = plan(eac['start'], eac['goal'], eac['height'], PAPER_LIMITS, eta=eac['eta'],
+                      table=table)
+        assert result.T == pytest.approx(0.198, rel=0.01)
+        assert result.k_source == source
 
 
 def test_optimizer_finds_the_paper_optimum():

@@ -76,7 +76,11 @@ def test_toppra_is_time_optimal_on_our_path_within_the_limits(reference):
 
 def test_toppra_with_a_duration_takes_exactly_that_long(reference):
     move = peers.toppra_move(reference, PAPER_LIMITS, 1e-3, T=0.25)
-    assert move.T == pytest.approx(0.25, rel=1e-5)  # TOPPRAsd: 0.2500016 s
+    # TOPPRAsd meets the duration in its LP over the grid points; the spline it then fits
+    # through the grid lasts that long only up to the grid's discretization (measured
+    # 0.2500016 s on the paper's k, 0.2499954 s on the default table's): 1e-4 says "the
+    # duration asked for", not a rounding tolerance.
+    assert move.T == pytest.approx(0.25, rel=1e-4)
     assert move.t[-1] == move.T
     np.testing.assert_allclose(move.position[-1], EAC[1], atol=1e-9)
 

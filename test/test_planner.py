@@ -18,6 +18,7 @@
 import math
 
 from bspline_pnp.common.errors import BsplinePnpError, DomainError, InvalidRequestError
+from bspline_pnp.motion.lookup import default_table, paper_table
 from bspline_pnp.motion.planner import plan
 from bspline_pnp.motion.timing import CartesianLimits, PAPER_LIMITS
 import numpy as np
@@ -115,24 +116,38 @@ def test_start_equal_to_goal_is_a_documented_no_motion_plan():
     np.testing.assert_allclose(result.samples.position, [[0.1, 0, -0.9]])
 
 
-def test_vertical_only_move_needs_k_or_online_optimization():
-    with pytest.raises(InvalidRequestError, match='vertical'):
-        plan([0, 0, 0], [0, 0, 0.02], 0.03, PAPER_LIMITS)
-    result = plan([0, 0, 0], [0, 0, 0.02], 0.03, PAPER_LIMITS, out_of_domain='optimize')
-    assert result.frame.b == 0.0 and result.k_source == 'optimized' and result.T > 0
+def test_a_vertical_only_move_is_planned_from_the_default_table():
+    result = plan([0, 0, 0], [0, 0, 0.02], 0.03, PAPER_LIMITS)
+    assert result.frame.b == 0.0 and result.frame.lam == 0.0 and result.T > 0
+    assert (result.k1, result.k2) == default_table()(0.0) and result.k_source == 'default'
     dense = result.evaluate(np.linspace(0, result.T, 2001))
     np.testing.assert_allclose(dense.position[:, :2], 0.0, atol=1e-15)
     assert 0.05 <= dense.position[:, 2].max() <= 0.05 + 0.05 * 0.03
+    ends = result.evaluate(np.array([0.0, result.T]))  # at rest at both ends (Eq. 9)
+    for name in ('velocity', 'acceleration', 'jerk'):
+        assert np.max(np.abs(getattr(ends, name))) < 1e-9, name
+    # the paper's table does not cover lambda = 0: refused, or optimized online
+    with pytest.raises(DomainError) as error:
+        plan([0, 0, 0], [0, 0, 0.02], 0.03, PAPER_LIMITS, table=paper_table())
+    assert error.value.value == 0.0 and '[5, 42]' in str(error.value)
+    optimized = plan([0, 0, 0], [0, 0, 0.02], 0.03, PAPER_LIMITS, table=paper_table(),
+                     out_of_domain='optimize')
+    assert optimized.k_source == 'optimized'
+    assert optimized.k1 == pytest.approx(result.k1, abs=0.01)
     given = plan([0, 0, 0], [0, 0, 0.02], 0.03, PAPER_LIMITS, k=(0.3, 0.1))
     assert given.k_source == 'given'
 
 
 def test_lambda_outside_the_table_is_a_domain_error_naming_the_range():
     with pytest.raises(DomainError) as error:
-        plan([0, 0, 0], [1.0, 0, 0], 0.01, PAPER_LIMITS)
+        plan([0, 0, 0], [1.0, 0, 0], 0.01, PAPER_LIMITS, table=paper_table())
     assert error.value.value == pytest.approx(100.0)
     assert '[5, 42]' in str(error.value)
-    result = plan([0, 0, 0], [1.0, 0, 0], 0.01, PAPER_LIMITS, out_of_domain='optimize')
+    assert plan([0, 0, 0], [1.0, 0, 0], 0.01, PAPER_LIMITS).k_source == 'default'
+    with pytest.raises(DomainError) as error:  # 2.5 m at 2 mm: lambda 1250
+        plan([0, 0, 0], [2.5, 0, 0], 0.002, PAPER_LIMITS)
+    assert '[0, 1000]' in str(error.value)
+    result = plan([0, 0, 0], [2.5, 0, 0], 0.002, PAPER_LIMITS, out_of_domain='optimize')
     assert result.k_source == 'optimized'
 
 

@@ -71,6 +71,9 @@ class Harness:
         assert spin_until(self.node, lambda: all(
             self.node.count_publishers(t) >= 1 for t in (
                 'joint_trajectory', 'planned_path')), 30.0)
+        # A trajectory received means the planner has matched this subscription too, so its
+        # status counts it from here on, whichever test runs first.
+        self.barrier()
 
     def call(self, start, goal, timeout=20.0):
         future = self.client.call_async(GetPlan.Request(start=start, goal=goal))
@@ -305,6 +308,7 @@ def test_eight_clients_with_200_requests_each(planner):
         assert len(durations) == 1
     assert process.poll() is None
     assert rss_after - rss_before < 30 * 2**20
+    harness.barrier()  # the load's topics have all arrived: none spill into the next test
 
 
 def test_a_path_leaving_the_workspace_mid_move_is_refused(planner):
@@ -394,9 +398,21 @@ def test_status_is_reported_every_period(planner):
 
 
 def test_every_published_trajectory_keeps_the_controller_rules(planner):
-    harness, _ = planner  # runs last in this module: all the trajectories above
+    """Each kind of trajectory the node sends (plain, at rest, with effort, shaped, sparse)."""
+    harness, _ = planner
     names = build_settings(load_values(), 'test').robot.joint_names
-    assert len(harness.trajectories) >= 5
-    for message in harness.trajectories:
+    before = len(harness.trajectories)
+    _expect_success(harness, _pose(EAC_START), _pose(EAC_GOAL))
+    _expect_success(harness, _pose(EAC_START), _pose(EAC_START))
+    for name, value, default in (('effort', 'feed_forward', 'none'), ('shaping', 'zvd', 'none'),
+                                 ('point_tolerance', 1e-5, 0.0)):
+        assert harness.set_parameters(**{name: value}) == [True]
+        try:
+            _expect_success(harness, _pose(EAC_START), _pose(EAC_GOAL))
+        finally:
+            assert harness.set_parameters(**{name: default}) == [True]
+    sent = harness.trajectories[before:]
+    assert len(sent) == 5
+    for message in sent:
         effort = any(len(p.effort) for p in message.points)
         check_trajectory_contract(message, names, effort_interface=effort)

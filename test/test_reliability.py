@@ -26,7 +26,8 @@ import subprocess
 import sys
 import time
 
-from bspline_pnp.common.errors import ConfigurationError, InvalidRequestError
+from bspline_pnp.common.errors import ConfigurationError, DomainError, InvalidRequestError
+from bspline_pnp.motion.lookup import paper_table
 from bspline_pnp.motion.planner import plan
 from bspline_pnp.motion.timing import PAPER_LIMITS
 from bspline_pnp.robots.config import load_robot
@@ -156,8 +157,8 @@ def test_simulator_settings_apply_at_once_or_are_refused(simulator_config):
 
 @pytest.mark.parametrize('key, value, needle', [
     ('eta', 1.0, 'double in (0, 1)'),
-    ('eta', 0.4, 'the table paper was made for it'),
-    ('w_a', 0.3, 'the table paper was made for it'),
+    ('eta', 0.4, 'the table default was made for it'),
+    ('w_a', 0.3, 'the table default was made for it'),
     ('v_max', 1e-9, 'double in [0.001'),
     ('v_max', 1e-3, 'samples (T / period)'),
     ('period', 1e-9, 'double in [0.0001'),
@@ -191,10 +192,12 @@ def test_the_largest_periods_plan(robot, period):
 def test_refusals_say_what_is_wrong():
     # Item 12: a pure tool turn was called "a vertical-only move"; a point array of the
     # wrong length was called "non-finite values".
-    with pytest.raises(InvalidRequestError, match='a pure tool turn'):
-        plan((0.0, 0.0, -0.8, 0.0), (0.0, 0.0, -0.8, 1.0), 0.025, PAPER_LIMITS)
-    with pytest.raises(InvalidRequestError, match='a vertical-only move'):
-        plan((0.0, 0.0, -0.8), (0.0, 0.0, -0.7), 0.025, PAPER_LIMITS)
+    # (Both are planned from the default table; the paper's, lambda 5-42, refuses them.)
+    with pytest.raises(DomainError, match='a pure tool turn'):
+        plan((0.0, 0.0, -0.8, 0.0), (0.0, 0.0, -0.8, 1.0), 0.025, PAPER_LIMITS,
+             table=paper_table())
+    with pytest.raises(DomainError, match='a vertical-only move'):
+        plan((0.0, 0.0, -0.8), (0.0, 0.0, -0.7), 0.025, PAPER_LIMITS, table=paper_table())
     message = JointTrajectory(joint_names=['arm_1', 'arm_2', 'arm_3', 'tool_rotation'])
     message.points = [JointTrajectoryPoint(positions=[0.5, 0.5, 0.5, 0.0]),
                       JointTrajectoryPoint(positions=[0.5, 0.5, 0.5],
@@ -213,7 +216,7 @@ def test_limit_errors_name_the_worst_sample_and_how_many_exceed():
     robot = load_robot('delta')
     with pytest.raises(JointLimitError) as error:
         plan_for_robot(robot, EAC_START, EAC_GOAL, 0.025, PAPER_LIMITS, policy='paper',
-                       torque_headroom=0.0)
+                       torque_headroom=0.0, table=paper_table())
     assert error.value.joint == 'arm_1' and error.value.count == 28
     assert abs(error.value.value) == pytest.approx(116.98, abs=0.01)
 

@@ -57,14 +57,17 @@ class DomainError(InvalidRequestError):
         lambda_max: Upper end of the table's domain.
     """
 
-    def __init__(self, value: float, lambda_min: float, lambda_max: float, source: str):
-        """Record lambda and the domain of the table it fell outside of."""
+    def __init__(self, value: float, lambda_min: float, lambda_max: float, source: str,
+                 move: str = ''):
+        """Record lambda and the domain of the table it fell outside of (move: what has it)."""
         self.lambda_min = lambda_min
         self.lambda_max = lambda_max
         super().__init__(
             'lambda', value, f'[{lambda_min:g}, {lambda_max:g}]',
-            f'the look-up table {source} covers only that range; use a table generated '
-            'over a wider range (bspline-pnp lut) or enable online optimization')
+            (f'{move} has lambda = 0; ' if move else '')
+            + f'the look-up table {source} covers only that range; either generate a table '
+            'over a wider range (bspline-pnp lut --lambda-max) and set it as the table, or '
+            "let lambda outside the table be optimized online (out_of_domain: 'optimize')")
 
 
 class ConfigurationError(BsplinePnpError, ValueError):

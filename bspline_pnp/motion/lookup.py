@@ -13,19 +13,25 @@
 # limitations under the License.
 
 
-r"""Look-up of the optimal time-ratio factors lambda -> (k1*, k2*) (the paper, Eq. 23).
+r"""Look-up of the optimal time-ratio factors lambda -> (k1*, k2*), optimized offline.
 
-A table holds the cubic :math:`k_i^* = \sum_{j=0}^{3} g_{i,j} \lambda^j` and the range
-of lambda it was fitted on, with the eta and weights it was made for. Outside that
-range, or at another eta, the look-up refuses rather than extrapolates.
+Two kinds of table, each with the range of lambda it covers and the eta and weights it was
+made for; outside that range, or at another eta, the look-up refuses rather than
+extrapolates. A lambda within a relative 1e-9 of an end of the range counts as inside it.
 
-The default table is the paper's Table 2, with the domain over which it was found
-to agree with this package's own optimizer (``config/lut_paper.yaml`` says how).
+- :class:`NodeTable` (format ``bspline_pnp.lut/2``, the default ``config/lut_default.yaml``):
+  the optimum at nodes evenly spaced in :math:`x = \ln(1 + \lambda)` from lambda = 0 (a
+  vertical move) up, interpolated linearly in x. Made by ``bspline-pnp lut``, which also
+  records how much of the objective F the interpolation loses between the nodes.
+- :class:`LookupTable` (format ``bspline_pnp.lut/1``): the cubic of the paper's Eq. 23,
+  :math:`k_i^* = \sum_{j=0}^{3} g_{i,j} \lambda^j`; the paper's Table 2 is
+  ``config/lut_paper.yaml`` (``table: paper``), with the domain over which it was found to
+  agree with this package's own optimizer.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import functools
 import math
 import os
@@ -40,8 +46,42 @@ import yaml
 
 
 FORMAT = 'bspline_pnp.lut/1'
+FORMAT_NODES = 'bspline_pnp.lut/2'
 #: Tables are matched to a request's eta within this tolerance.
 ETA_TOLERANCE = 1e-9
+#: A lambda this close (relative) to an end of a table's domain is inside it: the end.
+DOMAIN_TOLERANCE = 1e-9
+
+
+def _inside(lam: float, low: float, high: float, source: str) -> float:
+    """lambda, moved onto the domain's end if it misses it by rounding only.
+
+    Raises:
+        DomainError: lambda outside [low, high] by more than the tolerance.
+    """
+    if low <= lam <= high:
+        return lam
+    if abs(lam - low) <= DOMAIN_TOLERANCE * max(abs(low), 1.0):
+        return low
+    if abs(lam - high) <= DOMAIN_TOLERANCE * abs(high):
+        return high
+    raise DomainError(lam, low, high, source)
+
+
+def covers(table: 'LookupTable | NodeTable', lam: float) -> bool:
+    """Whether lambda lies in the table's domain (within the rounding tolerance)."""
+    try:
+        _inside(lam, table.lambda_min, table.lambda_max, table.source)
+    except DomainError:
+        return False
+    return True
+
+
+def _check_eta(eta: float | None, table) -> None:
+    if eta is not None and abs(eta - table.eta) > ETA_TOLERANCE:
+        raise InvalidRequestError(
+            'eta', eta, f'{table.eta:g} (the eta of the look-up table {table.source})',
+            'generate a table for this eta (bspline-pnp lut) or enable online optimization')
 
 
 def _cubic(g: tuple[float, ...], lam: float) -> float:
@@ -81,32 +121,17 @@ class LookupTable:
             InvalidRequestError: lambda not finite, or eta differs from the table's.
         """
         lam = require_finite('lambda', lam)
-        if eta is not None and abs(eta - self.eta) > ETA_TOLERANCE:
-            raise InvalidRequestError(
-                'eta', eta, f'{self.eta:g} (the eta of the look-up table {self.source})',
-                'generate a table for this eta (bspline-pnp lut) or enable online optimization')
-        if not self.lambda_min <= lam <= self.lambda_max:
-            raise DomainError(lam, self.lambda_min, self.lambda_max, self.source)
+        _check_eta(eta, self)
+        lam = _inside(lam, self.lambda_min, self.lambda_max, self.source)
         return _cubic(self.g1, lam), _cubic(self.g2, lam)
 
     @classmethod
     def from_dict(cls, data: dict, source: str) -> 'LookupTable':
         """Validate the content of a table file."""
-        if not isinstance(data, dict):
-            raise ConfigurationError(source, '<root>', type(data).__name__, 'a mapping')
-        if data.get('format') != FORMAT:
-            raise ConfigurationError(source, 'format', data.get('format'), repr(FORMAT))
+        _check_format(data, source, FORMAT)
 
         def number(key, low=-math.inf, high=math.inf, open_ends=False):
-            value = data.get(key)
-            ok = isinstance(value, (int, float)) and not isinstance(value, bool) \
-                and math.isfinite(value)
-            ok = ok and ((low < value < high) if open_ends else (low <= value <= high))
-            if not ok:
-                ends = '()' if open_ends else '[]'
-                raise ConfigurationError(source, key, value,
-                                         f'a number in {ends[0]}{low:g}, {high:g}{ends[1]}')
-            return float(value)
+            return _number(data, source, key, low, high, open_ends)
 
         def coefficients(key):
             value = data.get(key)
@@ -137,14 +162,124 @@ class LookupTable:
         return cls.from_dict(read_yaml(path), path)
 
 
+def _check_format(data: Any, source: str, wanted: str) -> None:
+    if not isinstance(data, dict):
+        raise ConfigurationError(source, '<root>', type(data).__name__, 'a mapping')
+    if data.get('format') != wanted:
+        raise ConfigurationError(source, 'format', data.get('format'), repr(wanted))
+
+
+def _number(data: dict, source: str, key: str, low: float = -math.inf, high: float = math.inf,
+            open_ends: bool = False) -> float:
+    value = data.get(key)
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) \
+        and math.isfinite(value)
+    ok = ok and ((low < value < high) if open_ends else (low <= value <= high))
+    if not ok:
+        ends = '()' if open_ends else '[]'
+        raise ConfigurationError(source, key, value,
+                                 f'a number in {ends[0]}{low:g}, {high:g}{ends[1]}')
+    return float(value)
+
+
+@dataclass(frozen=True)
+class NodeTable:
+    """(k1*, k2*) at nodes evenly spaced in x = ln(1 + lambda) over [0, lambda_max].
+
+    A look-up finds its interval from x directly and interpolates linearly in x: constant
+    time, and never outside the range of the two nodes' values (F has kinks in lambda where
+    its peaks change places, which a higher-order interpolant would overshoot).
+
+    Attributes:
+        k1: k1* at the nodes.
+        k2: k2* at the nodes.
+        lambda_max: Upper end of the domain (the lower end is 0).
+        eta: Lift-off ratio the table was made for.
+        w_a: Weight of the acceleration objective.
+        source: Where the table comes from (file path or name).
+        data: The whole file content, for reporting.
+    """
+
+    k1: tuple[float, ...]
+    k2: tuple[float, ...]
+    lambda_max: float
+    eta: float
+    w_a: float
+    source: str
+    data: Any = None
+    lambda_min: float = 0.0
+    x_scale: float = field(init=False, repr=False)
+
+    def __call__(self, lam: float, eta: float | None = None) -> tuple[float, float]:
+        """(k1*, k2*) for lambda, checking the domain and, if given, eta.
+
+        Raises:
+            DomainError: lambda outside [0, lambda_max].
+            InvalidRequestError: lambda not finite, or eta differs from the table's.
+        """
+        lam = require_finite('lambda', lam)
+        _check_eta(eta, self)
+        lam = _inside(lam, 0.0, self.lambda_max, self.source)
+        x = math.log1p(lam) * self.x_scale
+        i = min(int(x), len(self.k1) - 2)
+        t = x - i
+        k1, k2 = self.k1, self.k2
+        return k1[i] + t * (k1[i + 1] - k1[i]), k2[i] + t * (k2[i + 1] - k2[i])
+
+    def __post_init__(self):
+        """Cache the scale from x to node index."""
+        object.__setattr__(self, 'x_scale', (len(self.k1) - 1) / math.log1p(self.lambda_max))
+
+    @classmethod
+    def from_dict(cls, data: dict, source: str) -> 'NodeTable':
+        """Validate the content of a table file of format bspline_pnp.lut/2."""
+        _check_format(data, source, FORMAT_NODES)
+        eta = _number(data, source, 'eta', 0.0, 1.0, open_ends=True)
+        w_a = _number(data, source, 'w_a', 0.0, 1.0, open_ends=True)
+        if _number(data, source, 'lambda_min', 0.0, 0.0) != 0.0:
+            raise ConfigurationError(source, 'lambda_min', data.get('lambda_min'), '0')
+        high = _number(data, source, 'lambda_max', 0.0, open_ends=True)
+        values = []
+        for key in ('k1', 'k2'):
+            value = data.get(key)
+            if not (isinstance(value, list) and len(value) >= 2 and all(
+                    isinstance(v, (int, float)) and not isinstance(v, bool)
+                    and 0.0 < v < 1.0 for v in value)):
+                raise ConfigurationError(source, key, _summary(value),
+                                         'a list of two or more numbers in (0, 1)')
+            values.append(tuple(float(v) for v in value))
+        if len(values[0]) != len(values[1]):
+            raise ConfigurationError(source, 'k2', f'{len(values[1])} values',
+                                     f'as many as k1 ({len(values[0])})')
+        return cls(values[0], values[1], high, eta, w_a, source, data)
+
+
+def _summary(value: Any) -> Any:
+    """Shorten a long list for an error message."""
+    return f'a list of {len(value)}' if isinstance(value, list) and len(value) > 4 else value
+
+
+def table_from_dict(data: Any, source: str) -> LookupTable | NodeTable:
+    """Make a table of either format from the content of its file."""
+    if isinstance(data, dict) and data.get('format') == FORMAT_NODES:
+        return NodeTable.from_dict(data, source)
+    return LookupTable.from_dict(data, source)
+
+
 def write_table(data: dict, path: str) -> None:
-    """Write the content of a table file (see optimizer.generate_table) as YAML."""
-    LookupTable.from_dict(data, path)
-    header = ('# Look-up table lambda -> (k1*, k2*) of bspline_pnp (Eq. 23 cubic fit).\n'
+    """Write the content of a table file (see optimizer.generate_*table) as YAML."""
+    table_from_dict(data, path)
+    kind = 'nodes in ln(1 + lambda)' if data['format'] == FORMAT_NODES else 'Eq. 23 cubic fit'
+    header = (f'# Look-up table lambda -> (k1*, k2*) of bspline_pnp ({kind}).\n'
               f'# Made by: {data.get("made_by", {}).get("command", "")}\n')
     with open(path, 'w', encoding='utf-8') as stream:
         stream.write(header)
         yaml.safe_dump(data, stream, sort_keys=False, default_flow_style=None, width=99)
+
+
+def read_table(path: str) -> LookupTable | NodeTable:
+    """Read and validate a table file (YAML) of either format."""
+    return table_from_dict(read_yaml(path), path)
 
 
 @functools.lru_cache(maxsize=1)
@@ -153,13 +288,21 @@ def paper_table() -> LookupTable:
     return LookupTable.load(os.path.join(config_dir(), 'lut_paper.yaml'))
 
 
-def load_table(name_or_path: str | None) -> LookupTable:
-    """Load the table 'paper' (or None), a file in config/ by name, or a file by path."""
-    if name_or_path in (None, '', 'paper'):
+@functools.lru_cache(maxsize=1)
+def default_table() -> NodeTable:
+    """Return the default table: lambda from 0 to 1000 at eta = 0.5 (config/lut_default.yaml)."""
+    return read_table(os.path.join(config_dir(), 'lut_default.yaml'))
+
+
+def load_table(name_or_path: str | None) -> LookupTable | NodeTable:
+    """Load 'default' (or None), 'paper', a file in config/ by name, or a file by path."""
+    if name_or_path in (None, '', 'default'):
+        return default_table()
+    if name_or_path == 'paper':
         return paper_table()
     if os.path.sep not in name_or_path and not os.path.exists(name_or_path):
         candidate = os.path.join(config_dir(), name_or_path)
         if not candidate.endswith('.yaml'):
             candidate += '.yaml'
-        return LookupTable.load(candidate)
-    return LookupTable.load(name_or_path)
+        return read_table(candidate)
+    return read_table(name_or_path)

@@ -35,6 +35,7 @@ from dataclasses import dataclass
 import datetime
 import os
 import time
+from typing import Sequence
 
 from bspline_pnp.common.errors import InvalidRequestError, require_finite, require_open_unit
 from bspline_pnp.motion.bspline_profile import BSplineProfile
@@ -46,6 +47,8 @@ from scipy.optimize import minimize
 
 K_MIN = 1e-4
 GRID = 21
+#: Local optima of the grid that each optimization refines.
+STARTS = 3
 
 
 def shape_profile(k1: float, k2: float, lam: float, eta: float) -> BSplineProfile:
@@ -106,13 +109,44 @@ def _refine(function, start: np.ndarray) -> tuple[float, np.ndarray]:
     return float(result.fun), np.asarray(result.x)
 
 
-def optimize(lam: float, eta: float = 0.5, w_a: float = 0.5) -> Optimum:
+def _grid_minima(values: np.ndarray, nodes: np.ndarray) -> list[np.ndarray]:
+    """Return the STARTS lowest local minima of a grid of values (8 neighbours), as k."""
+    padded = np.pad(values, 1, constant_values=np.inf)
+    rows, cols = values.shape
+    lowest = np.ones(values.shape, dtype=bool)
+    for di in (-1, 0, 1):
+        for dj in (-1, 0, 1):
+            if di or dj:
+                lowest &= values <= padded[1 + di:1 + di + rows, 1 + dj:1 + dj + cols]
+    order = sorted(zip(values[lowest], *np.nonzero(lowest)))[:STARTS]
+    return [np.array([nodes[i], nodes[j]]) for _, i, j in order]
+
+
+def _minimize(function, values: np.ndarray, nodes: np.ndarray,
+              starts: Sequence[Sequence[float]] = ()) -> tuple[float, np.ndarray]:
+    """Refine from the grid's best local minima and from starts; keep the lowest result.
+
+    The peaks make F a ridge that is narrow in k1 (lambda = 1.125: 0.004 wide, a tenth of
+    the grid step), so the grid can miss the basin of the optimum: there Nelder-Mead from
+    the grid reaches F = 0.8397, from the neighbouring lambda's optimum F = 0.8449. A table
+    is therefore made with each node also started from its neighbours' optima.
+    """
+    candidates = _grid_minima(values, nodes) + [
+        np.clip(np.asarray(k, dtype=float), K_MIN, 1.0 - K_MIN) for k in starts]
+    return min((_refine(function, start) for start in candidates),
+               key=lambda result: result[0])
+
+
+def optimize(lam: float, eta: float = 0.5, w_a: float = 0.5,
+             starts: Sequence[Sequence[float]] = ()) -> Optimum:
     """Optimal (k1*, k2*) of Eq. 22 for the shape (lambda, eta) and weights (w_a, 1 - w_a).
 
     Args:
         lam: Width/height ratio, >= 0 (0 for a vertical move).
         eta: Lift-off ratio, in (0, 1).
         w_a: Weight of F_a, in (0, 1); w_j = 1 - w_a.
+        starts: More (k1, k2) to refine F from, beside the grid's best local optima (a
+            neighbouring shape's optimum, say).
 
     Raises:
         InvalidRequestError: A value out of range.
@@ -125,19 +159,15 @@ def optimize(lam: float, eta: float = 0.5, w_a: float = 0.5) -> Optimum:
     nodes = np.linspace(0.02, 0.98, GRID)
     grid = np.array([[peak_indices(np.array([a, b]), lam, eta) for b in nodes] for a in nodes])
 
-    def start_of(values):
-        i, j = np.unravel_index(int(np.argmin(values)), values.shape)
-        return np.array([nodes[i], nodes[j]])
-
-    a_val, a_at = _refine(lambda k: peak_indices(k, lam, eta)[0], start_of(grid[..., 0]))
-    j_val, j_at = _refine(lambda k: peak_indices(k, lam, eta)[1], start_of(grid[..., 1]))
+    a_val, a_at = _minimize(lambda k: peak_indices(k, lam, eta)[0], grid[..., 0], nodes)
+    j_val, j_at = _minimize(lambda k: peak_indices(k, lam, eta)[1], grid[..., 1], nodes)
 
     def negative_f(k):
         a_max, j_max = peak_indices(k, lam, eta)
         return -(w_a * a_val / a_max + (1.0 - w_a) * j_val / j_max)
 
     f_grid = w_a * a_val / grid[..., 0] + (1.0 - w_a) * j_val / grid[..., 1]
-    f_val, k_at = _refine(negative_f, start_of(-f_grid))
+    f_val, k_at = _minimize(negative_f, -f_grid, nodes, starts)
     profile = shape_profile(float(k_at[0]), float(k_at[1]), lam, eta)
     indices = compute_indices(profile, *shape_scale(lam))
     return Optimum(lam, eta, w_a, float(k_at[0]), float(k_at[1]), -f_val,
@@ -145,19 +175,24 @@ def optimize(lam: float, eta: float = 0.5, w_a: float = 0.5) -> Optimum:
                    (j_val, float(j_at[0]), float(j_at[1])), indices)
 
 
-def _optimize_star(args: tuple[float, float, float]) -> Optimum:
+def _optimize_star(args: tuple) -> Optimum:
     return optimize(*args)
 
 
 def optimize_many(lams: np.ndarray, eta: float, w_a: float, workers: int | None = None,
-                  progress: bool = True) -> list[Optimum]:
-    """Optimize every lambda in lams, in parallel processes, with a progress bar."""
-    jobs = [(float(lam), eta, w_a) for lam in lams]
+                  progress: bool = True, starts: Sequence[Sequence] | None = None,
+                  desc: str = 'optimizing k1, k2') -> list[Optimum]:
+    """Optimize every lambda in lams, in parallel processes, with a progress bar.
+
+    starts, if given, holds for each lambda the extra starts of ``optimize``.
+    """
+    jobs = [(float(lam), eta, w_a, tuple(starts[i]) if starts is not None else ())
+            for i, lam in enumerate(lams)]
     workers = workers or min(len(jobs), os.cpu_count() or 1)
     bar = None
     if progress:
         from tqdm import tqdm
-        bar = tqdm(total=len(jobs), desc='optimizing k1, k2', unit='lambda')
+        bar = tqdm(total=len(jobs), desc=desc, unit='lambda')
     results = []
     if workers <= 1:
         for job in jobs:
@@ -205,8 +240,8 @@ def fit_table(optima: list[Optimum], command: str, seconds: float) -> dict:
         'made_by': {
             'command': command,
             'method': (f'per lambda: {GRID}x{GRID} grid over (k1, k2) then bounded Nelder-Mead '
-                       'for min a_max, min j_max and max F (Eqs. 20-22); cubic least-squares '
-                       'fit of Eq. 23'),
+                       f'from its {STARTS} best local optima for min a_max, min j_max and '
+                       'max F (Eqs. 20-22); cubic least-squares fit of Eq. 23'),
             'date': datetime.date.today().isoformat(),
             'seconds': round(seconds, 2),
         },
@@ -230,3 +265,112 @@ def generate_table(eta: float, w_a: float, lambda_min: float, lambda_max: float,
     optima = optimize_many(np.linspace(lambda_min, lambda_max, count), eta, w_a, workers,
                            progress)
     return fit_table(optima, command, time.perf_counter() - began)
+
+
+#: Largest lambda of a node table by default: a 2 m move at 2 mm clearance.
+NODE_LAMBDA_MAX = 1000.0
+#: Nodes of a node table by default (evenly spaced in ln(1 + lambda)).
+NODE_COUNT = 240
+#: Points checked per interval of a node table, between its nodes.
+CHECKS_PER_INTERVAL = 3
+
+
+def node_lambdas(lambda_max: float, count: int) -> np.ndarray:
+    """Return count lambdas from 0 to lambda_max, evenly spaced in x = ln(1 + lambda)."""
+    return np.expm1(np.linspace(0.0, np.log1p(lambda_max), count))
+
+
+def _sweep_starts(optima: list[Optimum]) -> list[list[tuple[float, float]]]:
+    """For each node, the optima of its two neighbours (continuation along lambda)."""
+    ks = [(o.k1, o.k2) for o in optima]
+    return [[ks[j] for j in (i - 1, i + 1) if 0 <= j < len(ks)] for i in range(len(ks))]
+
+
+def generate_node_table(eta: float, w_a: float, lambda_max: float = NODE_LAMBDA_MAX,
+                        count: int = NODE_COUNT, workers: int | None = None,
+                        progress: bool = True, command: str = '',
+                        checks: int = CHECKS_PER_INTERVAL, source: str = 'generated') -> dict:
+    """Optimize (k1*, k2*) at nodes over lambda in [0, lambda_max], and check the look-up.
+
+    The nodes are evenly spaced in x = ln(1 + lambda) (as dense in lambda near 0 as near 1,
+    sparse where k* varies slowly). Each node is optimized from the grid, then again from
+    its neighbours' optima until no node improves (the ridge of F can hide the optimum from
+    the grid, see ``_minimize``). The look-up interpolates linearly in x; it is then checked
+    against fresh optimizations at ``checks`` points inside every interval (never at a
+    node), each started from the grid and from the interval's two nodes, by the loss of
+    F = F(optimum) - F(looked-up k1, k2).
+
+    Returns:
+        The content of a table file of format ``bspline_pnp.lut/2``.
+    """
+    eta = require_open_unit('eta', eta)
+    w_a = require_open_unit('w_a', w_a)
+    lambda_max = require_finite('lambda_max', lambda_max)
+    if not lambda_max > 0.0:
+        raise InvalidRequestError('lambda_max', lambda_max, '(0, inf)')
+    if count < 2:
+        raise InvalidRequestError('count', count, '[2, inf): two nodes or more')
+    if checks < 0:
+        raise InvalidRequestError('checks', checks, '[0, inf)')
+    began = time.perf_counter()
+    lams = node_lambdas(lambda_max, count)
+    optima = optimize_many(lams, eta, w_a, workers, progress, desc='nodes')
+    for sweep in range(1, 4):
+        again = optimize_many(lams, eta, w_a, workers, progress, _sweep_starts(optima),
+                              desc=f'nodes from neighbours ({sweep})')
+        better = [a.F > o.F + 1e-12 for a, o in zip(again, optima)]
+        optima = [a if b else o for a, b, o in zip(again, better, optima)]
+        if not any(better):
+            break
+    seconds_nodes = time.perf_counter() - began
+    data = {
+        'format': 'bspline_pnp.lut/2',
+        'source': source,
+        'eta': eta, 'w_a': w_a, 'w_j': 1.0 - w_a,
+        'lambda_min': 0.0, 'lambda_max': lambda_max,
+        'interpolation': 'linear in ln(1 + lambda), nodes evenly spaced in it',
+        # 10 significant digits: rounding k by < 1e-10 is far below the look-up's own loss
+        'k1': [_digits(o.k1) for o in optima],
+        'k2': [_digits(o.k2) for o in optima],
+        'F': [_digits(o.F) for o in optima],
+    }
+    data['check'] = check_node_table(data, checks, workers, progress)
+    data['made_by'] = {
+        'command': command,
+        'method': (f'per node: {GRID}x{GRID} grid over (k1, k2), bounded Nelder-Mead from its '
+                   f"{STARTS} best local optima and from the neighbouring nodes' optima, for "
+                   'min a_max, min j_max and max F (Eqs. 20-22)'),
+        'date': datetime.date.today().isoformat(),
+        'seconds': round(time.perf_counter() - began, 1),
+        'seconds_nodes': round(seconds_nodes, 1),
+        'cores': workers or os.cpu_count() or 1,
+    }
+    return data
+
+
+def _digits(value: float) -> float:
+    return float(f'{value:.10g}')
+
+
+def check_node_table(data: dict, checks: int = CHECKS_PER_INTERVAL, workers: int | None = None,
+                     progress: bool = True) -> dict:
+    """Loss of F of a node table's look-up against fresh optimizations between its nodes."""
+    from bspline_pnp.motion.lookup import NodeTable
+    table = NodeTable.from_dict(data, '<memory>')
+    if checks == 0:
+        return {'points': 0}
+    x = np.linspace(0.0, np.log1p(table.lambda_max), len(table.k1))
+    fractions = np.arange(1, checks + 1) / (checks + 1)
+    xs = (x[:-1, None] + np.diff(x)[:, None] * fractions[None, :]).ravel()
+    lams = np.expm1(xs)
+    cell = np.repeat(np.arange(len(x) - 1), checks)
+    starts = [[(table.k1[i], table.k2[i]), (table.k1[i + 1], table.k2[i + 1])] for i in cell]
+    fresh = optimize_many(lams, table.eta, table.w_a, workers, progress, starts,
+                          desc='checking the look-up')
+    loss = np.array([o.F - o.objective(*table(o.lam)) for o in fresh])
+    worst = int(np.argmax(loss))
+    return {
+        'points': int(loss.size), 'per_interval': checks,
+        'loss_max': _digits(loss.max()), 'loss_max_at_lambda': _digits(lams[worst]),
+        'loss_median': _digits(np.median(loss)), 'loss_min': _digits(loss.min()),
+    }

@@ -28,13 +28,13 @@ import functools
 import math
 from typing import Optional, Sequence
 
-from bspline_pnp.common.errors import InvalidRequestError, require_finite, require_open_unit, \
-    require_positive
+from bspline_pnp.common.errors import DomainError, InvalidRequestError, require_finite, \
+    require_open_unit, require_positive
 from bspline_pnp.motion import profile_kernels as kernels
 from bspline_pnp.motion.baselines import LameProfile, PiecewisePolyProfile
 from bspline_pnp.motion.bspline_profile import BSplineProfile
 from bspline_pnp.motion.indices import Indices, MotionProfile, PolynomialMotion
-from bspline_pnp.motion.lookup import LookupTable, paper_table
+from bspline_pnp.motion.lookup import covers, default_table, LookupTable, NodeTable
 from bspline_pnp.motion.path import checked_frame, LocalFrame, shortest_yaw_change, U_VIA
 from bspline_pnp.motion.ppoly import readonly
 from bspline_pnp.motion.shaping import Mode, shape_profile, ShapedProfile, shaper
@@ -221,26 +221,23 @@ def _online_optimum(lam: float, eta: float, w_a: float) -> tuple[float, float]:
     return result.k1, result.k2
 
 
-def _factors(frame: LocalFrame, table: LookupTable, k: Optional[tuple[float, float]],
+def _factors(frame: LocalFrame, table: LookupTable | NodeTable, k: Optional[tuple[float, float]],
              out_of_domain: str, w_a: Optional[float]) -> tuple[float, float, str]:
     """(k1, k2, source) for the path, by the rules documented in ``plan``."""
     if k is not None:
         return k[0], k[1], 'given'
     weight = table.w_a if w_a is None else require_open_unit('w_a', w_a)
     if out_of_domain == 'optimize':
-        in_table = (frame.lam >= table.lambda_min and frame.lam <= table.lambda_max
-                    and abs(frame.eta - table.eta) <= 1e-9 and abs(weight - table.w_a) <= 1e-9)
+        in_table = (covers(table, frame.lam) and abs(frame.eta - table.eta) <= 1e-9
+                    and abs(weight - table.w_a) <= 1e-9)
         if not in_table:
             return (*_online_optimum(round(frame.lam, 9), frame.eta, weight), 'optimized')
-    elif frame.is_vertical:
-        kind = ('a pure tool turn (start and goal at the same position)' if frame.dz == 0.0
-                else 'a vertical-only move')
-        raise InvalidRequestError(
-            'lambda', 0.0, f'[{table.lambda_min:g}, {table.lambda_max:g}]',
-            f'{kind} has b = 0, outside every table; pass k or enable online '
-            'optimization (out_of_domain="optimize")')
     if w_a is not None and abs(weight - table.w_a) > 1e-9:
         raise InvalidRequestError('w_a', weight, f'{table.w_a:g} (the table {table.source})')
+    if frame.is_vertical and not covers(table, 0.0):
+        move = ('a pure tool turn (start and goal at the same position)' if frame.dz == 0.0
+                else 'a vertical-only move')
+        raise DomainError(0.0, table.lambda_min, table.lambda_max, table.source, move)
     k1, k2 = table(frame.lam, frame.eta)
     return k1, k2, str(table.data.get('source', table.source)) if table.data else table.source
 
@@ -256,7 +253,7 @@ def _build_profile(method: str, frame: LocalFrame, k1: float, k2: float) -> Moti
 
 def plan(start: Sequence[float], goal: Sequence[float], height: float,
          limits: Optional[CartesianLimits], eta: float = 0.5, period: float = 1e-3,
-         method: str = 'bspline', table: Optional[LookupTable] = None,
+         method: str = 'bspline', table: Optional[LookupTable | NodeTable] = None,
          k: Optional[tuple[float, float]] = None, T: Optional[float] = None,  # noqa: N803
          out_of_domain: str = 'error', w_a: Optional[float] = None,
          shapers: Optional[tuple] = None) -> Plan:
@@ -271,11 +268,11 @@ def plan(start: Sequence[float], goal: Sequence[float], height: float,
         eta: Lift-off / set-down ratio of Eq. 11, in (0, 1).
         period: Sample period [s], > 0.
         method: 'bspline' (the planner), or the paper's baselines 'piecewise', 'lame'.
-        table: Look-up table for k1*, k2* (default: the paper's Table 2).
+        table: Look-up table for k1*, k2* (default: config/lut_default.yaml, lambda 0-1000).
         k: (k1, k2) to use instead of the look-up.
         T: Cycle time [s] to use instead of the limits; must not be shorter than theirs.
         out_of_domain: 'error' (default) refuses a lambda, eta or w_a the table does not
-            cover; 'optimize' then solves Eqs. 20-22 online (about 0.3 s, cached).
+            cover; 'optimize' then solves Eqs. 20-22 online (about 0.1 s, cached).
         w_a: Weight of F_a for online optimization (default: the table's).
         shapers: (horizontal, vertical) ``shaping.Shaper`` to convolve the motion with
             (beyond the paper; see ``shaping``), or None. T is then the shaped move's,
@@ -286,7 +283,8 @@ def plan(start: Sequence[float], goal: Sequence[float], height: float,
     Returns:
         The frozen plan. Start equal to goal gives a no-motion plan: T = 0, a single
         sample at rest, binding limit 'none'. A vertical-only move (b = 0) lifts by
-        ``height`` and comes down at the same x, y; it needs k or online optimization.
+        ``height`` and comes down at the same x, y (lambda = 0, which the default
+        table covers: its u axis stays at rest, its v axis is the same quintic spline).
 
     Raises:
         InvalidRequestError: Any value not finite or out of its range (the message
@@ -310,7 +308,7 @@ def plan(start: Sequence[float], goal: Sequence[float], height: float,
     frame = checked_frame(start_xyz, goal_xyz, require_positive('height', height),
                           require_open_unit('eta', eta))
     yaw_change = shortest_yaw_change(yaw_start, yaw_goal)
-    table = paper_table() if table is None else table
+    table = default_table() if table is None else table
     if (max(abs(g - s) for g, s in zip(goal_xyz.tolist(), start_xyz.tolist()))
             <= SAME_POSE_TOLERANCE and abs(yaw_change) <= SAME_POSE_TOLERANCE):
         return _no_motion(frame, yaw_start)

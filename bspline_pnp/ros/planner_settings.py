@@ -77,8 +77,9 @@ PARAMETERS = (
                   'clearance h of the middle via point above the higher end', 0.0, 5.0, True),
     ParameterSpec('eta', 'double', 0.5, '', 'lift-off ratio eta of Eq. 11', 0.0, 1.0, True,
                   high_open=True),
-    ParameterSpec('table', 'string', 'paper', '',
-                  "look-up table of k1*, k2*: 'paper', a file name in config/ or a path"),
+    ParameterSpec('table', 'string', 'default', '',
+                  "look-up table of k1*, k2*: 'default' (lambda 0-1000), 'paper' (Table 2, "
+                  'lambda 5-42), a file name in config/ or a path'),
     ParameterSpec('out_of_domain', 'string', 'error', '',
                   'lambda outside the table: refuse (error) or optimize online (optimize)',
                   choices=('error', 'optimize')),

@@ -138,16 +138,33 @@ def cmd_lookup(args) -> dict:
 
 
 def cmd_lut(args) -> dict:
-    """Run `lut`: generate and write a table."""
+    """Run `lut`: generate and write a table (nodes over [0, lambda_max], or a cubic fit)."""
+    from bspline_pnp.common.errors import InvalidRequestError
+    from bspline_pnp.motion import optimizer
     from bspline_pnp.motion.lookup import write_table
-    from bspline_pnp.motion.optimizer import generate_table
     command = 'bspline-pnp ' + ' '.join(sys.argv[1:]) if sys.argv[1:] else 'bspline-pnp lut'
-    data = generate_table(args.eta, args.w_a, args.lambda_min, args.lambda_max, args.count,
-                          args.workers, progress=not args.json, command=command)
+    if args.kind == 'nodes':
+        if args.lambda_min not in (None, 0.0):
+            raise InvalidRequestError('--lambda-min', args.lambda_min,
+                                      '0 (a node table starts at lambda = 0)',
+                                      'or use --kind cubic')
+        data = optimizer.generate_node_table(
+            args.eta, args.w_a, args.lambda_max or optimizer.NODE_LAMBDA_MAX,
+            args.count or optimizer.NODE_COUNT, args.workers, progress=not args.json,
+            command=command, checks=args.checks, source=args.source)
+        summary = {'nodes': len(data['k1']), **data['check']}
+    else:
+        if args.lambda_min is None or args.lambda_max is None:
+            raise InvalidRequestError('--lambda-min, --lambda-max', (args.lambda_min,
+                                                                     args.lambda_max),
+                                      'both given for a cubic fit')
+        data = optimizer.generate_table(args.eta, args.w_a, args.lambda_min, args.lambda_max,
+                                        args.count or 50, args.workers,
+                                        progress=not args.json, command=command)
+        summary = {'g1': data['g1'], 'g2': data['g2'], **data['fit_residuals']}
     write_table(data, args.out)
-    return {'out': args.out, 'eta': data['eta'], 'w_a': data['w_a'],
-            'lambda_min': data['lambda_min'], 'lambda_max': data['lambda_max'],
-            'g1': data['g1'], 'g2': data['g2'], **data['fit_residuals'],
+    return {'out': args.out, 'kind': args.kind, 'eta': data['eta'], 'w_a': data['w_a'],
+            'lambda_min': data['lambda_min'], 'lambda_max': data['lambda_max'], **summary,
             'seconds': data['made_by']['seconds']}
 
 
@@ -367,14 +384,27 @@ def build_parser() -> argparse.ArgumentParser:
     p = add('lookup', cmd_lookup, 'k1*, k2* from a look-up table (default: the paper)')
     p.add_argument('--lambda', dest='lam', type=_finite, required=True)
     p.add_argument('--eta', type=_finite, default=None, help='check against the table eta')
-    p.add_argument('--table', default=None, help="'paper', a name in config/, or a file")
+    p.add_argument('--table', default=None,
+                   help="'default' (lambda 0-1000), 'paper' (Table 2), a name in config/ or "
+                   'a file')
 
-    p = add('lut', cmd_lut, 'generate a look-up table file (Eq. 23 fit)')
+    p = add('lut', cmd_lut, 'generate a look-up table file (nodes from lambda = 0, or a '
+            'cubic fit as Eq. 23)')
+    p.add_argument('--kind', choices=('nodes', 'cubic'), default='nodes',
+                   help='nodes: optimum at nodes in ln(1 + lambda) from 0 to --lambda-max, '
+                   'checked between them (default); cubic: the Eq. 23 fit over '
+                   '[--lambda-min, --lambda-max]')
     p.add_argument('--eta', type=_finite, default=0.5)
     p.add_argument('--w-a', dest='w_a', type=_finite, default=0.5)
-    p.add_argument('--lambda-min', type=_finite, required=True)
-    p.add_argument('--lambda-max', type=_finite, required=True)
-    p.add_argument('--count', type=int, default=50)
+    p.add_argument('--lambda-min', type=_finite, default=None)
+    p.add_argument('--lambda-max', type=_finite, default=None,
+                   help='default for nodes: 1000 (a 2 m move at 2 mm clearance)')
+    p.add_argument('--count', type=int, default=None,
+                   help='nodes (default 240) or optimized lambdas of a cubic (default 50)')
+    p.add_argument('--checks', type=int, default=3,
+                   help='nodes: fresh optimizations per interval to measure the loss of F')
+    p.add_argument('--source', default='generated',
+                   help="nodes: the table's name in plan reports (k_source)")
     p.add_argument('--workers', type=int, default=None)
     p.add_argument('--out', required=True)
 
@@ -390,7 +420,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--yaw-acc-max', type=_finite, default=None, help='[rad/s^2]')
     p.add_argument('--period', type=_finite, default=1e-3, help='sample period [s]')
     p.add_argument('--method', default='bspline', choices=('bspline', 'piecewise', 'lame'))
-    p.add_argument('--table', default=None)
+    p.add_argument('--table', default=None, help="as for lookup (default: 'default')")
     p.add_argument('--k', type=_finite, nargs=2, default=None, metavar=('K1', 'K2'))
     p.add_argument('--T', type=_finite, default=None, help='cycle time to use [s]')
     p.add_argument('--out-of-domain', default='error', choices=('error', 'optimize'))
