@@ -200,8 +200,6 @@ BAD_REQUESTS = [
     ('tilt', _pose(EAC_START, (1.0, 0.0, 0.0, 0.0)), _pose(EAC_GOAL)),
     ('unreachable', _pose(EAC_START), _pose((0.0, 0.0, -1.5))),
     ('singularity', _pose(EAC_START), _pose((0.54, 0.0, -0.9))),
-    ('lambda', _pose(EAC_START), _pose((-0.3, 0.0, -0.8))),
-    ('vertical-only', _pose(EAC_START), _pose((-0.35, 0.0, -0.7))),
 ]
 
 
@@ -231,6 +229,25 @@ def test_a_violated_joint_limit_is_an_error_and_the_policy_can_change_back(plann
     assert len(harness.trajectories) == before_t
     assert 'arm_1 torque' in harness.reports[-1].message
     _expect_success(harness, _pose(EAC_START), _pose(EAC_GOAL))
+
+
+def test_short_and_vertical_moves_plan_by_default_and_the_paper_table_refuses_them(planner):
+    harness, _ = planner
+    short, vertical = _pose((-0.3, 0.0, -0.8)), _pose((-0.35, 0.0, -0.7))  # lambda 2 and 0
+    for goal, lam in ((short, '2'), (vertical, '0')):
+        _, _, report = _expect_success(harness, _pose(EAC_START), goal)
+        values = {kv.key: kv.value for kv in report.values}
+        assert values['lambda'] == lam and values['k_source'] == 'default'
+    assert harness.set_parameters(table='paper') == [True]
+    try:
+        for goal, needle in ((short, 'lambda = '), (vertical, 'a vertical-only move')):
+            before_t, before_r = len(harness.trajectories), len(harness.reports)
+            assert len(harness.call(_pose(EAC_START), goal).poses) == 0
+            assert harness.barrier() == (before_t, before_r + 1)
+            message = harness.reports[-1].message
+            assert needle in message and '[5, 42]' in message and 'optimize' in message
+    finally:
+        assert harness.set_parameters(table='default') == [True]
 
 
 def test_slightly_off_quaternion_is_normalized_with_a_warning(planner):

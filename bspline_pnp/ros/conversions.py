@@ -180,7 +180,8 @@ def success_report(outcome: PlanOutcome, robot: str, stamp_ns: int, start: str,
     result = outcome.result
     plan = result.cartesian
     values = [('start', start), ('goal', goal), ('node', node), ('lambda', f'{plan.lam:.6g}'),
-              ('k1', f'{plan.k1:.6g}'), ('k2', f'{plan.k2:.6g}'), ('T', f'{result.T:.6g}'),
+              ('k1', f'{plan.k1:.6g}'), ('k2', f'{plan.k2:.6g}'), ('k_source', plan.k_source),
+              ('T', f'{result.T:.6g}'),
               ('binding_limit', result.binding_limit),
               ('peak_acceleration', f'{plan.peaks[1]:.6g}'),
               ('peak_jerk', f'{plan.peaks[2]:.6g}'),
