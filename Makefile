@@ -42,7 +42,7 @@ test: $(STAMP)
 
 # No ROS processes and no colcon build: what can be checked in a minute or two.
 test-fast: $(STAMP)
-	$(ISOLATED) $(PYTEST) -n 2 -m 'not ros' test
+	$(ISOLATED) $(PYTEST) -n 2 -m 'not ros and not slow' test
 
 demo: $(STAMP)
 	$(ISOLATED) $(BIN)/python -m bspline_pnp.tools.cli reproduce

@@ -81,7 +81,9 @@ def _yaw(yaw):
     return (0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw))
 
 
-@pytest.mark.parametrize('robot', sorted(WORKSPACES))
+# The SCARA's plans take 85 ms each (iterative IK in NumPy): 1,000 of them are left out of
+# `make test-fast` and run in `make test`.
+@pytest.mark.parametrize('robot', ['delta', pytest.param('scara', marks=pytest.mark.slow)])
 def test_everyday_moves_are_planned_or_refused_for_a_physical_reason(robot):
     settings = {}
     outcomes = collections.Counter()
