@@ -27,10 +27,11 @@ import sys
 import time
 
 from bspline_pnp.common.errors import ConfigurationError, DomainError, InvalidRequestError
+from bspline_pnp.common.yaml_files import read_yaml
 from bspline_pnp.motion.lookup import paper_table
 from bspline_pnp.motion.planner import plan
 from bspline_pnp.motion.timing import PAPER_LIMITS
-from bspline_pnp.robots.config import load_robot
+from bspline_pnp.robots.config import load_robot, robot_file
 from bspline_pnp.ros import conversions
 from bspline_pnp.ros.conversions import SIMULATOR_DIAGNOSTIC
 from bspline_pnp.ros.planner_settings import build_settings, load_values
@@ -151,6 +152,141 @@ def test_simulator_settings_apply_at_once_or_are_refused(simulator_config):
     assert session.executing
     with pytest.raises(InvalidRequestError, match='dt'):
         session.update(build_config(dict(values, dt=0.0005), 'test', robot).simulation)
+
+
+def test_second_campaign_efforts_beyond_the_torque_limits_are_refused_at_receipt(
+        simulator_config):
+    # Campaign 2, item 1: efforts of 1e308, 1e5 and 2000 wedged the simulator (tool at 658
+    # rad with no fault at all) until a restart.
+    robot = simulator_config.robot
+    session = Session(robot, simulator_config.simulation, simulator_config.home)
+    home = np.asarray(simulator_config.home)
+    limit = robot.limits.array('torque')
+    for effort in (1e308, 1e5, 2000.0):
+        with pytest.raises(TrajectoryRejected, match='effort') as error:
+            session.submit(Reference(tuple(robot.joint_names), np.array([0.0, 0.5]),
+                                     np.array([home, home]), np.zeros((2, 4)),
+                                     np.zeros((2, 4)), np.full((2, 4), effort)))
+        assert error.value.value == effort and 'torque limit' in error.value.allowed
+    assert not session.executing
+    within = np.tile(0.5 * limit, (2, 1))
+    session.submit(Reference(tuple(robot.joint_names), np.array([0.0, 0.5]),
+                             np.array([home, home]), np.zeros((2, 4)), np.zeros((2, 4)),
+                             within))
+    assert session.executing
+
+
+def test_second_campaign_a_hard_stop_holds_the_state_inside_the_limits(simulator_config,
+                                                                       monkeypatch):
+    # Campaign 2, item 1: whatever drives it, the simulated state stays inside the joint
+    # limits: past a limit the move stops at the last state inside them (a hard stop) and
+    # the next valid trajectory executes without a restart.
+    robot = simulator_config.robot
+    session = Session(robot, simulator_config.simulation, simulator_config.home)
+    session.advance(10)
+    before = session.simulator.q.copy()
+    goal = np.asarray(simulator_config.home) + [0.05, 0.0, 0.0, 0.0]
+    session.submit(_reference(robot, np.linspace(simulator_config.home, goal, 50)))
+    original = session.simulator.step_many
+    high = robot.limits.array('position')[3, 1]
+
+    def runaway(q_ref, qd_ref, feed_forward):
+        q, qd, tau, acc, saturated = original(q_ref, qd_ref, feed_forward)
+        q[len(q) // 2:, 3] = high + 1.0
+        return q, qd, tau, acc, saturated
+
+    monkeypatch.setattr(session.simulator, 'step_many', runaway)
+    chunk = session.advance(20)
+    assert chunk.faults and 'tool_rotation reached its hard stop' in chunk.faults[0]
+    bounds = robot.limits.array('position')
+    assert np.all((chunk.position >= bounds[:, 0]) & (chunk.position <= bounds[:, 1]))
+    np.testing.assert_array_equal(session.simulator.q, before)
+    assert not session.executing
+    monkeypatch.setattr(session.simulator, 'step_many', original)
+    session.submit(_reference(robot, np.linspace(session.simulator.q, goal, 50)))
+    chunk = session.advance(600)  # the 0.5 s move, then holding
+    assert not chunk.faults and np.max(np.abs(chunk.position[-1] - goal)) < 0.01
+
+
+def test_second_campaign_the_motion_between_the_points_is_checked(simulator_config):
+    # Campaign 2, item 2: two in-limit points with accelerations 300 and 3000 were executed
+    # as "move done" while the quintic through them took arm_1 to 1.84 rad (limit 1.4).
+    robot = simulator_config.robot
+    session = Session(robot, simulator_config.simulation, simulator_config.home)
+    home = np.asarray(simulator_config.home)
+    acceleration = np.zeros((2, 4))
+    acceleration[:, 0] = (300.0, 3000.0)
+    with pytest.raises(TrajectoryRejected) as error:
+        session.submit(Reference(tuple(robot.joint_names), np.array([0.0, 0.5]),
+                                 np.array([home, home]), np.zeros((2, 4)), acceleration, None))
+    assert error.value.name in ('arm_1 interpolated position', 'arm_1 interpolated velocity')
+    assert 'between the points' in str(error.value) and not session.executing
+    velocity = np.zeros((2, 4))
+    velocity[0, 3] = 0.9 * robot.limits.array('velocity')[3]  # the tool overshoots its speed
+    acceleration = np.zeros((2, 4))
+    acceleration[0, 3] = 3000.0
+    with pytest.raises(TrajectoryRejected, match='tool_rotation interpolated'):
+        session.submit(Reference(tuple(robot.joint_names), np.array([0.0, 0.5]),
+                                 np.array([home, home]), velocity, acceleration, None))
+
+
+def test_second_campaign_home_outside_the_joint_limits_is_refused(tmp_path):
+    # Campaign 2, item 4: a home beyond the limits (robot or simulator file) started the
+    # simulator wedged.
+    text = open(robot_file('delta'), encoding='utf-8').read()
+    path = tmp_path / 'robot.yaml'
+    path.write_text(text + 'home: [2.0, 0.5236, 0.5236, 0.0]\n', encoding='utf-8')
+    with pytest.raises(ConfigurationError) as error:
+        load_robot(str(path))
+    assert error.value.key == 'home' and 'arm_1 within its limits [-0.7, 1.4]' in str(
+        error.value)
+    with pytest.raises(ConfigurationError) as error:
+        build_config(dict(simulator_values(), home=[0.5236, 0.5236, 0.5236, 9.0]), 'test')
+    assert error.value.key == 'home' and 'tool_rotation within its limits' in str(error.value)
+
+
+def test_second_campaign_a_yaml_bomb_is_refused_quickly_and_briefly(tmp_path):
+    # Campaign 2, item 7: a few kB of nested aliases (10^9 strings) froze the planner for
+    # 126 s; parsing took 0.12 s, the cost was the repr of the value in the error message.
+    lines = ['a: &a [' + ', '.join(['"lol"'] * 9) + ']']
+    for previous, name in zip('abcdefgh', 'bcdefghi'):
+        lines.append(f'{name}: &{name} [' + ', '.join([f'*{previous}'] * 9) + ']')
+    bomb = tmp_path / 'bomb.yaml'
+    bomb.write_text('\n'.join(lines) + '\n', encoding='utf-8')
+    began = time.monotonic()
+    with pytest.raises(ConfigurationError) as error:
+        read_yaml(str(bomb))
+    assert 'once its aliases are expanded' in str(error.value) and '100,000' in str(error.value)
+    with pytest.raises(ConfigurationError) as error:
+        load_robot(str(bomb))
+    run = run_cli('plan', '--robot', str(bomb), '--start', '0', '0', '-0.8', '--goal', '0.1',
+                  '0', '-0.8', '--height', '0.02')
+    assert run.returncode == 2 and 'aliases' in run.stderr
+    assert time.monotonic() - began < 20.0  # seconds, against minutes before the fix
+    # A value made of shared references prints briefly whatever it stands for.
+    shared = ['lol'] * 9
+    for _ in range(8):
+        shared = [shared] * 9
+    message = str(ConfigurationError('f.yaml', 'robot', shared, 'a name'))
+    assert len(message) < 400 and '...' in message
+    # ... and an ordinary file with aliases still loads.
+    fine = tmp_path / 'fine.yaml'
+    fine.write_text('base: &b {x: 1}\nother: *b\n', encoding='utf-8')
+    assert read_yaml(str(fine)) == {'base': {'x': 1}, 'other': {'x': 1}}
+
+
+@pytest.mark.parametrize('key', ['forearm', 'upper_arm', 'base_radius'])
+def test_second_campaign_a_huge_length_is_a_configuration_error(tmp_path, key):
+    # Campaign 2, item 10: forearm: 1e+300 gave an OverflowError traceback.
+    lines = open(robot_file('delta'), encoding='utf-8').read().splitlines()
+    changed = [f'{line.split(":")[0]}: 1.0e+300' if line.strip().startswith(f'{key}:')
+               else line for line in lines]
+    assert changed != lines
+    path = tmp_path / 'robot.yaml'
+    path.write_text('\n'.join(changed) + '\n', encoding='utf-8')
+    with pytest.raises(ConfigurationError) as error:
+        load_robot(str(path))
+    assert error.value.key == f'geometry.{key}' and '1e+06' in error.value.allowed
 
 
 # Planner settings and refusals, without ROS --------------------------------------------

@@ -141,7 +141,9 @@ def test_torque_saturation_is_counted(config):
     result = plan_for_robot(robot, move['start'], move['goal'], move['height'], PAPER_LIMITS,
                             policy='paper', T=0.2, enforce_limits=False)
     reference = Reference.from_samples(result.joints)
-    record = Simulator(robot, config.simulation, reference.position[0]).execute(reference, 0.1)
+    # a study beyond the torque limits (the node refuses such efforts at receipt)
+    record = Simulator(robot, config.simulation, reference.position[0]).execute(
+        reference, 0.1, limits=False)
     summary = summarize(record, robot.joint_names, config.simulation)
     assert summary['saturated_steps'] > 0
     assert summary['peak_torque']['arm_1'] == pytest.approx(100.0)

@@ -22,7 +22,25 @@ caller can react to them without parsing the message.
 from __future__ import annotations
 
 import math
+import reprlib
 from typing import Any, Optional, Sequence
+
+
+#: Longest value an error message prints.
+MAX_VALUE_TEXT = 200
+_SHORT = reprlib.Repr()
+_SHORT.maxlevel, _SHORT.maxlist, _SHORT.maxtuple, _SHORT.maxdict = 3, 12, 12, 12
+_SHORT.maxstring, _SHORT.maxother = MAX_VALUE_TEXT, MAX_VALUE_TEXT
+
+
+def short_repr(value: Any) -> str:
+    """Return the repr of a value for a message, bounded in depth, breadth and length.
+
+    A plain repr walks the whole value, which for a value built of shared references (a
+    YAML alias bomb) is 10^9 elements.
+    """
+    text = _SHORT.repr(value)
+    return text if len(text) <= MAX_VALUE_TEXT else text[:MAX_VALUE_TEXT - 3] + '...'
 
 
 class BsplinePnpError(Exception):
@@ -43,7 +61,7 @@ class InvalidRequestError(BsplinePnpError, ValueError):
         self.name = name
         self.value = value
         self.allowed = allowed
-        message = f'{name} = {value!r} is outside the allowed range {allowed}'
+        message = f'{name} = {short_repr(value)} is outside the allowed range {allowed}'
         if detail:
             message += f': {detail}'
         super().__init__(message)
@@ -86,7 +104,7 @@ class ConfigurationError(BsplinePnpError, ValueError):
         self.key = key
         self.value = value
         self.allowed = allowed
-        super().__init__(f'{file}: {key} = {value!r} is invalid; allowed: {allowed}')
+        super().__init__(f'{file}: {key} = {short_repr(value)} is invalid; allowed: {allowed}')
 
 
 def require_finite(name: str, value: Any, allowed: str = 'finite real numbers') -> float:

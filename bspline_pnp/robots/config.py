@@ -39,6 +39,10 @@ import numpy as np
 
 
 FORMAT = 'bspline_pnp.robot/1'
+#: Largest magnitude of any number of a robot file, in its SI unit (m, kg, kg m^2, rad/s,
+#: N m, Hz ...): far beyond any robot, and small enough that the products and squares the
+#: kinematics and dynamics form of them stay finite (1e300 m overflowed a square).
+LARGEST = 1e6
 BUILTIN = ('delta', 'scara')
 DEFAULT_ROBOT = 'delta'
 
@@ -61,7 +65,7 @@ class _Reader:
             return default
         return self.data[name]
 
-    def number(self, name: str, low: float = 0.0, high: float = math.inf, default: Any = KeyError,
+    def number(self, name: str, low: float = 0.0, high: float = LARGEST, default: Any = KeyError,
                low_open: bool = True) -> Optional[float]:
         value = self.raw(name, default)
         if value is None and default is None:
@@ -95,9 +99,9 @@ class _Reader:
             array = np.array(value, dtype=float)
         except (TypeError, ValueError):
             array = np.full(0, math.nan)
-        if array.shape != (size,) or not np.all(np.isfinite(array)):
+        if array.shape != (size,) or not np.all(np.abs(array) <= LARGEST):
             raise ConfigurationError(self.file, self.key(name), value,
-                                     f'a list of {size} finite numbers')
+                                     f'a list of {size} numbers in [-{LARGEST:g}, {LARGEST:g}]')
         return array
 
     def child(self, name: str) -> '_Reader':
@@ -213,6 +217,10 @@ def load_robot(spec: str = DEFAULT_ROBOT) -> Robot:
         robot = _serial(reader, name, limits, common)
     else:
         raise ConfigurationError(path, 'type', kind, "'delta' or 'serial'")
+    bad = limits.first_outside(robot.home)
+    if bad is not None:
+        raise ConfigurationError(path, 'home' if 'home' in document else 'home (default)',
+                                 robot.home.tolist(), bad)
     robot.reference_move = _reference_move(reader)
     robot.modes = _modes(reader)
     robot.config_file = path

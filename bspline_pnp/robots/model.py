@@ -80,6 +80,14 @@ class JointLimits:
         return JointLimits(tuple(replace(j, torque=j.torque * (1.0 - headroom))
                                  for j in self.joints))
 
+    def first_outside(self, q: Sequence[float]) -> Optional[str]:
+        """Name the first joint position outside its limits, with the range; None if none."""
+        for joint, value in zip(self.joints, q):
+            low, high = joint.position
+            if not low <= value <= high:
+                return f'{joint.name} within its limits [{low:g}, {high:g}] (it is {value:g})'
+        return None
+
     def array(self, quantity: str) -> np.ndarray:
         """Limits of one quantity for every joint, shape (n,) (position: (n, 2); no jerk: inf)."""
         if quantity == 'position':

@@ -389,6 +389,41 @@ class Simulator:
         velocity = np.asarray(reference.velocity, dtype=float)
         self._refuse_worst(np.abs(velocity) / (limit * (1.0 + 1e-9)) - 1.0, velocity,
                            reference, 'velocity', [f'{b:.6g}' for b in limit])
+        if reference.effort is not None:
+            limit = self.robot.limits.array('torque')
+            effort = np.asarray(reference.effort, dtype=float)
+            self._refuse_worst(np.abs(effort) / (limit * (1.0 + 1e-9)) - 1.0, effort,
+                               reference, 'effort', [f'{b:.6g} (its torque limit)'
+                                                     for b in limit])
+
+    def check_interpolated(self, times: np.ndarray, q_ref: np.ndarray,
+                           qd_ref: np.ndarray) -> None:
+        """Refuse a motion whose interpolation between the points leaves the limits.
+
+        The points may all be inside the position and velocity limits while the quintic
+        through them (positions, velocities and accelerations of two points) is not:
+        ``times``, ``q_ref``, ``qd_ref`` are the servo-step samples of that quintic, as
+        executed.
+        """
+        bounds = self.robot.limits.array('position')
+        slack = 1e-9 * np.maximum(np.abs(bounds), 1.0)
+        span = np.maximum(bounds[:, 1] - bounds[:, 0], 1e-12)
+        checks = (('position', np.maximum(bounds[:, 0] - slack[:, 0] - q_ref,
+                                          q_ref - bounds[:, 1] - slack[:, 1]) / span, q_ref,
+                   [f'[{a:.6g}, {b:.6g}]' for a, b in bounds]),)
+        limit = self.robot.limits.array('velocity')
+        checks += (('velocity', np.abs(qd_ref) / (limit * (1.0 + 1e-9)) - 1.0, qd_ref,
+                    [f'{b:.6g}' for b in limit]),)
+        for quantity, excess, values, allowed in checks:
+            bad = excess > 0.0
+            if np.any(bad):
+                k, j = np.unravel_index(int(np.argmax(np.where(bad, excess, -np.inf))),
+                                        bad.shape)
+                raise TrajectoryRejected(
+                    f'{self.robot.joint_names[j]} interpolated {quantity}',
+                    float(values[k, j]), allowed[j],
+                    f'between the points, at {float(times[k]):.6g} s: the motion through '
+                    'the points leaves the limit although the points keep it')
 
     def _refuse_worst(self, excess: np.ndarray, values: np.ndarray, reference: Reference,
                       quantity: str, allowed: list) -> None:
@@ -406,8 +441,12 @@ class Simulator:
         """Servo steps per control step."""
         return self._substeps
 
-    def plan_steps(self, reference: Reference, window: Optional[float] = None):
+    def plan_steps(self, reference: Reference, window: Optional[float] = None,
+                   limits: bool = True):
         """Sample the reference: (end times, q_ref, qd_ref, feed-forward, q_end).
+
+        Raises TrajectoryRejected if the samples leave the limits (``check_interpolated``;
+        not with ``limits`` off).
 
         ``times`` (K,) are the ends of the control steps, ``q_end`` (K, n) the reference
         there, against which the state after each step is compared; the drive acts on
@@ -419,6 +458,8 @@ class Simulator:
         count = int(math.ceil((reference.duration + window) / dt - 1e-9))
         starts = np.arange(count * self._substeps) * (dt / self._substeps)
         q_ref, qd_ref, qdd_ref, effort = sample_reference(reference, starts)
+        if limits:
+            self.check_interpolated(starts, q_ref, qd_ref)
         q_end = sample_reference(reference, (np.arange(count) + 1) * dt)[0]
         mode = self.settings.feed_forward
         if mode == 'trajectory' and effort is not None:
@@ -478,11 +519,11 @@ class Simulator:
                 limits: bool = True) -> MoveRecord:
         """Run a whole move and the residual window after it (batch mode).
 
-        ``limits`` off lets a study run a move beyond the joint position or velocity limits
-        (the torque is still clipped at its limit, and counted); the node never does.
+        ``limits`` off lets a study run a move beyond the joint position, velocity or torque
+        limits (the torque is still clipped at its limit, and counted); the node never does.
         """
         self.check(reference, limits)
-        times, q_ref, qd_ref, feed_forward, q_end = self.plan_steps(reference, window)
+        times, q_ref, qd_ref, feed_forward, q_end = self.plan_steps(reference, window, limits)
         q, qd, tau, acc, saturated = self.step_many(q_ref, qd_ref, feed_forward)
         u_axis = move_axis(self.robot, reference)
         excitation = np.column_stack([acc @ u_axis, acc[:, 2]])
@@ -643,7 +684,7 @@ class Session:
                 q, qd, tau, acc, saturated = self.simulator.step_many(q_ref, qd_ref,
                                                                       feed_forward)
             finite = all(np.all(np.isfinite(a)) for a in (q, qd, tau, acc))
-            fault = None if finite else 'the integration gave non-finite values'
+            fault = self._past_a_stop(q) if finite else 'the integration gave non-finite values'
         except (UnreachableError, ArithmeticError, np.linalg.LinAlgError, ValueError) as error:
             fault = f'{type(error).__name__}: {error}'
         if fault is not None:
@@ -669,6 +710,21 @@ class Session:
         self.time = float(times[-1])
         return Chunk(times, q, qd, tau, end_effector, summaries)
 
+    def _past_a_stop(self, q: np.ndarray) -> Optional[str]:
+        """Name the first joint that went past its position limit (a hard stop), or None.
+
+        The robot then stops at the last state inside the limits and holds it, like a
+        drive whose axis meets its end stop; the next valid trajectory executes normally.
+        """
+        bounds = self.robot.limits.array('position')
+        outside = (q < bounds[:, 0]) | (q > bounds[:, 1])
+        if not np.any(outside):
+            return None
+        row, joint = np.argwhere(outside)[0]
+        low, high = bounds[joint]
+        return (f'joint {self.robot.joint_names[joint]} reached its hard stop at '
+                f'{q[row, joint]:.6g} (limits [{low:.6g}, {high:.6g}])')
+
     def _stop_after_fault(self, saved, steps: int, fault: str) -> Chunk:
         """Drop the move, restore the last finite state at rest and hold it for ``steps``."""
         q, _, _ = saved
@@ -685,7 +741,7 @@ class Session:
         return Chunk(times, np.tile(q, (steps, 1)), np.zeros((steps, len(q))),
                      np.tile(self._hold_effort, (steps, 1)), np.zeros((steps, 3)), summaries,
                      [f'{fault} at t = {self.time:.6g} s ({stopped}; holding the last '
-                      'finite state)'])
+                      'good state: finite, inside the joint limits)'])
 
     def _finish(self, move) -> dict:
         parts = [np.concatenate(p) for p in zip(*move['parts'])]

@@ -156,6 +156,9 @@ def build_config(values: dict, source: str, robot: Optional[Robot] = None) -> Si
     if len(home) != n:
         raise ConfigurationError(source, 'home', checked['home'],
                                  f'empty or {n} values, one per joint of {robot.name}')
+    bad = robot.limits.first_outside(home)
+    if bad is not None:
+        raise ConfigurationError(source, 'home', checked['home'], bad)
     compliance = plant_compliance(robot, checked, source)
     simulation = SimulationSettings(checked['dt'], tuple(checked['kp']), tuple(checked['kd']),
                                     checked['feed_forward'], compliance,

@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The end-to-end demo of ``make demo``: planner, simulator and recorder, three moves.
+"""The end-to-end demo of ``make demo``: planner, simulator and recorder, five moves.
 
 Starts the planner, the simulator (default Delta, real time) and the recorder as
 processes, asks /plan_pick_place for a move from the home pose to the EAC's pick point,
@@ -45,9 +45,13 @@ def _moves():
     robot = load_robot('delta')
     home, _ = robot.forward_kinematics(robot.home[None])
     eac_start, eac_goal = (-0.35, 0.0, -0.8), (0.35, 0.0, -0.8)
+    turned = (-0.25, 0.15, -0.75, 0.5)
+    short = (-0.15, 0.15, -0.75, 0.5)
     return (('home to pick', tuple(float(v) for v in home[0]), eac_start),
             ('EAC (b = 0.7 m, h = 0.025 m)', eac_start, eac_goal),
-            ('different heights, tool turn', eac_goal, (-0.25, 0.15, -0.75, 0.5)))
+            ('different heights, tool turn', eac_goal, turned),
+            ('short (10 cm)', turned, short),  # lambda 4 and 0: below the paper's table
+            ('vertical only (5 cm down)', short, (-0.15, 0.15, -0.8, 0.5)))
 
 
 def main() -> int:
