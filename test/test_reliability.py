@@ -430,6 +430,43 @@ def _stopped_cleanly(process):
     return out, err
 
 
+@pytest.mark.ros
+def test_second_campaign_a_robot_change_forgets_the_old_robots_state(ros):
+    # Campaign 2, item 5: after `robot` was changed at runtime, the old robot's joint state
+    # was read as the new robot's joints.
+    from sensor_msgs.msg import JointState
+    planner = start_node('bspline_pnp.ros.planner_node')
+    probe = Probe('reliability_robot_change')
+    try:
+        probe.ready()
+        delta = load_robot('delta')
+        publisher = probe.node.create_publisher(JointState, 'joint_states', RELIABLE)
+        state = JointState(name=list(delta.joint_names), position=[float(v) for v in delta.home])
+        from_state = _pose([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])  # zero quaternion: from the state
+        home_tool, _ = delta.forward_kinematics(delta.home[None])
+        goal = _pose([*(home_tool[0] + [0.1, 0.0, 0.0]), 0.0, 0.0, 0.0, 1.0])
+
+        def planned_from_state():
+            publisher.publish(state)
+            rclpy.spin_once(probe.node, timeout_sec=0.05)
+            return len(probe.call(from_state, goal).poses) == 5
+        assert spin_until(probe.node, planned_from_state, 30.0)  # the state has arrived
+        parameters = AsyncParameterClient(probe.node, 'planner_node')
+        future = parameters.set_parameters([Parameter('robot', value='scara')])
+        assert spin_until(probe.node, future.done, 10.0)
+        assert future.result().results[0].successful
+        scara = load_robot('scara')
+        scara_tool, _ = scara.forward_kinematics(scara.home[None])
+        goal = _pose([*(scara_tool[0] + [0.0, -0.05, 0.0]), 0.0, 0.0, 0.0, 1.0])
+        before = len(probe.named('plan_pick_place'))
+        assert len(probe.call(from_state, goal).poses) == 0
+        assert spin_until(probe.node, lambda: len(probe.named('plan_pick_place')) > before, 10.0)
+        assert 'no JointState of the robot' in probe.named('plan_pick_place')[-1].message
+    finally:
+        probe.close()
+        _stopped_cleanly(planner)
+
+
 #: Pose values (x, y, z, qx, qy, qz, qw) that no plan may accept: each a start or a goal.
 BAD_VALUES = [math.nan, math.inf, -math.inf, 1e308, -1e308, 1e9, 5.0, -5.0]
 

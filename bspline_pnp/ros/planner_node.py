@@ -201,7 +201,11 @@ class PlannerNode(Node):
         values = updated_values(self._settings.values, parameters, SPECS)
 
         def apply():  # one reference swap: the next plan sees all or nothing
-            self._settings = build_settings(values, '<set_parameters>')
+            settings = build_settings(values, '<set_parameters>')
+            if settings.robot.joint_names != self._settings.robot.joint_names:
+                # the last state was the old robot's, in its joint order: never the new one's
+                self._state, self._state_ns = None, 0
+            self._settings = settings
         return apply_or_refuse(apply)
 
     def _on_state(self, message: JointState) -> None:
