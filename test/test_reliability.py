@@ -888,6 +888,26 @@ def test_a_recorder_that_fails_does_not_stop_the_cell(ros, tmp_path):
 
 
 @pytest.mark.ros
+@pytest.mark.parametrize('signum', [signal.SIGINT, signal.SIGTERM], ids=['int', 'term'])
+@pytest.mark.parametrize('delay', [0.2, 0.6, 1.2])
+def test_second_campaign_bringup_signalled_while_it_starts_stops_cleanly(ros, signum, delay):
+    # Campaign 2, item 9: a signal in bring-up's first 1.5 s (while the command line
+    # imported the planner to build its parser) gave a traceback and exit -2 or -15.
+    cell = _bringup()
+    time.sleep(delay)  # the stimulus: a signal at a chosen moment of the start-up
+    cell.send_signal(signum)
+    code = cell.wait(timeout=60)
+    out, err = read_output(cell)
+    assert code == 0, out + err
+    assert 'Traceback' not in err, err
+    pids = [int(line.rsplit('pid ', 1)[1].rstrip(')')) for line in out.splitlines()
+            if 'started' in line and '(pid ' in line]
+    for pid in pids:  # whatever it had started is gone
+        with pytest.raises(ProcessLookupError):
+            os.kill(pid, 0)
+
+
+@pytest.mark.ros
 @pytest.mark.parametrize('sequence', [
     (signal.SIGTERM, signal.SIGINT), (signal.SIGTERM, signal.SIGTERM),
     (signal.SIGINT, signal.SIGINT, signal.SIGTERM)], ids=['term-int', 'term-term', 'int-int-term'])

@@ -104,7 +104,7 @@ def _supervise(children, stopping: list, echo, record: Optional[str]) -> None:
 
 def bringup(planner_config: Optional[str] = None, simulator_config: Optional[str] = None,
             record: Optional[str] = None, echo=print, namespace: str = '',
-            trajectory_topic: Optional[str] = None) -> int:
+            trajectory_topic: Optional[str] = None, stopping: Optional[list] = None) -> int:
     """Start the nodes and supervise them until a signal or a node stops.
 
     Args:
@@ -115,11 +115,13 @@ def bringup(planner_config: Optional[str] = None, simulator_config: Optional[str
         namespace: Namespace of every node ('' or '/cell1').
         trajectory_topic: Where the planner publishes and the simulator listens (a remap
             of ``joint_trajectory``), or None.
+        stopping: The list where the caller has noted stop signals since its start (the
+            command line, before its imports), or None.
 
     Returns:
         The exit status: 0 when every node stopped cleanly.
     """
-    stopping = []
+    stopping = [] if stopping is None else stopping
 
     def note(signum, frame):
         stopping.append(signum)

@@ -34,8 +34,6 @@ import time
 from typing import Sequence
 
 from bspline_pnp.common.errors import BsplinePnpError
-from bspline_pnp.motion.timing import CartesianLimits
-import numpy as np
 
 
 EXIT_BAD_INPUT = 2
@@ -75,6 +73,7 @@ def _clean(value):
         return {key: _clean(item) for key, item in value.items()}
     if isinstance(value, (list, tuple)):
         return [_clean(item) for item in value]
+    import numpy as np
     if isinstance(value, (float, np.floating)):
         return float(value) if math.isfinite(value) else None
     if isinstance(value, np.integer):
@@ -178,7 +177,8 @@ def _headroom_argument(parser) -> None:
                         help="shape the move for the robot file's modes (default none)")
 
 
-def _limits(args) -> CartesianLimits:
+def _limits(args) -> 'CartesianLimits':  # noqa: F821 - imported here, when used
+    from bspline_pnp.motion.timing import CartesianLimits
     return CartesianLimits(v_max=args.vmax, a_max=args.amax, j_max=args.jmax,
                            yaw_rate_max=args.yaw_rate_max, yaw_acc_max=args.yaw_acc_max)
 
@@ -273,7 +273,8 @@ def cmd_bringup(args) -> dict:
     return {'status': 'stopped',
             'exit_status': bringup(args.planner_config, args.simulator_config, args.record,
                                    namespace=_namespace(args.namespace),
-                                   trajectory_topic=args.trajectory_topic)}
+                                   trajectory_topic=args.trajectory_topic,
+                                   stopping=args.early_stop)}
 
 
 def _simulator_config(args):
@@ -508,13 +509,26 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _note_stop_signals() -> list:
+    """Note SIGINT and SIGTERM in a list from now on (bringup's own handlers do the same)."""
+    import signal
+    stopping: list = []
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda number, frame: stopping.append(number))
+    return stopping
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``bspline-pnp``."""
-    from bspline_pnp.common.errors import ConfigurationError, InvalidRequestError
     argv = list(sys.argv[1:] if argv is None else argv)
+    # Building the parser imports the planner (a second or more): a stop signal that
+    # bring-up gets meanwhile must stop it cleanly, not end it with a traceback or -15.
+    stopping = _note_stop_signals() if argv[:1] == ['bringup'] else None
+    from bspline_pnp.common.errors import ConfigurationError, InvalidRequestError
     parser = build_parser()
     _Parser.json_errors = '--json' in argv
     args = parser.parse_args(argv)
+    args.early_stop = stopping
     prog = f'bspline-pnp {args.command}'
     try:
         result = args.function(args)
