@@ -31,7 +31,8 @@
   <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
-  <!-- rosbags (bag writing and reading) has no rosdep key: pip install rosbags==0.11.9 -->
+  <!-- rosbags (bag writing and reading) has no rosdep key: pip install rosbags==0.11.9;
+       mcap (reading a bag cut short, from its records) likewise: pip install mcap==1.6.0 -->
 
   <test_depend>ament_copyright</test_depend>
   <test_depend>ament_flake8</test_depend>
@@ -39,8 +40,8 @@
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
   <!-- without rosdep keys, from pip (pins in requirements.txt): ruckig and toppra (the
-       peers of `bspline-pnp` benchmarks, bspline_pnp.tools.peers), mcap and
-       mcap-ros2-support (an independent bag reader of the tests) -->
+       peers of `bspline-pnp` benchmarks, bspline_pnp.tools.peers) and mcap-ros2-support
+       (with mcap, an independent bag reader of the tests) -->
 
   <export>
     <build_type>ament_python</build_type>

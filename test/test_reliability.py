@@ -777,7 +777,7 @@ def test_a_full_disk_stops_the_recording_not_the_recorder(ros, tmp_path):
     bag = tmp_path / 'bag'
     command = [sys.executable, '-m', 'bspline_pnp.ros.recorder_node', '--out', str(bag),
                '--topics', '/joint_states']
-    recorder = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.DEVNULL,
+    recorder = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.PIPE,
                                 stderr=subprocess.PIPE, text=True, start_new_session=True,
                                 preexec_fn=_limit_file_size(200_000))
     probe = Probe('reliability_recorder')
@@ -803,7 +803,7 @@ def test_a_full_disk_stops_the_recording_not_the_recorder(ros, tmp_path):
     finally:
         probe.close()
         recorder.send_signal(signal.SIGINT)
-        _, err = recorder.communicate(timeout=30)
+        out, err = recorder.communicate(timeout=30)
     assert recorder.returncode == 1 and 'stopped early' in err and 'Traceback' not in err
     with open(next(bag.glob('*.mcap')), 'rb') as stream:  # the chunks before are readable
         readable = 0
@@ -813,6 +813,113 @@ def test_a_full_disk_stops_the_recording_not_the_recorder(ros, tmp_path):
         except EndOfFile:  # the record cut by the limit ends the file
             pass
     assert readable > 10, readable
+    # Campaign 2, item 14: the final count said "wrote 5" with 4 readable; it counts what
+    # reached the disk now, and what a refused chunk held as not written.
+    wrote = int(out.split('recorder_node: wrote ', 1)[1].split(' ', 1)[0])
+    assert wrote == readable, out
+    assert 'received but not written: ' in out
+
+
+def _recorder(bag, *topics):
+    return start_process([sys.executable, '-m', 'bspline_pnp.ros.recorder_node', '--out',
+                          str(bag), '--topics', *topics])
+
+
+def _readable_messages(bag):
+    from bspline_pnp.ros.bag import read_messages
+    return read_messages(str(bag))
+
+
+@pytest.mark.ros
+def test_second_campaign_a_burst_reaches_the_disk_without_a_later_message(ros, tmp_path):
+    # Campaign 2, item 12: chunks were flushed only when a message was written, so a
+    # SIGKILL 3.4 s after a burst of 6 plans kept 1 of them.
+    bag = tmp_path / 'bag'
+    recorder = _recorder(bag, '/joint_trajectory')
+    probe = Probe('reliability_burst', trajectories=False)
+    publisher = probe.node.create_publisher(JointTrajectory, '/joint_trajectory', RELIABLE)
+    try:
+        assert spin_until(probe.node, lambda: publisher.get_subscription_count() >= 1, 60.0)
+        time.sleep(1.0)  # the stimulus: the burst comes well after the last flush
+        for k in range(6):
+            publisher.publish(JointTrajectory(joint_names=[f'burst_{k}']))
+        # Three chunk periods (0.5 s) with no further message, then a kill.
+        spin_until(probe.node, lambda: False, 1.5)
+        recorder.send_signal(signal.SIGKILL)
+        recorder.wait(timeout=30)
+    finally:
+        probe.close()
+        stop_node(recorder)
+    contents = _readable_messages(bag)
+    assert len(contents.messages) == 6 and 'metadata.yaml' in contents.note
+
+
+@pytest.mark.ros
+def test_second_campaign_an_unrecordable_topic_is_skipped_and_named(ros, tmp_path):
+    # Campaign 2, item 11: one topic of a type the bag cannot hold (nav_msgs/msg/Goals)
+    # stopped the whole recording ("395 messages dropped since").
+    from nav_msgs.msg import Goals
+    bag = tmp_path / 'bag'
+    recorder = _recorder(bag, '/joint_states', '/goals')
+    probe = Probe('reliability_goals', trajectories=False)
+    states = probe.node.create_publisher(JointState, '/joint_states', RELIABLE)
+    goals = probe.node.create_publisher(Goals, '/goals', RELIABLE)
+    try:
+        assert spin_until(probe.node, lambda: states.get_subscription_count() >= 1, 60.0)
+
+        def skipped():
+            return any('not recordable: /goals' in s.message and s.level == DiagnosticStatus.WARN
+                       for s in probe.named('recorder_node: status'))
+        sent = 0
+        while not skipped() and sent < 400:  # the recorder finds /goals in the graph
+            goals.publish(Goals())
+            states.publish(JointState(name=['a'], position=[float(sent)]))
+            sent += 1
+            spin_until(probe.node, lambda: False, 0.01)
+        assert skipped(), sent
+        for k in range(100):  # recorded after the skip too
+            states.publish(JointState(name=['after'], position=[float(k)]))
+            spin_until(probe.node, lambda: False, 0.005)
+        spin_until(probe.node, lambda: False, 0.5)
+    finally:
+        probe.close()
+        code, out, err = stop_node(recorder, timeout=30)
+    assert code == 0, err
+    assert '/goals was not recorded: nav_msgs/msg/Goals' in err and 'Traceback' not in err
+    contents = _readable_messages(bag)
+    recorded = [deserialize_message(m[3], JointState) for m in contents.messages
+                if m[0] == '/joint_states']
+    assert len(recorded) == sent + 100 and recorded[-1].name == ['after']
+    assert set(contents.topics) == {'/joint_states'}
+
+
+@pytest.mark.ros
+def test_second_campaign_our_tools_read_a_killed_recording(ros, tmp_path):
+    # Campaign 2, item 13: identify and plot needed metadata.yaml (absent after SIGKILL)
+    # and gave tracebacks with exit 1 on truncated bags.
+    from bspline_pnp.tools.figures import bag_figures
+    whole = tmp_path / 'whole'
+    assert run_cli('simulate', '--bag', str(whole), '--accel-noise', '0.1').returncode == 0
+    cut = tmp_path / 'cut'
+    cut.mkdir()
+    data = next(whole.glob('*.mcap')).read_bytes()
+    # no metadata.yaml, and the file cut inside its summary (as a kill leaves it)
+    (cut / 'cut_0.mcap').write_bytes(data[:int(len(data) * 0.9)])
+    contents = _readable_messages(cut)
+    assert contents.messages and 'cut record' in contents.note
+    run = run_cli('identify', str(cut), '--json')
+    assert run.returncode in (0, 1) and 'Traceback' not in run.stderr, run.stderr
+    assert 'metadata.yaml' in run.stderr and 'cut record' in run.stderr
+    paths = bag_figures(str(cut), str(tmp_path / 'figures'))
+    assert paths
+    empty = tmp_path / 'empty'
+    empty.mkdir()
+    (empty / 'x_0.mcap').write_bytes(data[:40])  # nothing readable: one line, exit 2
+    plot = ('plot', str(empty), '--out', str(tmp_path / 'f2'))
+    for command in (('identify', str(empty)), plot):
+        run = run_cli(*command)
+        assert run.returncode == 2 and run.stderr.count('\n') == 1, run.stderr
+        assert 'a bag with a readable message' in run.stderr
 
 
 def _bringup(*args):

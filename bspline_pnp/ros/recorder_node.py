@@ -25,6 +25,11 @@ summary, metadata.yaml with the message counts), and the messages the middleware
 lost on the way (its message-lost events) are counted and said; a stop never waits for
 the publishers.
 
+A topic that cannot be recorded (a type the bag's type store does not know) is skipped
+and named (WARN in the status, one log line); the others are recorded. Chunks are flushed
+on a timer, every ``chunk_period``, also when no message comes, so a recorder killed
+after a burst keeps the burst. The counts are of what has reached the disk.
+
 A failure to write (a full disk, a file-size limit, a folder that goes away) stops the
 recording, not the node: the bag is closed as far as the disk allows (every chunk
 written before stays readable; chunks are flushed every ``chunk_period``), the error is
@@ -82,6 +87,7 @@ class RecorderNode(Node):
         self._types = {}
         self._mismatched = set()
         self._failure = None  # why writing stopped
+        self._skipped = {}  # topics that cannot be recorded, with the reason
         self._dropped = 0
         self.lost = 0  # messages the middleware reports lost before they reached us
         self._out = out
@@ -94,6 +100,7 @@ class RecorderNode(Node):
                 self._subscribe(topic, msgtype)
         self._discover()
         self.create_timer(DISCOVERY_PERIOD, self._discover)
+        self.create_timer(0.5 * chunk_period, self._flush_due)
         self.create_timer(STATUS_PERIOD, self._report_status)
         self.get_logger().info(f'recording {self._wanted} to {out}')
 
@@ -107,14 +114,20 @@ class RecorderNode(Node):
         values += [(f'publishers.{t}', str(s.get_publisher_count()))
                    for t, s in self._recording.items()]
         level = DiagnosticStatus.OK
+        missing = [t for t in missing if t not in self._skipped]
         message = f'recording {len(self._recording)} of {len(self._wanted)} topics'
         if missing:
             message += f'; waiting for {", ".join(missing)}'
+        if self._skipped:
+            level = DiagnosticStatus.WARN
+            message += '; not recordable: ' + '; '.join(
+                f'{t} ({why})' for t, why in self._skipped.items())
+            values += [(f'skipped.{t}', why) for t, why in self._skipped.items()]
         if self._failure is not None:
             level = DiagnosticStatus.ERROR
-            message = (f'recording stopped: {self._failure}; {self._dropped} messages '
+            message = (f'recording stopped: {self._failure}; {self.dropped} messages '
                        'dropped since')
-            values.append(('dropped', str(self._dropped)))
+            values.append(('dropped', str(self.dropped)))
         self._diagnostics.publish(status_report(
             self.get_fully_qualified_name(), level, message, 'recorder', time.time_ns(),
             values))
@@ -124,12 +137,25 @@ class RecorderNode(Node):
         """Why the recording stopped, or None while it runs."""
         return self._failure
 
+    @property
+    def dropped(self) -> int:
+        """Messages received but not on disk: after a failure, or in a chunk it lost."""
+        return self._dropped + self.bag.lost
+
+    @property
+    def skipped(self) -> dict:
+        """Topics that cannot be recorded, with the reason."""
+        return dict(self._skipped)
+
     def _subscribe(self, topic: str, msgtype: str) -> None:
         try:
             kind = message_class(msgtype)
             self.bag.add_topic(topic, msgtype)
         except Exception as error:  # noqa: B902 - a topic we cannot record is reported
-            self._fail(f'cannot record {topic} ({msgtype}): {type(error).__name__}: {error}')
+            reason = f'{msgtype}: {type(error).__name__}: {error}'
+            self._skipped[topic] = reason
+            self.get_logger().error(f'not recording {topic} ({reason}); the other topics '
+                                    'are recorded')
             return
         self._types[topic] = msgtype
         self._recording[topic] = self.create_subscription(
@@ -141,6 +167,8 @@ class RecorderNode(Node):
     def _discover(self) -> None:
         for topic, types in self.get_topic_names_and_types():
             if topic not in self._wanted or not types:
+                continue
+            if topic in self._skipped:
                 continue
             if topic in self._recording:
                 if self._types[topic] not in types and topic not in self._mismatched:
@@ -156,11 +184,21 @@ class RecorderNode(Node):
         if self._failure is not None:
             self._dropped += 1
             return
+        lost = self.bag.lost
         try:
             self.bag.write(topic, time.time_ns(), data)
         except Exception as error:  # noqa: B902 - a full disk must not stop the node
-            self._dropped += 1
+            if self.bag.lost == lost:  # not written at all (else counted with its chunk)
+                self._dropped += 1
             self._fail(f'writing {topic} failed: {type(error).__name__}: {error}')
+
+    def _flush_due(self) -> None:
+        if self._failure is not None or self.bag.closed:
+            return
+        try:
+            self.bag.tick()
+        except Exception as error:  # noqa: B902 - a full disk must not stop the node
+            self._fail(f'writing the bag failed: {type(error).__name__}: {error}')
 
     def _on_lost(self, topic: str, info) -> None:
         self.lost += info.total_count_change
@@ -222,12 +260,14 @@ def drain(executor: SingleThreadedExecutor, deadline: float = DRAIN_DEADLINE) ->
 
 
 class Recording(NamedTuple):
-    """What a recording run gave: its exit status, counts, failure and losses."""
+    """What a recording run gave: exit status, counts on disk, failure, losses, skips."""
 
     status: int
     counts: dict
     failure: Optional[str]
     lost: int
+    dropped: int = 0
+    skipped: dict = {}
 
 
 def record(out: str, topics: Sequence[str] = DEFAULT_TOPICS, args: Optional[list] = None,
@@ -242,7 +282,8 @@ def record(out: str, topics: Sequence[str] = DEFAULT_TOPICS, args: Optional[list
     if not made:  # the bag could not be created (said by run_node)
         return Recording(status, {}, None, 0)
     node = made[0]
-    return Recording(status, dict(node.bag.counts), node.failure, node.lost)
+    return Recording(status, dict(node.bag.counts), node.failure, node.lost, node.dropped,
+                     node.skipped)
 
 
 def main(argv: Optional[list] = None) -> int:
@@ -255,7 +296,10 @@ def main(argv: Optional[list] = None) -> int:
     if run.status:
         return run.status
     print(f'recorder_node: wrote {sum(run.counts.values())} messages to {args.out}: '
-          f'{run.counts}; lost before they reached the recorder: {run.lost}')
+          f'{run.counts}; lost before they reached the recorder: {run.lost}; received but '
+          f'not written: {run.dropped}')
+    for topic, reason in run.skipped.items():
+        print(f'recorder_node: {topic} was not recorded: {reason}', file=sys.stderr)
     if run.failure is not None:
         print(f'recorder_node: the recording stopped early: {run.failure}', file=sys.stderr)
         return 1

@@ -233,6 +233,7 @@ def _write_csv(result, joints, path: str) -> None:
                               ('tau', joints.effort)):
             columns.append((prefix, array))
             header += [f'{prefix}_{name}' for name in joints.names]
+    import numpy as np
     table = np.hstack([array for _, array in columns])
     with open(path, 'w', newline='', encoding='utf-8') as stream:
         writer = csv.writer(stream)

@@ -26,6 +26,7 @@
 from __future__ import annotations
 
 import os
+import sys
 from typing import Optional
 
 import numpy as np
@@ -99,22 +100,26 @@ def trajectory_figures(folder: str, robot_name: str = 'delta', T: float = 0.25) 
 
 
 def read_bag(bag: str, topics: Optional[set] = None) -> dict:
-    """Deserialized messages of a bag by topic: lists of (receipt time [ns], message)."""
+    """Deserialized messages of a bag by topic: lists of (receipt time [ns], message).
+
+    A bag cut short (its recorder killed) is read as far as it is readable, and what was
+    lost is said on stderr in one line (``bag.read_messages``).
+    """
+    from bspline_pnp.ros.bag import read_messages
     from bspline_pnp.ros.conversions import deserialize
-    from rosbags.rosbag2 import Reader
     from rosbags.serde import SerdeError
     from rosbags.typesys import get_typestore, Stores
     typestore = get_typestore(Stores.ROS2_JAZZY)
+    contents = read_messages(bag, topics)
+    if contents.note:
+        print(f'{bag}: {contents.note}', file=sys.stderr)
     out: dict = {}
-    with Reader(bag) as reader:
-        for connection, timestamp, data in reader.messages():
-            if topics and connection.topic not in topics:
-                continue
-            try:
-                message = typestore.deserialize_cdr(data, connection.msgtype)
-            except SerdeError:  # rosbags' own reader refuses rclpy's serialization of
-                message = deserialize(data, connection.msgtype)  # some types: rclpy reads them
-            out.setdefault(connection.topic, []).append((timestamp, message))
+    for topic, msgtype, timestamp, data in contents.messages:
+        try:
+            message = typestore.deserialize_cdr(data, msgtype)
+        except (SerdeError, KeyError):  # rosbags refuses rclpy's serialization of some
+            message = deserialize(data, msgtype)  # types (and knows fewer): rclpy reads them
+        out.setdefault(topic, []).append((timestamp, message))
     return out
 
 

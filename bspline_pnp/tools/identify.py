@@ -44,6 +44,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 import math
 import os
+import sys
 from typing import Optional
 
 from bspline_pnp.common.errors import BsplinePnpError, InvalidRequestError
@@ -92,39 +93,45 @@ class ModeFit:
 
 
 def read_bag(path: str, topic: Optional[str] = None) -> dict:
-    """Read the acceleration (t [s], (N, 3)) and the moves [(start, duration)] of a bag."""
+    """Read the acceleration (t [s], (N, 3)) and the moves [(start, duration)] of a bag.
+
+    A bag cut short (its recorder killed) is read as far as it is readable, and what was
+    lost is said on stderr in one line (``bag.read_messages``).
+    """
+    from bspline_pnp.ros.bag import read_messages
     from bspline_pnp.ros.conversions import deserialize
-    from rosbags.rosbag2 import Reader
     if not os.path.isdir(path):
         raise InvalidRequestError('bag', path, 'an existing bag folder')
-    with Reader(path) as reader:
-        kinds = {c.topic: c.msgtype for c in reader.connections}
-        if topic is None:
-            candidates = [t for t, k in kinds.items() if k in ACCELERATION_TYPES]
-            if not candidates:
-                raise IdentificationError(f'{path}: no acceleration topic (types '
-                                          f'{", ".join(ACCELERATION_TYPES)}); topics: '
-                                          f'{sorted(kinds)}')
-            topic = sorted(candidates)[0]
-        elif kinds.get(topic) not in ACCELERATION_TYPES:
-            raise InvalidRequestError('--topic', topic, f'a topic of type '
-                                      f'{" or ".join(ACCELERATION_TYPES)} in {sorted(kinds)}')
-        wanted = [c for c in reader.connections if c.topic == topic
-                  or c.msgtype == TRAJECTORY_TYPE]
-        times, values, moves = [], [], []
-        for connection, timestamp, raw in reader.messages(connections=wanted):
-            message = deserialize(raw, connection.msgtype)
-            if connection.msgtype == TRAJECTORY_TYPE:
-                if message.points:
-                    last = message.points[-1].time_from_start
-                    moves.append((timestamp * 1e-9, last.sec + last.nanosec * 1e-9))
-                continue
-            linear = (message.accel.linear if connection.msgtype.endswith('AccelStamped')
-                      else message.linear_acceleration)
-            stamp = message.header.stamp
-            times.append(stamp.sec + stamp.nanosec * 1e-9 if stamp.sec or stamp.nanosec
-                         else timestamp * 1e-9)
-            values.append((linear.x, linear.y, linear.z))
+    contents = read_messages(path)
+    if contents.note:
+        print(f'{path}: {contents.note}', file=sys.stderr)
+    kinds = contents.topics
+    if topic is None:
+        candidates = [t for t, k in kinds.items() if k in ACCELERATION_TYPES]
+        if not candidates:
+            raise IdentificationError(f'{path}: no acceleration topic (types '
+                                      f'{", ".join(ACCELERATION_TYPES)}); topics: '
+                                      f'{sorted(kinds)}')
+        topic = sorted(candidates)[0]
+    elif kinds.get(topic) not in ACCELERATION_TYPES:
+        raise InvalidRequestError('--topic', topic, f'a topic of type '
+                                  f'{" or ".join(ACCELERATION_TYPES)} in {sorted(kinds)}')
+    times, values, moves = [], [], []
+    for name, msgtype, timestamp, raw in contents.messages:
+        if name != topic and msgtype != TRAJECTORY_TYPE:
+            continue
+        message = deserialize(raw, msgtype)
+        if msgtype == TRAJECTORY_TYPE:
+            if message.points:
+                last = message.points[-1].time_from_start
+                moves.append((timestamp * 1e-9, last.sec + last.nanosec * 1e-9))
+            continue
+        linear = (message.accel.linear if msgtype.endswith('AccelStamped')
+                  else message.linear_acceleration)
+        stamp = message.header.stamp
+        times.append(stamp.sec + stamp.nanosec * 1e-9 if stamp.sec or stamp.nanosec
+                     else timestamp * 1e-9)
+        values.append((linear.x, linear.y, linear.z))
     if len(times) < 16:
         raise IdentificationError(f'{path}: {len(times)} acceleration messages on {topic}; '
                                   'a decay needs many more')
