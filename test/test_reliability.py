@@ -820,6 +820,49 @@ def test_a_full_disk_stops_the_recording_not_the_recorder(ros, tmp_path):
     assert 'received but not written: ' in out
 
 
+@pytest.mark.ros
+def test_second_campaign_a_large_trajectory_does_not_stop_joint_states(ros):
+    # Campaign 2, item 3: max_duration could be raised to 3600 s (a 1000 s trajectory then
+    # took the RSS from 328 to 1902 MB and stopped joint_states for 5 s); a 100,001-point
+    # trajectory stopped them for 3.5 s. Trajectories are now taken in on a thread of
+    # their own, and max_duration is at most 60 s.
+    simulator = start_node('bspline_pnp.ros.simulator_node')
+    probe = Probe('reliability_large', trajectories=False)
+    arrivals = []
+    probe.node.create_subscription(JointState, 'joint_states',
+                                   lambda m: arrivals.append(time.monotonic()), RELIABLE)
+    publisher = probe.node.create_publisher(JointTrajectory, 'joint_trajectory', RELIABLE)
+    parameters = AsyncParameterClient(probe.node, 'simulator_node')
+    robot = load_robot('delta')
+    try:
+        assert spin_until(probe.node, lambda: arrivals and publisher.get_subscription_count(),
+                          60.0)
+        future = parameters.set_parameters([Parameter('max_duration', value=3600.0)])
+        assert spin_until(probe.node, future.done, 10.0)
+        assert not future.result().results[0].successful
+        home = [float(v) for v in robot.home]
+        for count, duration in ((100_001, 50.0), (60_000, 59.0)):
+            message = JointTrajectory(joint_names=list(robot.joint_names))
+            nanoseconds = np.round(np.linspace(0.0, duration, count) * 1e9).astype(np.int64)
+            message.points = [JointTrajectoryPoint(positions=home, time_from_start=Duration(
+                sec=int(ns // 10**9), nanosec=int(ns % 10**9))) for ns in nanoseconds]
+            before = len(_rejected(probe))
+            began = len(arrivals)
+            publisher.publish(message)
+            # the stimulus: watch joint_states for 3 s while it is taken in
+            spin_until(probe.node, lambda: False, 3.0)
+            gaps = np.diff(arrivals[began:])
+            assert len(gaps) > 50 and gaps.max() < 1.0, (count, gaps.max())
+            if count > 100_000:
+                assert spin_until(probe.node, lambda: len(_rejected(probe)) > before, 10.0)
+                assert 'max_points' in _rejected(probe)[-1].message
+        statuses = [s for s in probe.named('simulator_node: status')]
+        assert statuses and 'executing' in statuses[-1].message  # the 59 s move
+    finally:
+        probe.close()
+        _stopped_cleanly(simulator)
+
+
 def _recorder(bag, *topics):
     return start_process([sys.executable, '-m', 'bspline_pnp.ros.recorder_node', '--out',
                           str(bag), '--topics', *topics])

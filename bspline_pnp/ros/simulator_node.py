@@ -34,19 +34,27 @@ says so: ``joint_states`` is always finite. After a (re)start the robot holds th
 pose. ``real_time_factor`` 1.0 runs at wall-clock speed, 0 as fast as possible.
 Parameters set at runtime apply at once (checked as a whole; the move under way keeps its
 feed-forward), except the read-only ones, which are refused.
+
+A trajectory is taken in (deserialized, checked, sampled for execution) on a thread of its
+own, in order of arrival, and started by the control loop at its next tick: a large one
+(up to ``max_points``, ``max_duration``) never stops ``joint_states``. At most
+``TAKE_IN_QUEUE`` wait to be taken in; one more is refused.
 """
 
 from __future__ import annotations
 
+import collections
 import gc
+import queue
 import sys
+import threading
 import traceback
 
 from bspline_pnp.common.errors import BsplinePnpError
 from bspline_pnp.ros import conversions
 from bspline_pnp.ros.node_parameters import apply_or_refuse, configure, run_node, \
     updated_values
-from bspline_pnp.simulation.closed_loop import Session
+from bspline_pnp.simulation.closed_loop import Session, TrajectoryRejected
 from bspline_pnp.simulation.settings import build_config, load_values, NODE_NAME, PARAMETERS, \
     SPECS
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -54,6 +62,7 @@ from geometry_msgs.msg import AccelStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
@@ -61,6 +70,9 @@ from trajectory_msgs.msg import JointTrajectory
 FAST_TICK_STEPS = 100
 #: Period of the status report on /diagnostics [s].
 STATUS_PERIOD = 1.0
+#: Trajectories that may wait to be taken in (the subscription's history depth); one more
+#: is refused.
+TAKE_IN_QUEUE = 200
 
 
 class SimulatorNode(Node):
@@ -84,7 +96,13 @@ class SimulatorNode(Node):
         self._acceleration = self.create_publisher(AccelStamped, 'end_effector_acceleration',
                                                    qos)
         self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', qos)
-        self.create_subscription(JointTrajectory, 'joint_trajectory', self._on_trajectory, qos)
+        self._incoming = queue.Queue(TAKE_IN_QUEUE)  # raw trajectories, in order of arrival
+        self._taken = collections.deque()  # prepared moves or the errors that refused them
+        self._worker = threading.Thread(target=self._take_in, name='trajectory take-in',
+                                        daemon=True)
+        self._worker.start()
+        self.create_subscription(JointTrajectory, 'joint_trajectory', self._on_trajectory, qos,
+                                 raw=True)
         self._tick = None
         self._start_ticking()
         self._counts = {'moves': 0, 'rejected': 0, 'faults': 0}
@@ -142,24 +160,60 @@ class SimulatorNode(Node):
             self.get_fully_qualified_name(), level, message, self._config.robot.name,
             self._stamp(), values))
 
-    def _on_trajectory(self, message: JointTrajectory) -> None:
+    def _on_trajectory(self, data: bytes) -> None:
         try:
-            self._session.submit(conversions.reference_from_message(message))
-        except BsplinePnpError as error:
-            self._counts['rejected'] += 1
+            self._incoming.put_nowait(data)
+        except queue.Full:
+            self._reject(TrajectoryRejected(
+                'trajectories waiting to be taken in', TAKE_IN_QUEUE + 1,
+                f'[0, {TAKE_IN_QUEUE}]', 'this one is refused'))
+
+    def _take_in(self) -> None:
+        """Deserialize, check and sample each trajectory, away from the control loop."""
+        while True:
+            data = self._incoming.get()
+            if data is None:
+                return
+            try:
+                message = deserialize_message(data, JointTrajectory)
+                self._taken.append(self._session.prepare(
+                    conversions.reference_from_message(message)))
+            except Exception as error:  # noqa: B902 - every refusal is reported by the loop
+                self._taken.append(error)
+
+    def _start_taken(self) -> None:
+        """Start (or report the refusal of) what was taken in since the last tick."""
+        while self._taken:
+            item = self._taken.popleft()
+            try:
+                if isinstance(item, Exception):
+                    raise item
+                self._session.start(item)
+            except Exception as error:  # noqa: B902 - a callback must never raise
+                self._reject(error)
+
+    def _reject(self, error: Exception) -> None:
+        self._counts['rejected'] += 1
+        if isinstance(error, BsplinePnpError):
             self.get_logger().error(f'trajectory rejected: {error}')
-            self._diagnostics.publish(conversions.rejection_report(
-                error, self._config.robot.name, self._stamp(),
-                self.get_fully_qualified_name()))
-        except Exception as error:  # noqa: B902 - a callback must never raise
-            self._counts['rejected'] += 1
-            self.get_logger().error('internal error on a trajectory:\n'
-                                    + traceback.format_exc())
-            self._diagnostics.publish(conversions.rejection_report(
-                error, self._config.robot.name, self._stamp(),
-                self.get_fully_qualified_name()))
+        else:
+            self.get_logger().error('internal error on a trajectory:\n' + ''.join(
+                traceback.format_exception(error)))
+        self._diagnostics.publish(conversions.rejection_report(
+            error, self._config.robot.name, self._stamp(), self.get_fully_qualified_name()))
+
+    def destroy_node(self) -> None:
+        """Stop the take-in thread, then leave the graph."""
+        try:
+            self._incoming.put_nowait(None)
+        except queue.Full:  # a daemon thread: it ends with the process
+            pass
+        else:
+            self._worker.join(timeout=1.0)
+        super().destroy_node()
 
     def _on_tick(self) -> None:
+        self._start_taken()
         try:
             chunk = self._session.advance(self._steps)
         except Exception:  # noqa: B902 - a callback must never raise

@@ -638,16 +638,37 @@ class Session:
         is reported now, with the window it had (``window`` in its summary); a move cut
         short during its trajectory is not reported.
         """
+        self.start(self.prepare(reference))
+
+    def prepare(self, reference: Reference) -> dict:
+        """Check a trajectory and sample it for execution (raises TrajectoryRejected).
+
+        The costly half of ``submit``, which changes nothing: a node may run it away from
+        its control loop, then ``start`` the result.
+        """
         self.simulator.check(reference)
         times, q_ref, qd_ref, feed_forward, q_end = self.simulator.plan_steps(reference)
+        return {'reference': reference, 'q_ref': q_ref, 'qd_ref': qd_ref,
+                'feed_forward': feed_forward, 'q_end': q_end, 'times': times}
+
+    def start(self, prepared: dict) -> None:
+        """Start executing a prepared trajectory now (replacing any; see ``submit``).
+
+        Raises:
+            TrajectoryRejected: Its first point is no longer within the start tolerance of
+                the simulated state (the robot moved while it was prepared).
+        """
+        reference = prepared['reference']
+        distance = float(np.max(np.abs(np.asarray(reference.position)[0] - self.simulator.q)))
+        if distance > self.settings.start_tolerance:
+            raise TrajectoryRejected('start distance from the current state', distance,
+                                     f'[0, {self.settings.start_tolerance:g}]')
         previous = self._move
         if previous is not None and previous['parts'] and previous['times'][
                 previous['cursor'] - 1] >= previous['reference'].duration:
             self._pending.append(self._finish(previous))
         self._u = move_axis(self.robot, reference)
-        self._move = {'reference': reference, 'q_ref': q_ref, 'qd_ref': qd_ref,
-                      'feed_forward': feed_forward, 'q_end': q_end, 'times': times,
-                      'cursor': 0, 'parts': []}
+        self._move = dict(prepared, cursor=0, parts=[])
 
     def advance(self, steps: int) -> Chunk:
         """Simulate ``steps`` steps of dt (holding, or executing the current move)."""

@@ -73,10 +73,13 @@ PARAMETERS = (
     ParameterSpec('start_tolerance', 'double', 0.01, 'rad or m',
                   'largest distance of a trajectory start from the simulated state', 0.0,
                   10.0, True),
+    # Bounded so that what one trajectory costs stays bounded: measured here, a 60 s,
+    # 100,000-point trajectory took 1.3 s to take in (on a thread of its own, beside the
+    # control loop) and 130 MB while it executed.
     ParameterSpec('max_duration', 'double', 60.0, 's',
-                  'longest trajectory accepted (its last time_from_start)', 0.0, 3600.0, True),
+                  'longest trajectory accepted (its last time_from_start)', 0.0, 60.0, True),
     ParameterSpec('max_points', 'integer', 100_000, '', 'most points a trajectory may have',
-                  1, 1_000_000),
+                  1, 100_000),
     ParameterSpec('real_time_factor', 'double', 1.0, '',
                   'simulated seconds per wall second; 0: as fast as possible', 0.0, 1000.0),
     ParameterSpec('joint_state_rate', 'double', 100.0, 'Hz',
