@@ -856,7 +856,7 @@ def test_second_campaign_a_large_trajectory_does_not_stop_joint_states(ros):
             if count > 100_000:
                 assert spin_until(probe.node, lambda: len(_rejected(probe)) > before, 10.0)
                 assert 'max_points' in _rejected(probe)[-1].message
-        statuses = [s for s in probe.named('simulator_node: status')]
+        statuses = probe.named('simulator_node: status')
         assert statuses and 'executing' in statuses[-1].message  # the 59 s move
     finally:
         probe.close()
