@@ -23,7 +23,7 @@ planner_node:
     start_delay: 0.0             # [s]
     durability: volatile         # volatile | transient_local (needs stamp_policy: now)
     queue_depth: 10              # topics (transient_local keeps the last 1)
-    service_queue_depth: 100     # pipelined requests the service queues while busy
+    service_queue_depth: 0       # requests queued while busy: 0 all; N the last N (older lost)
     wait_for_subscribers: 0      # serve only once joint_trajectory has this many subscribers
     subscriber_timeout: 10.0     # [s] then serve anyway, status ERROR
     effort: none                 # none: points without effort (position/velocity JTC) |

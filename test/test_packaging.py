@@ -171,7 +171,7 @@ def test_launch_file_starts_installed_executables_with_their_configuration():
 ROSDEP_KEYS = {'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'yaml': 'python3-yaml',
                'pinocchio': 'pinocchio', 'numba': 'python3-numba',
                'matplotlib': 'python3-matplotlib', 'tqdm': 'python3-tqdm',
-               'rosbags': None, 'ruckig': None, 'toppra': None}
+               'rosbags': None, 'mcap': None, 'ruckig': None, 'toppra': None}
 
 
 def _imported_top_levels():

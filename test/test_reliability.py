@@ -495,7 +495,9 @@ def _malformed(rng):
 @pytest.mark.ros
 def test_planner_fuzz_pipelined_burst_and_transient_local(ros, tmp_path):
     # 300 malformed requests (seeded) each get an empty plan and an ERROR report and no
-    # trajectory; item 5: 64 pipelined requests are all answered; correct requests work
+    # trajectory; item 5: 64 pipelined requests are all answered (campaign 2, item 8: 150
+    # pipelined gave 102 answers, the rest dropped silently: now 300 of 300); correct
+    # requests work
     # throughout.
     planner = start_node('bspline_pnp.ros.planner_node')
     probe = Probe('reliability_probe')
@@ -518,7 +520,7 @@ def test_planner_fuzz_pipelined_burst_and_transient_local(ros, tmp_path):
         assert not unclear, unclear[:3]
         assert spin_until(probe.node, lambda: len(probe.trajectories) >= before + 3, 10.0)
         assert len(probe.trajectories) == before + 3  # only the correct requests published
-        goals = [(0.3 * math.cos(a), 0.3 * math.sin(a), -0.8) for a in np.linspace(0, 6, 64)]
+        goals = [(0.3 * math.cos(a), 0.3 * math.sin(a), -0.8) for a in np.linspace(0, 6, 300)]
         futures = [probe.client.call_async(GetPlan.Request(
             start=_pose([0, 0, -0.8, 0, 0, 0, 1]), goal=_pose([*g, 0, 0, 0, 1])))
             for g in goals]

@@ -139,10 +139,13 @@ class PlannerNode(Node):
 
     def _offer_service(self) -> None:
         settings = self._settings
+        # KEEP_LAST N overwrites the oldest waiting request once N are queued, and neither
+        # side hears of it (150 pipelined, 102 answered): KEEP_ALL keeps every one.
+        depth = settings.service_queue_depth
         self._service = self.create_service(
             GetPlan, 'plan_pick_place', self._on_request, qos_profile=QoSProfile(
-                depth=settings.service_queue_depth, history=HistoryPolicy.KEEP_LAST,
-                reliability=ReliabilityPolicy.RELIABLE))
+                depth=max(depth, 1), reliability=ReliabilityPolicy.RELIABLE,
+                history=HistoryPolicy.KEEP_ALL if depth == 0 else HistoryPolicy.KEEP_LAST))
         resend_dropped_answers(self._service, self.get_logger(), self._count_lost_answer)
         # What exists now lives as long as the node: keep it out of the collector's full
         # passes, which otherwise stall a request for tens of milliseconds now and then.

@@ -100,9 +100,11 @@ PARAMETERS = (
     ParameterSpec('queue_depth', 'integer', 10, '',
                   'queue depth of the published topics (joint_trajectory and planned_path '
                   'keep the last 1 with transient_local)', 1, 1000, read_only=True),
-    ParameterSpec('service_queue_depth', 'integer', 100, '',
-                  'requests plan_pick_place queues while it is busy (pipelined requests '
-                  'beyond it are dropped by the middleware)', 1, 10000, read_only=True),
+    ParameterSpec('service_queue_depth', 'integer', 0, '',
+                  'requests plan_pick_place queues while it is busy: 0 keeps them all '
+                  '(KEEP_ALL history); N keeps the last N, and the middleware drops older '
+                  'pipelined requests silently (their clients wait in vain)', 0, 10000,
+                  read_only=True),
     ParameterSpec('wait_for_subscribers', 'integer', 0, '',
                   'plan_pick_place is offered only once joint_trajectory is matched with at '
                   'least this many subscriptions (the simulator, a drive bridge, the '
