@@ -30,5 +30,8 @@ planner_node:
                                  # feed_forward: with the feed-forward torque (effort JTC)
     point_tolerance: 0.0         # [rad] >0: fewer points, the controller's quintic within it
     state_tolerance: 0.01        # [rad] start must be this close to joint_states; 0: off
+    state_timeout: 0.5           # [s] an older joint state is not planned from; 0: any age
+    still_velocity: 0.02         # [rad/s] a faster robot no plan of ours explains: refused
+    state_wait: 2.0              # [s] serve once a joint state arrived, or after this long
     status_period: 1.0           # [s] status report on /diagnostics
     quaternion_tolerance: 0.01

@@ -16,12 +16,14 @@
 
     ros2 launch bspline_pnp pick_place.launch.py [planner_config:=FILE] [simulator_config:=FILE]
         [namespace:=/cell1] [trajectory_topic:=/joint_trajectory_controller/joint_trajectory]
+        [simulator:=false] [record:=true bag:=DIR]
 
 Starts the planner and the simulator nodes with their files (default: the package's
 planner.yaml and simulator.yaml), and with record:=true the recorder into bag:=DIR; the
 planner offers its service only once the simulator (and, with record:=true, the recorder)
 subscribe to its trajectory (wait_for_subscribers). At shutdown launch signals every node
-at once; each leaves within a second or two.
+at once; each leaves within a second or two. With simulator:=false the simulator is not
+started: the robot's own driver publishes joint_states and executes the trajectory topic.
 Without ``ros2 launch``, ``bspline-pnp bringup`` starts the same nodes.
 """
 
@@ -40,10 +42,14 @@ def generate_launch_description():
     simulator_config = LaunchConfiguration('simulator_config')
     namespace = LaunchConfiguration('namespace')
     remap = [('joint_trajectory', LaunchConfiguration('trajectory_topic'))]
-    # the simulator, and the recorder when there is one, subscribe to the trajectory
+    # the simulator (or the robot's driver), and the recorder when there is one, subscribe
+    # to the trajectory
     subscribers = PythonExpression(["2 if '", LaunchConfiguration('record'),
                                     "'.lower() == 'true' else 1"])
     return LaunchDescription([
+        DeclareLaunchArgument('simulator', default_value='true',
+                              description='start the simulator; false: the robot driver '
+                              'publishes joint_states and executes the trajectory'),
         DeclareLaunchArgument('namespace', default_value='',
                               description='namespace of the cell, e.g. /cell1'),
         DeclareLaunchArgument('trajectory_topic', default_value='joint_trajectory',
@@ -69,7 +75,8 @@ def generate_launch_description():
                               description='bag folder of the recorder (must not exist)'),
         Node(package='bspline_pnp', executable='simulator_node', name='simulator_node',
              namespace=namespace, output='screen', remappings=remap,
-             parameters=[{'config_file': simulator_config}]),
+             parameters=[{'config_file': simulator_config}],
+             condition=IfCondition(LaunchConfiguration('simulator'))),
         Node(package='bspline_pnp', executable='recorder_node', name='recorder_node',
              namespace=namespace, output='screen',
              arguments=['--out', LaunchConfiguration('bag')],

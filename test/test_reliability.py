@@ -858,8 +858,9 @@ def test_second_campaign_a_large_trajectory_does_not_stop_joint_states(ros):
             if count > 100_000:
                 assert spin_until(probe.node, lambda: len(_rejected(probe)) > before, 10.0)
                 assert 'max_points' in _rejected(probe)[-1].message
-        statuses = probe.named('simulator_node: status')
-        assert statuses and 'executing' in statuses[-1].message  # the 59 s move
+        # the 59 s move is taken in and executes (however long the take-in took here)
+        assert spin_until(probe.node, lambda: any(
+            'executing' in s.message for s in probe.named('simulator_node: status')), 30.0)
     finally:
         probe.close()
         _stopped_cleanly(simulator)

@@ -104,7 +104,8 @@ def _supervise(children, stopping: list, echo, record: Optional[str]) -> None:
 
 def bringup(planner_config: Optional[str] = None, simulator_config: Optional[str] = None,
             record: Optional[str] = None, echo=print, namespace: str = '',
-            trajectory_topic: Optional[str] = None, stopping: Optional[list] = None) -> int:
+            trajectory_topic: Optional[str] = None, stopping: Optional[list] = None,
+            simulator: bool = True) -> int:
     """Start the nodes and supervise them until a signal or a node stops.
 
     Args:
@@ -117,6 +118,8 @@ def bringup(planner_config: Optional[str] = None, simulator_config: Optional[str
             of ``joint_trajectory``), or None.
         stopping: The list where the caller has noted stop signals since its start (the
             command line, before its imports), or None.
+        simulator: Whether to start the simulator; False beside the robot's own driver,
+            which publishes joint_states and executes the trajectory topic.
 
     Returns:
         The exit status: 0 when every node stopped cleanly.
@@ -143,7 +146,7 @@ def bringup(planner_config: Optional[str] = None, simulator_config: Optional[str
                 *ros_arguments(None, namespace)]))
         commands += [(name, [sys.executable, '-m', ENTRY, name, *ros_arguments(
             configs[name], namespace, trajectory_topic, extra.get(name, ()))])
-            for name in NODES]
+            for name in NODES if simulator or name != 'simulator_node']
         for name, command in commands:
             if stopping:
                 break

@@ -50,7 +50,7 @@ import sys
 import time
 import traceback
 
-from bspline_pnp.common.errors import BsplinePnpError, ConfigurationError
+from bspline_pnp.common.errors import BsplinePnpError, ConfigurationError, InvalidRequestError
 from bspline_pnp.motion import planner
 from bspline_pnp.robots import joint_timing, thinning
 from bspline_pnp.ros import conversions
@@ -60,6 +60,7 @@ from bspline_pnp.ros.node_parameters import apply_or_refuse, configure, OVERRIDE
 from bspline_pnp.ros.pick_place import NO_STATE, plan_request
 from bspline_pnp.ros.planner_settings import build_settings, load_values, NODE_NAME, PARAMETERS, \
     PlannerSettings, SPECS
+from bspline_pnp.ros.robot_state import StateWatch
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Path
 from nav_msgs.srv import GetPlan
@@ -72,6 +73,8 @@ from trajectory_msgs.msg import JointTrajectory
 
 #: How often the planner looks whether its trajectory has its subscribers [s].
 MATCH_CHECK = 0.05
+#: After its T, a move of ours still explains the robot's motion this long (it settles) [s].
+SETTLING = 0.5
 #: Longest a stopping planner waits for the subscribers of a trajectory it published in
 #: its stop (answered just before the signal) to acknowledge it [s].
 LAST_PLAN_ACK = 1.0
@@ -103,9 +106,9 @@ class PlannerNode(Node):
             depth=settings.queue_depth, reliability=ReliabilityPolicy.RELIABLE))
         self._outbox = collections.deque()
         self._flush = self.create_guard_condition(self._publish_pending)
-        self._state = None  # the robot's joint positions, in its joint order
-        self._state_ns = 0
-        self._counts = {'planned': 0, 'failed': 0, 'ignored_states': 0, 'answers_lost': 0}
+        self._watch = StateWatch(settings.robot.limits)  # the robot's latest joint state
+        self._ours_until_ns = 0  # until when the last trajectory we published executes
+        self._counts = {'planned': 0, 'failed': 0, 'answers_lost': 0}
         self._service = None
         self._missing = []
         # Best effort takes a reliable publisher too (joint_state_broadcaster, the simulator).
@@ -125,17 +128,17 @@ class PlannerNode(Node):
                                      'answer and both publish); use another namespace')
         self._source = source
         self._waiting_since = time.monotonic()
-        if settings.wait_for_subscribers:
-            self._wait_timer = self.create_timer(MATCH_CHECK, self._check_matched)
-            self.get_logger().info(f'waiting for {self._awaited()} before serving '
-                                   'plan_pick_place')
-        else:
-            self._offer_service()
+        self._wait_timer = self.create_timer(MATCH_CHECK, self._check_matched)
+        self.get_logger().info(f'waiting for {self._awaited()} before serving '
+                               'plan_pick_place')
 
     def _awaited(self) -> str:
         """Say in words what the node waits for before it serves."""
-        return (f'{self._settings.wait_for_subscribers} subscription(s) on '
-                f'{self._trajectory.topic_name}')
+        waits = [f'a joint state of the robot (at most {self._settings.state_wait:g} s)']
+        if self._settings.wait_for_subscribers:
+            waits.append(f'{self._settings.wait_for_subscribers} subscription(s) on '
+                         f'{self._trajectory.topic_name}')
+        return ' and '.join(waits)
 
     def _offer_service(self) -> None:
         settings = self._settings
@@ -183,11 +186,17 @@ class PlannerNode(Node):
         return [f'{self._trajectory.topic_name} subscribers ({count} of {wanted})']
 
     def _check_matched(self) -> None:
-        missing = self._not_matched()
+        missing = self._not_matched() if self._settings.wait_for_subscribers else []
         waited = time.monotonic() - self._waiting_since
         if missing and waited < self._settings.subscriber_timeout:
             return
+        if self._watch.position is None and waited < self._settings.state_wait:
+            return
         self.destroy_timer(self._wait_timer)
+        if self._watch.position is None:
+            self.get_logger().warning(
+                f'no joint state of the robot within {self._settings.state_wait:g} s; '
+                'serving anyway: plans from a given start are not checked against the robot')
         if missing:
             self.get_logger().error(
                 f'still missing after {waited:.3g} s: {missing}; serving anyway (plans sent '
@@ -207,26 +216,56 @@ class PlannerNode(Node):
             settings = build_settings(values, '<set_parameters>')
             if settings.robot.joint_names != self._settings.robot.joint_names:
                 # the last state was the old robot's, in its joint order: never the new one's
-                self._state, self._state_ns = None, 0
+                self._watch = StateWatch(settings.robot.limits)
+            else:
+                self._watch.limits = settings.robot.limits
             self._settings = settings
         return apply_or_refuse(apply)
 
     def _on_state(self, message: JointState) -> None:
-        positions = conversions.joint_positions(message, self._settings.robot.joint_names)
-        if positions is None:
-            self._counts['ignored_states'] += 1
-            return
-        self._state = positions
-        self._state_ns = self.get_clock().now().nanoseconds
+        self._watch.update(message.name, message.position, message.velocity,
+                           self.get_clock().now().nanoseconds)
+
+    def _state_publishers(self) -> list:
+        """Name the nodes that publish joint_states."""
+        topic = self.resolve_topic_name('joint_states')
+        return [f'{i.node_namespace.rstrip("/")}/{i.node_name}'
+                for i in self.get_publishers_info_by_topic(topic)]
+
+    def _checked_state(self, now_ns: int):
+        """Return the robot's positions to plan from, None if none is known (``StateWatch``).
+
+        Raises:
+            InvalidRequestError: More than one node publishes joint_states, or the state is
+                stale, invalid, or of a robot in motion.
+        """
+        if self.count_publishers(self.resolve_topic_name('joint_states')) > 1:
+            publishers = self._state_publishers()
+            if len(publishers) > 1:
+                raise InvalidRequestError(
+                    'joint_states publishers', publishers, '1 (the robot driver)',
+                    'two sources of the robot state: a plan could start from either; stop '
+                    'one (the simulator beside a real driver?) or remap it')
+        settings = self._settings
+        return self._watch.checked(now_ns, settings.state_timeout, settings.still_velocity,
+                                   self._ours_until_ns)
 
     def _report_status(self) -> None:
         now_ns = self.get_clock().now().nanoseconds
         settings = self._settings
-        if self._state is None:
+        watch = self._watch
+        level = DiagnosticStatus.OK
+        if watch.position is None:
             level, state = DiagnosticStatus.WARN, 'no joint state received'
         else:
-            level = DiagnosticStatus.OK
-            state = f'joint state {(now_ns - self._state_ns) * 1e-9:.3g} s old'
+            age = watch.age(now_ns)
+            state = f'joint state {age:.3g} s old'
+            if settings.state_timeout > 0.0 and age > settings.state_timeout:
+                level = DiagnosticStatus.WARN
+                state += f': stale (state_timeout {settings.state_timeout:g} s)'
+            if watch.problem is not None:
+                level = DiagnosticStatus.WARN
+                state += f': {watch.problem}'
         serving = 'serving plan_pick_place'
         if self._service is None:
             serving = f'waiting for {self._awaited()}'
@@ -241,7 +280,7 @@ class PlannerNode(Node):
                                     'every request gets two plans')
         values = [('robot', settings.robot.name), ('plans', str(self._counts['planned'])),
                   ('failures', str(self._counts['failed'])),
-                  ('ignored_joint_states', str(self._counts['ignored_states'])),
+                  ('ignored_joint_states', str(watch.ignored)),
                   ('answers_lost', str(self._counts['answers_lost'])),
                   ('joint_state', state), ('effort', settings.effort),
                   ('trajectory_subscribers', str(self._trajectory.get_subscription_count()))]
@@ -260,7 +299,8 @@ class PlannerNode(Node):
         robot = settings.robot.name
         try:
             outcome = plan_request(settings, conversions.pose_request(request.start),
-                                   conversions.pose_request(request.goal), self._state)
+                                   conversions.pose_request(request.goal),
+                                   self._checked_state(now_ns))
             start_ns = now_ns + int(round(settings.start_delay * 1e9))
             trajectory = conversions.joint_trajectory(
                 outcome, settings.base_frame, start_ns if settings.stamp_policy == 'now' else 0,
@@ -282,6 +322,8 @@ class PlannerNode(Node):
         # The response goes out first; the topics follow as soon as this callback returns.
         self._outbox.append((outcome, trajectory, settings.base_frame, start_ns, robot, now_ns,
                              start_text, goal_text))
+        begins = start_ns if settings.stamp_policy == 'now' else now_ns
+        self._ours_until_ns = begins + int(round((outcome.result.T + SETTLING) * 1e9))
         self._flush.trigger()
         self._counts['planned'] += 1
         response.plan = plan

@@ -124,6 +124,16 @@ PARAMETERS = (
     ParameterSpec('state_tolerance', 'double', 0.01, 'rad',
                   'largest joint distance of a request start from the robot state on '
                   'joint_states; 0: do not check', 0.0, 10.0),
+    ParameterSpec('state_timeout', 'double', 0.5, 's',
+                  'oldest joint state a plan may use (50 periods of a 100 Hz driver); older: '
+                  'refused; 0: any age', 0.0, 60.0),
+    ParameterSpec('still_velocity', 'double', 0.02, 'rad/s or m/s',
+                  'fastest joint speed of a robot at rest: a faster robot that no plan of '
+                  'ours explains is not planned from; 0: not checked', 0.0, 10.0),
+    ParameterSpec('state_wait', 'double', 2.0, 's',
+                  'plan_pick_place is offered once a joint state of the robot has arrived, '
+                  'or after this long without one (then with a WARN status)', 0.0, 60.0,
+                  read_only=True),
     ParameterSpec('status_period', 'double', 1.0, 's',
                   'period of the status report on /diagnostics', 0.0, 60.0, True),
     ParameterSpec('quaternion_tolerance', 'double', 0.01, '',

@@ -275,7 +275,8 @@ def cmd_bringup(args) -> dict:
             'exit_status': bringup(args.planner_config, args.simulator_config, args.record,
                                    namespace=_namespace(args.namespace),
                                    trajectory_topic=args.trajectory_topic,
-                                   stopping=args.early_stop)}
+                                   stopping=args.early_stop,
+                                   simulator=not args.no_simulator)}
 
 
 def _simulator_config(args):
@@ -453,6 +454,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--trajectory-topic', default=None, metavar='TOPIC',
                    help='remap joint_trajectory, e.g. '
                    '/joint_trajectory_controller/joint_trajectory')
+    p.add_argument('--no-simulator', action='store_true',
+                   help="start no simulator: the robot's driver publishes joint_states and "
+                   'executes the trajectory topic')
 
     p = add('simulate', cmd_simulate, 'plan a move and run it through the closed-loop '
             'simulator (no ROS)')
