@@ -111,7 +111,7 @@ def test_a_newcomer_calls_three_goals_and_the_simulator_executes_each(stop_signa
                 'call', '--goal', *goal, '--timeout', '10', '--json')
             assert out.returncode == 0, out.stdout + out.stderr
             data = json.loads(out.stdout)
-            assert data['status'] == 'planned' and data['executed'] is True
+            assert data['status'] == 'executed' and data['execution'].startswith('executed')
             assert data['start_source'] == 'robot state'
             assert data['binding_limit']
         far = _cli('call', '--start', '-0.35', '0', '-0.8', '--goal', '0.35', '0', '-0.8',
@@ -154,10 +154,9 @@ def test_two_cells_in_namespaces_side_by_side_one_on_the_controller_topic():
                             *GOALS[1][:3])
         assert out.returncode == 0, out.stdout + out.stderr
         data = json.loads(out.stdout)
-        assert [m['status'] for m in data['moves']] == ['planned', 'planned']
-        assert all(m['executed'] for m in data['moves'])
+        assert [m['status'] for m in data['moves']] == ['executed', 'executed']
         out = _call_when_up('--namespace', '/cell2', '--goal', *GOALS[2][:3])
-        assert out.returncode == 0 and json.loads(out.stdout)['executed'] is True
+        assert out.returncode == 0 and json.loads(out.stdout)['status'] == 'executed'
         assert spin_until(listener.node, lambda: len(listener.moves('/cell1/simulator_node'))
                           >= 2 and len(listener.moves('/cell2/simulator_node')) >= 1, 30.0)
         assert len(listener.moves('/cell1/simulator_node')) == 2

@@ -20,12 +20,14 @@ plans from the driver's state, and refuses, with the number, a state that is sta
 driver stopped) or comes from two publishers.
 """
 
+import json
 import os
 import signal
+import subprocess
 import sys
 
 from bspline_pnp.robots.config import load_robot
-from bspline_pnp.ros.conversions import DIAGNOSTIC_NAME
+from bspline_pnp.ros.conversions import DIAGNOSTIC_NAME, EXECUTION_NAME
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.srv import GetPlan
@@ -52,11 +54,12 @@ def _pose(xyz=None):
 class Cell:
     """A bring-up without simulator, the stand-in driver, and a client."""
 
-    def __init__(self):
+    def __init__(self, *driver_args):
         self.bringup = start_process([sys.executable, '-m', 'bspline_pnp.tools.cli',
                                       'bringup', '--no-simulator'])
         self.driver = start_process([sys.executable,
-                                     str(ROOT / 'examples' / 'stand_in_driver.py')])
+                                     str(ROOT / 'examples' / 'stand_in_driver.py'),
+                                     *driver_args])
         self.node = rclpy.create_node('driver_test')
         self.states, self.reports = [], []
         self.node.create_subscription(JointState, 'joint_states', self.states.append, RELIABLE)
@@ -85,14 +88,22 @@ class Cell:
 
 
 @pytest.fixture
-def cell():
+def cell(request):
     rclpy.init()
-    made = Cell()
+    made = Cell(*getattr(request, 'param', ()))
     try:
         yield made
     finally:
         rclpy.try_shutdown()
         made.close()
+
+
+def _outcome(cell, plan_id):
+    assert spin_until(cell.node, lambda: any(
+        s.name == EXECUTION_NAME and {kv.key: kv.value for kv in s.values}['plan_id']
+        == str(plan_id) for s in cell.reports), 20.0)
+    return next(s for s in cell.reports if s.name == EXECUTION_NAME
+                and {kv.key: kv.value for kv in s.values}['plan_id'] == str(plan_id))
 
 
 def test_beside_a_driver_plans_from_its_state_and_refuses_a_stale_or_doubled_one(cell):
@@ -104,17 +115,25 @@ def test_beside_a_driver_plans_from_its_state_and_refuses_a_stale_or_doubled_one
     target = ROBOT.inverse_kinematics(np.array([goal]), np.eye(3)[None],
                                       seed=ROBOT.home)[0]
     assert spin_until(cell.node, lambda: np.allclose(cell.states[-1].position, target,
-                                                     atol=1e-6), 10.0)  # executed
+                                                     atol=1e-6), 10.0)
+    report = _outcome(cell, 1)  # followed to its end on the driver's joint_states
+    assert report.level == DiagnosticStatus.OK and report.message.startswith('executed')
     # A second publisher of joint_states: refused, both named.
     other = cell.node.create_publisher(JointState, 'joint_states', RELIABLE)
-    assert spin_until(cell.node, lambda: cell.node.count_publishers('joint_states') >= 2, 10.0)
+    seen = len(cell.reports)
+    assert spin_until(cell.node, lambda: any(  # the planner sees both (its status says)
+        s.name == '/planner_node: status' and {kv.key: kv.value for kv in s.values}[
+            'joint_state_publishers'] == '2' for s in cell.reports[seen:]), 10.0)
     before = len(cell.reports)
     assert len(cell.call(home_tool[0].tolist()).poses) == 0
     message = cell.last_refusal(before)
     assert 'joint_states publishers' in message and '/stand_in_driver' in message
     assert '/driver_test' in message
     cell.node.destroy_publisher(other)
-    assert spin_until(cell.node, lambda: cell.node.count_publishers('joint_states') == 1, 10.0)
+    seen = len(cell.reports)
+    assert spin_until(cell.node, lambda: any(
+        s.name == '/planner_node: status' and {kv.key: kv.value for kv in s.values}[
+            'joint_state_publishers'] == '1' for s in cell.reports[seen:]), 10.0)
     # The driver stops (SIGSTOP): its last state ages past state_timeout (0.5 s).
     os.kill(cell.driver.pid, signal.SIGSTOP)
     try:
@@ -131,8 +150,27 @@ def test_beside_a_driver_plans_from_its_state_and_refuses_a_stale_or_doubled_one
     count = len(cell.states)
     assert spin_until(cell.node, lambda: len(cell.states) > count + 5, 10.0)
     assert len(cell.call(home_tool[0].tolist()).poses) == 5  # back: planned again
+    assert _outcome(cell, 2).message.startswith('executed')
     code, out, err = cell.close()
     started = [line for line in out.splitlines() if 'started' in line]
     assert len(started) == 1 and 'planner_node' in started[0]  # no simulator
     assert code == 0, out + err
     assert 'Traceback' not in err
+
+
+@pytest.mark.parametrize('cell', [('--lag', '0.2')], indirect=True)
+def test_a_driver_that_lags_is_reported_aborted_and_call_exits_4(cell):
+    assert cell.client.wait_for_service(timeout_sec=60.0)
+    assert spin_until(cell.node, lambda: len(cell.states) > 5, 30.0)
+    home_tool, _ = ROBOT.forward_kinematics(ROBOT.home[None])
+    goal = [float(v) for v in home_tool[0] + [0.2, 0.0, 0.0]]
+    run = subprocess.run([sys.executable, '-m', 'bspline_pnp.tools.cli', 'call', '--goal',
+                          *(f'{v:.6f}' for v in goal), '--json'], capture_output=True,
+                         text=True, timeout=120)
+    assert run.returncode == 4, run.stdout + run.stderr
+    data = json.loads(run.stdout)
+    assert data['status'] == 'aborted' and 'left the path' in data['execution']
+    report = _outcome(cell, 1)
+    values = {kv.key: kv.value for kv in report.values}
+    assert report.level == DiagnosticStatus.ERROR and values['outcome'] == 'aborted'
+    assert values['joint'] and float(values['error']) > 0.1  # which joint, by how much

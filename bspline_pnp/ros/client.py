@@ -113,21 +113,18 @@ class PlanClient:
         self.spin_until(decided, began + timeout)
         return self.state is not None
 
-    def wait_until_executed(self, duration: float, timeout: float,
-                            speed: float = 1e-3) -> bool:
-        """Wait ``duration`` [s] (the move), then until the robot is at rest (all |qd| < speed).
-
-        Returns whether a JointState at rest arrived within ``timeout`` [s] after the move;
-        without any (no robot, no simulator) it only waits out the move and returns False.
-        """
-        self.spin_until(lambda: False, time.monotonic() + duration)
-        self.state = None  # only states that arrive from now on count
-
-        def at_rest():
-            state = self.state
-            return (state is not None and len(state.velocity) > 0
-                    and max(abs(v) for v in state.velocity) < speed)
-        return self.spin_until(at_rest, time.monotonic() + timeout)
+    def wait_for_outcome(self, plan_id: int, deadline: float):
+        """Wait for the execution report of plan ``plan_id`` (None if none came in time)."""
+        def match():
+            for status in self._reports:
+                if status.name != conversions.EXECUTION_NAME:
+                    continue
+                values = {kv.key: kv.value for kv in status.values}
+                if values.get('plan_id') == str(plan_id):
+                    return values['outcome'], status.message
+            return None
+        self.spin_until(lambda: match() is not None, deadline)
+        return match()
 
     def spin_until(self, done, deadline: float) -> bool:
         """Spin until done() or the monotonic deadline [s]; return done()."""
@@ -192,9 +189,10 @@ def call(start: Optional[Sequence[float]], goals: Sequence[Sequence[float]],
 
     The first goal is planned from ``start`` (None: from the robot's state); each later one
     from the robot's state after the previous move has been executed. After each plan the
-    client waits until the robot is at rest (``executed``: True, False if it did not come
-    to rest within ``timeout``, None where no joint_states arrive). Stops at the first
-    goal that fails or times out.
+    client waits for the planner's report of how the move ended (``execution``: executed,
+    aborted, not started or superseded; ``status`` becomes that outcome), up to T +
+    ``timeout``; where no joint_states arrive (no robot) the plan is not followed and the
+    status stays ``planned``. Stops at the first goal that is not executed.
 
     Returns:
         The summary of the last request, with ``moves``: the summaries of all of them.
@@ -219,9 +217,17 @@ def call(start: Optional[Sequence[float]], goals: Sequence[Sequence[float]],
                 # receives joint_states: then wait for them however long discovery takes.
                 source = result.get('start_source')
                 known = first is None or source in (START_FROM_STATE, START_CHECKED)
-                robot = client.robot_publishes_state(timeout, known)
-                result['executed'] = (client.wait_until_executed(result['T'], timeout)
-                                      if robot else None)
+                if not client.robot_publishes_state(timeout, known):
+                    continue  # no robot: nobody follows the move
+                found = client.wait_for_outcome(int(result.get('plan_id', 0)),
+                                                time.monotonic() + result['T'] + timeout)
+                if found is None:
+                    result['status'] = 'timeout'
+                    result['reason'] = (f'no execution report within T + {timeout:g} s')
+                    break
+                result['status'], result['execution'] = found[0], found[1]
+                if found[0] != 'executed':
+                    break
             return dict(moves[-1], moves=moves) if len(goals) > 1 else moves[-1]
         finally:
             client.destroy()

@@ -34,6 +34,8 @@ from std_msgs.msg import Header
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 DIAGNOSTIC_NAME = 'bspline_pnp: plan_pick_place'
+#: Name of the per-move execution reports on /diagnostics.
+EXECUTION_NAME = 'bspline_pnp: execution'
 SIMULATOR_DIAGNOSTIC = 'bspline_pnp: simulator'
 NANO = 1_000_000_000
 #: Makes a message object without its generated constructor (see ``_trajectory_point``).
@@ -172,7 +174,8 @@ def _status(level: bytes, message: str, hardware_id: str, values: Sequence[tuple
 
 
 def success_report(outcome: PlanOutcome, robot: str, stamp_ns: int, start: str,
-                   goal: str, node: str = '', points: Optional[int] = None) -> DiagnosticArray:
+                   goal: str, node: str = '', points: Optional[int] = None,
+                   plan_id: int = 0) -> DiagnosticArray:
     """Build the per-plan report: lambda, k1, k2, T, binding limit, peaks, plan time.
 
     ``points``: how many points the published trajectory has (default: every sample).
@@ -191,7 +194,7 @@ def success_report(outcome: PlanOutcome, robot: str, stamp_ns: int, start: str,
               ('plan_time', f'{outcome.plan_time:.6g}'),
               ('samples', str(len(result.joints.t))),
               ('points', str(len(result.joints.t) if points is None else points)),
-              ('start_source', outcome.start_source)]
+              ('start_source', outcome.start_source), ('plan_id', str(plan_id))]
     for name, peaks in result.joints.peaks().items():
         values.append((f'peak_torque.{name}', f'{peaks["torque"]:.6g}'))
     message = f'planned: T = {result.T:.4g} s set by {result.binding_limit}'
@@ -200,6 +203,18 @@ def success_report(outcome: PlanOutcome, robot: str, stamp_ns: int, start: str,
     level = DiagnosticStatus.WARN if outcome.warnings else DiagnosticStatus.OK
     return DiagnosticArray(header=Header(stamp=time_msg(stamp_ns)),
                            status=[_status(level, message, robot, values)])
+
+
+def execution_report(outcome, robot: str, stamp_ns: int, node: str = '') -> DiagnosticArray:
+    """Build the report of how a move ended (``execution.Outcome``), one per move."""
+    level = {'executed': DiagnosticStatus.OK, 'superseded': DiagnosticStatus.WARN}.get(
+        outcome.outcome, DiagnosticStatus.ERROR)
+    values = [('plan_id', str(outcome.plan_id)), ('outcome', outcome.outcome),
+              ('start', outcome.start), ('goal', outcome.goal), ('node', node),
+              ('at', f'{outcome.at:.6g}'), ('joint', outcome.joint),
+              ('error', f'{outcome.error:.6g}')]
+    return DiagnosticArray(header=Header(stamp=time_msg(stamp_ns)), status=[_status(
+        level, f'{outcome.outcome}: {outcome.detail}', robot, values, EXECUTION_NAME)])
 
 
 def status_report(name: str, level: bytes, message: str, hardware_id: str, stamp_ns: int,

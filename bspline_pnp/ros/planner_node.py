@@ -55,6 +55,7 @@ from bspline_pnp.motion import planner
 from bspline_pnp.robots import joint_timing, thinning
 from bspline_pnp.ros import conversions
 from bspline_pnp.ros.answers import resend_dropped_answers
+from bspline_pnp.ros.execution import EXECUTED, Follower, Move
 from bspline_pnp.ros.node_parameters import apply_or_refuse, configure, OVERRIDES, run_node, \
     updated_values
 from bspline_pnp.ros.pick_place import NO_STATE, plan_request
@@ -64,6 +65,7 @@ from bspline_pnp.ros.robot_state import StateWatch
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Path
 from nav_msgs.srv import GetPlan
+import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.duration import Duration
 from rclpy.node import Node
@@ -73,6 +75,8 @@ from trajectory_msgs.msg import JointTrajectory
 
 #: How often the planner looks whether its trajectory has its subscribers [s].
 MATCH_CHECK = 0.05
+#: How often the planner looks whether a move it follows got no joint state at all [s].
+FOLLOW_CHECK = 0.1
 #: After its T, a move of ours still explains the robot's motion this long (it settles) [s].
 SETTLING = 0.5
 #: Longest a stopping planner waits for the subscribers of a trajectory it published in
@@ -108,6 +112,8 @@ class PlannerNode(Node):
         self._flush = self.create_guard_condition(self._publish_pending)
         self._watch = StateWatch(settings.robot.limits)  # the robot's latest joint state
         self._ours_until_ns = 0  # until when the last trajectory we published executes
+        self._follower = self._make_follower(settings)
+        self._plan_id = 0
         self._counts = {'planned': 0, 'failed': 0, 'answers_lost': 0}
         self._service = None
         self._missing = []
@@ -115,6 +121,7 @@ class PlannerNode(Node):
         self.create_subscription(JointState, 'joint_states', self._on_state, QoSProfile(
             depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
         self.create_timer(settings.status_period, self._report_status)
+        self.create_timer(FOLLOW_CHECK, self._expire_move)
         # Compiled kernels loaded (or, in a fresh install, compiled) before the first request.
         planner.warm_up()
         settings.robot.warm_up()
@@ -219,12 +226,44 @@ class PlannerNode(Node):
                 self._watch = StateWatch(settings.robot.limits)
             else:
                 self._watch.limits = settings.robot.limits
+            follower = self._make_follower(settings)
+            follower.move = self._follower.move  # the move under way is still followed
+            self._follower = follower
             self._settings = settings
         return apply_or_refuse(apply)
 
+    @staticmethod
+    def _make_follower(settings: PlannerSettings) -> Follower:
+        n = len(settings.robot.joint_names)
+        return Follower(settings.robot.joint_names,
+                        np.resize(settings.path_tolerance, n),
+                        np.resize(settings.goal_tolerance, n), settings.goal_time,
+                        settings.still_velocity)
+
     def _on_state(self, message: JointState) -> None:
-        self._watch.update(message.name, message.position, message.velocity,
-                           self.get_clock().now().nanoseconds)
+        now_ns = self.get_clock().now().nanoseconds
+        watch = self._watch
+        watch.update(message.name, message.position, message.velocity, now_ns)
+        if watch.received_ns == now_ns and watch.problem is None:
+            self._report_outcome(self._follower.update(watch.position, watch.velocity,
+                                                       now_ns))
+
+    def _expire_move(self) -> None:
+        self._report_outcome(self._follower.expire(self.get_clock().now().nanoseconds))
+
+    def _report_outcome(self, outcome) -> None:
+        """Publish how a move ended (one report per move, with its plan id)."""
+        if outcome is None:
+            return
+        log = self.get_logger().info if outcome.outcome == EXECUTED else \
+            self.get_logger().error
+        log(f'plan {outcome.plan_id}: {outcome.outcome}: {outcome.detail}')
+        try:
+            self._diagnostics.publish(conversions.execution_report(
+                outcome, self._settings.robot.name, self.get_clock().now().nanoseconds,
+                self.get_fully_qualified_name()))
+        except Exception:  # noqa: B902 - reporting must not take the node down
+            self.get_logger().error('could not publish an outcome:\n' + traceback.format_exc())
 
     def _state_publishers(self) -> list:
         """Name the nodes that publish joint_states."""
@@ -255,6 +294,7 @@ class PlannerNode(Node):
         settings = self._settings
         watch = self._watch
         level = DiagnosticStatus.OK
+        publishers = self.count_publishers(self.resolve_topic_name('joint_states'))
         if watch.position is None:
             level, state = DiagnosticStatus.WARN, 'no joint state received'
         else:
@@ -266,6 +306,9 @@ class PlannerNode(Node):
             if watch.problem is not None:
                 level = DiagnosticStatus.WARN
                 state += f': {watch.problem}'
+        if publishers > 1:
+            level = DiagnosticStatus.WARN
+            state += f'; {publishers} publishers of joint_states: {self._state_publishers()}'
         serving = 'serving plan_pick_place'
         if self._service is None:
             serving = f'waiting for {self._awaited()}'
@@ -283,7 +326,8 @@ class PlannerNode(Node):
                   ('ignored_joint_states', str(watch.ignored)),
                   ('answers_lost', str(self._counts['answers_lost'])),
                   ('joint_state', state), ('effort', settings.effort),
-                  ('trajectory_subscribers', str(self._trajectory.get_subscription_count()))]
+                  ('trajectory_subscribers', str(self._trajectory.get_subscription_count())),
+                  ('joint_state_publishers', str(publishers))]
         try:
             self._diagnostics.publish(conversions.status_report(
                 self.get_fully_qualified_name(), level,
@@ -320,8 +364,9 @@ class PlannerNode(Node):
             else:
                 self.get_logger().warning(warning)
         # The response goes out first; the topics follow as soon as this callback returns.
+        self._plan_id += 1
         self._outbox.append((outcome, trajectory, settings.base_frame, start_ns, robot, now_ns,
-                             start_text, goal_text))
+                             start_text, goal_text, self._plan_id))
         begins = start_ns if settings.stamp_policy == 'now' else now_ns
         self._ours_until_ns = begins + int(round((outcome.result.T + SETTLING) * 1e9))
         self._flush.trigger()
@@ -331,14 +376,21 @@ class PlannerNode(Node):
 
     def _publish_pending(self) -> None:
         while self._outbox:
-            outcome, trajectory, frame, start_ns, robot, now_ns, start, goal = \
+            outcome, trajectory, frame, start_ns, robot, now_ns, start, goal, plan_id = \
                 self._outbox.popleft()
             try:
                 path = conversions.dense_path(outcome, frame, start_ns)
                 report = conversions.success_report(
                     outcome, robot, now_ns, start, goal, self.get_fully_qualified_name(),
-                    len(trajectory.points))
+                    len(trajectory.points), plan_id)
                 self._trajectory.publish(trajectory)
+                published_ns = self.get_clock().now().nanoseconds
+                if self._watch.position is not None:  # a robot to follow the move on
+                    joints = outcome.result.joints
+                    begins = start_ns if self._settings.stamp_policy == 'now' else published_ns
+                    self._report_outcome(self._follower.begin(Move(
+                        plan_id, begins, np.asarray(joints.t), np.asarray(joints.position),
+                        start, goal)))
                 self._path.publish(path)
                 self._diagnostics.publish(report)
             except Exception:  # noqa: B902 - a callback must never raise

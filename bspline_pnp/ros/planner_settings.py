@@ -124,6 +124,14 @@ PARAMETERS = (
     ParameterSpec('state_tolerance', 'double', 0.01, 'rad',
                   'largest joint distance of a request start from the robot state on '
                   'joint_states; 0: do not check', 0.0, 10.0),
+    ParameterSpec('path_tolerance', 'double_array', [0.1], 'rad or m',
+                  'a move is aborted if a joint leaves the planned path by more (one value '
+                  'for all joints, or one per joint)', 0.0, 10.0, True),
+    ParameterSpec('goal_tolerance', 'double_array', [0.01], 'rad or m',
+                  'a move is executed once every joint is this close to the goal, at rest '
+                  '(one value for all joints, or one per joint)', 0.0, 10.0, True),
+    ParameterSpec('goal_time', 'double', 0.5, 's',
+                  'how long after T a move may take to reach the goal', 0.0, 60.0),
     ParameterSpec('state_timeout', 'double', 0.5, 's',
                   'oldest joint state a plan may use (50 periods of a 100 Hz driver); older: '
                   'refused; 0: any age', 0.0, 60.0),
@@ -209,6 +217,11 @@ def build_settings(values: dict, source: str) -> PlannerSettings:
                                  "0 with effort 'feed_forward' (fewer points need effort "
                                  "'none')")
     robot = load_robot(checked['robot'])
+    for name in ('path_tolerance', 'goal_tolerance'):
+        if len(checked[name]) not in (1, len(robot.joint_names)):
+            raise ConfigurationError(source, name, checked[name],
+                                     f'1 value, or {len(robot.joint_names)} (one per joint '
+                                     f'of {robot.name})')
     try:
         table = load_table(checked['table'])
     except BsplinePnpError as error:

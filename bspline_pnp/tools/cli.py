@@ -545,7 +545,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_FAILED
     _print(result, args.json)
     if args.command == 'call':
-        return {'planned': 0, 'failed': 1, 'timeout': 3}[result['status']]
+        return {'planned': 0, 'executed': 0, 'failed': 1, 'timeout': 3}.get(result['status'], 4)
     if args.command == 'bringup':
         return result['exit_status']
     return 0
