@@ -18,10 +18,10 @@ It does what a ros2_control cell with a joint_trajectory_controller does at its
 interfaces: publishes ``joint_states`` (position and velocity of every joint, at
 ``--rate`` Hz) and executes each ``joint_trajectory`` on receipt (header.stamp zero),
 replacing the one under way, by interpolating its points in time (here linearly: a
-real controller uses splines). ``--lag S`` makes it follow S seconds late, as a drive
-that cannot keep up would.
+real controller uses splines). ``--time-constant TAU`` makes it follow sluggishly (a
+first-order lag of TAU seconds behind the trajectory), as a drive that cannot keep up.
 
-    python examples/stand_in_driver.py --robot delta [--rate 100] [--lag 0.0]
+    python examples/stand_in_driver.py --robot delta [--rate 100] [--time-constant 0.0]
 """
 
 import argparse
@@ -39,10 +39,12 @@ from trajectory_msgs.msg import JointTrajectory
 class StandInDriver(Node):
     """Publishes joint_states and executes joint_trajectory, kinematically."""
 
-    def __init__(self, names, home, rate, lag):
+    def __init__(self, names, home, rate, time_constant):
         """Hold ``home`` and start publishing."""
         super().__init__('stand_in_driver')
-        self.names, self.lag = list(names), lag
+        self.names, self.period = list(names), 1.0 / rate
+        # the share of the gap to the target closed in one period (1: at once)
+        self.gain = min(1.0, self.period / time_constant) if time_constant > 0.0 else 1.0
         self.position = np.array(home, dtype=float)
         self.velocity = np.zeros_like(self.position)
         self.move = None  # (receipt time, times, positions) of the trajectory under way
@@ -60,20 +62,18 @@ class StandInDriver(Node):
                           for p in message.points])
         positions = np.array([p.positions for p in message.points])
         self.move = (time.monotonic(), times, positions)
-        self.last_t = -self.lag
 
     def on_tick(self):
         """Advance the trajectory under way and publish the state."""
         if self.move is not None:
             began, times, positions = self.move
-            t = time.monotonic() - began - self.lag
-            if t >= 0.0:  # before: still where it was, at rest
-                new = np.array([np.interp(t, times, positions[:, j])
-                                for j in range(len(self.names))])
-                self.velocity = (new - self.position) / max(t - self.last_t, 1e-9)
-                self.position = new
-            self.last_t = t
-            if t > times[-1]:
+            t = time.monotonic() - began
+            target = np.array([np.interp(t, times, positions[:, j])
+                               for j in range(len(self.names))])
+            new = self.position + self.gain * (target - self.position)
+            self.velocity = (new - self.position) / self.period
+            self.position = new
+            if t > times[-1] and np.max(np.abs(target - new)) < 1e-9:
                 self.move, self.velocity = None, np.zeros_like(self.position)
         message = JointState(name=self.names, position=self.position.tolist(),
                              velocity=self.velocity.tolist())
@@ -86,12 +86,13 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--robot', default='delta', help="'delta', 'scara' or a robot file")
     parser.add_argument('--rate', type=float, default=100.0, help='joint_states rate [Hz]')
-    parser.add_argument('--lag', type=float, default=0.0, help='follow this late [s]')
+    parser.add_argument('--time-constant', type=float, default=0.0,
+                        help='follow with a first-order lag of this time constant [s]')
     args, ros_args = parser.parse_known_args(argv)
     from bspline_pnp.robots.config import load_robot
     robot = load_robot(args.robot)
     rclpy.init(args=ros_args)
-    node = StandInDriver(robot.joint_names, robot.home, args.rate, args.lag)
+    node = StandInDriver(robot.joint_names, robot.home, args.rate, args.time_constant)
     try:
         rclpy.spin(node)
     except KeyboardInterrupt:

@@ -158,18 +158,19 @@ def test_beside_a_driver_plans_from_its_state_and_refuses_a_stale_or_doubled_one
     assert 'Traceback' not in err
 
 
-@pytest.mark.parametrize('cell', [('--lag', '0.2')], indirect=True)
+@pytest.mark.parametrize('cell', [('--time-constant', '0.5')], indirect=True)
 def test_a_driver_that_lags_is_reported_aborted_and_call_exits_4(cell):
+    # A sluggish drive (a first-order lag of 0.5 s): far from the goal at T + goal_time
     assert cell.client.wait_for_service(timeout_sec=60.0)
     assert spin_until(cell.node, lambda: len(cell.states) > 5, 30.0)
     home_tool, _ = ROBOT.forward_kinematics(ROBOT.home[None])
-    goal = [float(v) for v in home_tool[0] + [0.2, 0.0, 0.0]]
+    goal = [float(v) for v in home_tool[0] + [0.3, 0.0, 0.0]]
     run = subprocess.run([sys.executable, '-m', 'bspline_pnp.tools.cli', 'call', '--goal',
                           *(f'{v:.6f}' for v in goal), '--json'], capture_output=True,
                          text=True, timeout=120)
     assert run.returncode == 4, run.stdout + run.stderr
     data = json.loads(run.stdout)
-    assert data['status'] == 'aborted' and 'left the path' in data['execution']
+    assert data['status'] == 'aborted', data
     report = _outcome(cell, 1)
     values = {kv.key: kv.value for kv in report.values}
     assert report.level == DiagnosticStatus.ERROR and values['outcome'] == 'aborted'

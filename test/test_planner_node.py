@@ -58,11 +58,11 @@ class Harness:
                                       lambda m: self.reports.extend(
                                           s for s in m.status if s.name == DIAGNOSTIC_NAME),
                                       qos)
-        self.statuses = []  # the node's periodic status reports
+        self.statuses = []  # the node's periodic status reports: (stamp [s], status)
         self.node.create_subscription(DiagnosticArray, '/diagnostics',
                                       lambda m: self.statuses.extend(
-                                          s for s in m.status if s.name.endswith(': status')),
-                                      qos)
+                                          (_seconds(m.header.stamp), s) for s in m.status
+                                          if s.name.endswith(': status')), qos)
         self.client = self.node.create_client(GetPlan, 'plan_pick_place')
         self.parameters = AsyncParameterClient(self.node, 'planner_node')
 
@@ -399,14 +399,16 @@ def test_point_tolerance_sends_fewer_points_and_the_report_counts_them(planner):
 def test_status_is_reported_every_period(planner):
     harness, _ = planner
     before = len(harness.statuses)
-    began = time.monotonic()
 
     def mine():
-        return [s for s in harness.statuses[before:] if s.name == '/planner_node: status']
+        return [(t, s) for t, s in harness.statuses[before:]
+                if s.name == '/planner_node: status']
     assert spin_until(harness.node, lambda: len(mine()) >= 3, 20.0)
-    # three reports span at least two periods (1 s): reported periodically, not in a burst
-    assert time.monotonic() - began >= 2 * 0.9
-    mine = mine()
+    # three reports stamped (by the planner, when it sent them) two periods (1 s) apart:
+    # periodic, not a burst; arrival times would measure the delivery, not the node
+    stamps = [t for t, _ in mine()[-3:]]
+    assert stamps[-1] - stamps[0] >= 2 * 0.9, stamps
+    mine = [s for _, s in mine()]
     values = {kv.key: kv.value for kv in mine[-1].values}
     assert values['robot'] == 'delta_default' and int(values['plans']) >= 1
     assert values['trajectory_subscribers'] == '1'  # this test's subscription, matched

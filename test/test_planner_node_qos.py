@@ -79,7 +79,8 @@ def test_the_service_waits_for_a_trajectory_subscriber_or_the_timeout():
     try:
         client = node.create_client(GetPlan, 'plan_pick_place')
         assert spin_until(node, lambda: any(
-            s.name == '/planner_node: status' and 'waiting for 1 subscription(s)' in s.message
+            s.name == '/planner_node: status' and '1 subscription(s) on' in s.message
+            and s.message.startswith('waiting for')
             for s in statuses), 60.0)
         assert not client.service_is_ready()  # nobody subscribed: no service yet
         received = []

@@ -36,8 +36,10 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-#: A state is compared with the planned path over this window before its time [s].
-LATENCY = 0.05
+#: A state is compared with the planned path over this window before its time [s]: the
+#: delivery of the trajectory and of the state, and the driver's take-in (the simulator
+#: takes 30-40 ms to take a trajectory in, a joint_trajectory_controller a cycle or two).
+LATENCY = 0.1
 EXECUTED, ABORTED, NOT_STARTED, SUPERSEDED = 'executed', 'aborted', 'not started', 'superseded'
 
 

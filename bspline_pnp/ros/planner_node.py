@@ -141,11 +141,14 @@ class PlannerNode(Node):
 
     def _awaited(self) -> str:
         """Say in words what the node waits for before it serves."""
-        waits = [f'a joint state of the robot (at most {self._settings.state_wait:g} s)']
+        waits = []
+        if (self._watch.position is None
+                and time.monotonic() - self._waiting_since < self._settings.state_wait):
+            waits.append(f'a joint state of the robot (at most {self._settings.state_wait:g} s)')
         if self._settings.wait_for_subscribers:
             waits.append(f'{self._settings.wait_for_subscribers} subscription(s) on '
                          f'{self._trajectory.topic_name}')
-        return ' and '.join(waits)
+        return ' and '.join(waits) or 'its next check (all it waits for is here)'
 
     def _offer_service(self) -> None:
         settings = self._settings
@@ -243,10 +246,14 @@ class PlannerNode(Node):
     def _on_state(self, message: JointState) -> None:
         now_ns = self.get_clock().now().nanoseconds
         watch = self._watch
-        watch.update(message.name, message.position, message.velocity, now_ns)
-        if watch.received_ns == now_ns and watch.problem is None:
-            self._report_outcome(self._follower.update(watch.position, watch.velocity,
-                                                       now_ns))
+        try:
+            watch.update(message.name, message.position, message.velocity, now_ns)
+            if watch.received_ns == now_ns and watch.problem is None:
+                self._report_outcome(self._follower.update(watch.position, watch.velocity,
+                                                           now_ns))
+        except Exception:  # noqa: B902 - a callback must never raise
+            self.get_logger().error('internal error on a joint state:\n'
+                                    + traceback.format_exc())
 
     def _expire_move(self) -> None:
         self._report_outcome(self._follower.expire(self.get_clock().now().nanoseconds))
@@ -255,9 +262,11 @@ class PlannerNode(Node):
         """Publish how a move ended (one report per move, with its plan id)."""
         if outcome is None:
             return
-        log = self.get_logger().info if outcome.outcome == EXECUTED else \
-            self.get_logger().error
-        log(f'plan {outcome.plan_id}: {outcome.outcome}: {outcome.detail}')
+        text = f'plan {outcome.plan_id}: {outcome.outcome}: {outcome.detail}'
+        if outcome.outcome == EXECUTED:  # (rclpy fixes a call site's severity: two calls)
+            self.get_logger().info(text)
+        else:
+            self.get_logger().error(text)
         try:
             self._diagnostics.publish(conversions.execution_report(
                 outcome, self._settings.robot.name, self.get_clock().now().nanoseconds,

@@ -48,6 +48,7 @@ import gc
 import queue
 import sys
 import threading
+import time
 import traceback
 
 from bspline_pnp.common.errors import BsplinePnpError
@@ -70,6 +71,8 @@ from trajectory_msgs.msg import JointTrajectory
 FAST_TICK_STEPS = 100
 #: Period of the status report on /diagnostics [s].
 STATUS_PERIOD = 1.0
+#: Longest simulated time a late tick catches up [s].
+CATCH_UP = 0.25
 #: Trajectories that may wait to be taken in (the subscription's history depth); one more
 #: is refused.
 TAKE_IN_QUEUE = 200
@@ -124,6 +127,8 @@ class SimulatorNode(Node):
         factor = config.values['real_time_factor']
         period = steps * dt / factor if factor > 0.0 else 1e-4
         self._steps = max(steps, FAST_TICK_STEPS) if factor == 0.0 else steps
+        # simulated time follows the wall clock from here: a late tick catches up
+        self._origin = (time.monotonic(), self._session.time)
         if self._tick is not None:
             self.destroy_timer(self._tick)
         self._tick = self.create_timer(period, self._on_tick)
@@ -212,10 +217,32 @@ class SimulatorNode(Node):
             self._worker.join(timeout=1.0)
         super().destroy_node()
 
+    def _steps_due(self) -> int:
+        """Count the steps that bring simulated time to the wall clock's (times the factor).
+
+        A tick that comes late (a busy machine) simulates the steps it missed, up to
+        ``CATCH_UP`` seconds; beyond, the simulation lags for good and the origin moves.
+        """
+        factor = self._config.values['real_time_factor']
+        if factor == 0.0:
+            return self._steps
+        dt = self._config.simulation.dt
+        wall, simulated = self._origin
+        due = int(round(((time.monotonic() - wall) * factor + simulated - self._session.time)
+                        / dt))
+        most = max(self._steps, int(CATCH_UP / dt))
+        if due > most:
+            self._origin = (time.monotonic(), self._session.time + most * dt)
+            return most
+        return due
+
     def _on_tick(self) -> None:
         self._start_taken()
+        steps = self._steps_due()
+        if steps <= 0:
+            return
         try:
-            chunk = self._session.advance(self._steps)
+            chunk = self._session.advance(steps)
         except Exception:  # noqa: B902 - a callback must never raise
             self.get_logger().error('simulation step failed:\n' + traceback.format_exc())
             return

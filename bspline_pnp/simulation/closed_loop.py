@@ -56,6 +56,10 @@ FEED_FORWARD = ('trajectory', 'inverse_dynamics', 'none')
 BACKENDS = ('compiled', 'pinocchio')
 
 
+#: End stops beyond the position limits, as a fraction of each joint's range.
+HARD_STOP_MARGIN = 0.02
+
+
 class TrajectoryRejected(InvalidRequestError):
     """A joint trajectory the simulator refuses; the simulation holds its state."""
 
@@ -732,13 +736,18 @@ class Session:
         return Chunk(times, q, qd, tau, end_effector, summaries)
 
     def _past_a_stop(self, q: np.ndarray) -> Optional[str]:
-        """Name the first joint that went past its position limit (a hard stop), or None.
+        """Name the first joint that went past its end stop, or None.
+
+        The end stops sit ``HARD_STOP_MARGIN`` of each joint's range beyond its position
+        limits (as a robot's mechanical stops lie beyond its software limits): tracking
+        may overshoot a limit that the plan reaches by a little.
 
         The robot then stops at the last state inside the limits and holds it, like a
         drive whose axis meets its end stop; the next valid trajectory executes normally.
         """
         bounds = self.robot.limits.array('position')
-        outside = (q < bounds[:, 0]) | (q > bounds[:, 1])
+        margin = HARD_STOP_MARGIN * (bounds[:, 1] - bounds[:, 0])
+        outside = (q < bounds[:, 0] - margin) | (q > bounds[:, 1] + margin)
         if not np.any(outside):
             return None
         row, joint = np.argwhere(outside)[0]
