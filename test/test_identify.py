@@ -145,6 +145,11 @@ def test_identify_cli_writes_a_robot_file_with_the_modes(tmp_path):
     for mode in data['modes']:
         assert by_axis[mode['axis']].frequency == pytest.approx(mode['frequency'], rel=1e-5)
     assert robot.name == load_robot('delta').name
+    # as the README shows it, without --json: the table of the modes (it crashed on
+    # every successful fit: TypeError in the printer)
+    text = run_cli('identify', bag)
+    assert text.returncode == 0, text.stderr
+    assert 'horizontal' in text.stdout and 'vertical' in text.stdout and 'R^2' in text.stdout
     refused = run_cli('identify', str(tmp_path / 'missing'), '--json')
     assert refused.returncode == 2 and json.loads(refused.stdout)['status'] == 'invalid'
     with pytest.raises(Exception):

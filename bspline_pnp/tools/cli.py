@@ -86,18 +86,24 @@ def _print(result: dict, as_json: bool) -> None:
         print(json.dumps(_clean(result), indent=2))
         return
     for key, value in result.items():
-        if key in ('joints', 'moves'):
+        if key == 'joints' or (key in ('moves', 'modes', 'fits') and isinstance(value, list)):
             continue
         if isinstance(value, float):
             value = f'{value:.6g}'
         print(f'{key:>20}: {value}')
+    if isinstance(result.get('modes'), list):  # identify: one line per mode
+        print(f'{"axis":>20}  {"f [Hz]":>9}  {"zeta":>8}  {"R^2":>8}  {"moves":>5}')
+        for mode in result['modes']:
+            quality = mode.get('fit_quality', {})
+            print(f'{mode["axis"]:>20}  {mode["frequency"]:9.4f}  {mode["damping"]:8.4f}  '
+                  f'{quality.get("r2", float("nan")):8.5f}  {mode.get("moves", 0):>5}')
     if 'joints' in result:
         print(f'{"joint":>20}  {"|qd| max":>10}  {"|qdd| max":>10}  {"|jerk| max":>11}  '
               f'{"|tau| max":>10}')
         for name, peaks in result['joints'].items():
             print(f'{name:>20}  {peaks["velocity"]:10.4g}  {peaks["acceleration"]:10.4g}  '
                   f'{peaks["jerk"]:11.4g}  {peaks["torque"]:10.4g}')
-    for k, move in enumerate(result.get('moves', ())):
+    for k, move in enumerate(result['moves'] if isinstance(result.get('moves'), list) else ()):
         print(f'move {k + 1}: {move["status"]}, T = {move.get("T", float("nan")):.4g} s, '
               f'{move.get("report", move.get("reason", ""))}')
 
