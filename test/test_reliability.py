@@ -467,6 +467,38 @@ def test_second_campaign_a_robot_change_forgets_the_old_robots_state(ros):
         _stopped_cleanly(planner)
 
 
+@pytest.mark.ros
+def test_parameters_as_ros_users_write_them(ros):
+    # Issue 24: `-p v_max:=3` was refused as an integer, and the simulator's `home` could
+    # not be set at all ("expecting type 'BYTE_ARRAY'": its default [] had no element type).
+    planner = start_node('bspline_pnp.ros.planner_node', '-p', 'v_max:=3', '-p',
+                         'path_tolerance:=[1, 1, 1, 1]')
+    home = '[0.5, 0.5, 0.5, 0.0]'
+    simulator = start_node('bspline_pnp.ros.simulator_node', '-p', f'home:={home}')
+    probe = Probe('reliability_parameters', trajectories=False)
+    try:
+        values = {}
+        for node, names in (('planner_node', ['v_max', 'path_tolerance']),
+                            ('simulator_node', ['home'])):
+            client = AsyncParameterClient(probe.node, node)
+            assert client.wait_for_services(timeout_sec=60.0)
+            future = client.get_parameters(names)
+            assert spin_until(probe.node, future.done, 10.0)
+            for name, value in zip(names, future.result().values):
+                values[name] = (value.double_value if name == 'v_max'
+                                else list(value.double_array_value))
+        assert values == {'v_max': 3.0, 'path_tolerance': [1.0] * 4,
+                          'home': [0.5, 0.5, 0.5, 0.0]}
+        states = []
+        probe.node.create_subscription(JointState, 'joint_states', states.append, RELIABLE)
+        assert spin_until(probe.node, lambda: states, 30.0)
+        np.testing.assert_allclose(states[-1].position, [0.5, 0.5, 0.5, 0.0], atol=1e-3)
+    finally:
+        probe.close()
+        _stopped_cleanly(planner)
+        _stopped_cleanly(simulator)
+
+
 #: Pose values (x, y, z, qx, qy, qz, qw) that no plan may accept: each a start or a goal.
 BAD_VALUES = [math.nan, math.inf, -math.inf, 1e308, -1e308, 1e9, 5.0, -5.0]
 

@@ -30,6 +30,7 @@ import rclpy
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
 OVERRIDES = '<ros parameters>'
@@ -60,10 +61,19 @@ def declare_parameters(node: Node, specs: Sequence[ParameterSpec], values: dict)
         ConfigurationError: An override of the wrong type or out of the declared range.
     """
     overridden = False
+    _widen_integer_overrides(node, specs)
     for spec in specs:
+        default = values[spec.name]
+        if spec.kind == 'double_array' and not default:
+            # An empty list declares a byte array (rclpy infers the type from the value)
+            # and refuses `-p home:=[0.5, 0.5, 0.5, 0.0]`: declared by type instead, it
+            # stays unset unless given (and then means the file's empty default).
+            default = Parameter.Type.DOUBLE_ARRAY
         try:
-            value = node.declare_parameter(spec.name, values[spec.name],
+            value = node.declare_parameter(spec.name, default,
                                            parameter_descriptor(spec)).value
+            if value is None:
+                value = values[spec.name]
         except (InvalidParameterTypeException, InvalidParameterValueException) as error:
             raise ConfigurationError(OVERRIDES, spec.name, str(error), spec.allowed) from None
         if spec.kind == 'double_array':
@@ -72,6 +82,27 @@ def declare_parameters(node: Node, specs: Sequence[ParameterSpec], values: dict)
             values[spec.name] = value
             overridden = True
     return overridden
+
+
+def _widen_integer_overrides(node: Node, specs: Sequence[ParameterSpec]) -> None:
+    """Take ``-p v_max:=3`` (an integer) for a double, as ROS users write it.
+
+    rclpy types an override by how it is written (3 is an integer, [1, 2] an integer
+    array) and refuses it for a parameter declared as a double; the value is the same.
+    """
+    overrides = getattr(node, '_parameter_overrides', None)
+    if not overrides:
+        return
+    for spec in specs:
+        given = overrides.get(spec.name)
+        if given is None:
+            continue
+        if spec.kind == 'double' and given.type_ == Parameter.Type.INTEGER:
+            overrides[spec.name] = Parameter(spec.name, Parameter.Type.DOUBLE,
+                                             float(given.value))
+        elif spec.kind == 'double_array' and given.type_ == Parameter.Type.INTEGER_ARRAY:
+            overrides[spec.name] = Parameter(spec.name, Parameter.Type.DOUBLE_ARRAY,
+                                             [float(v) for v in given.value])
 
 
 def check_overrides(node: Node, specs: Sequence[ParameterSpec]) -> None:
