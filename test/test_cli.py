@@ -101,6 +101,16 @@ def test_bad_input_exits_non_zero_with_one_line(args):
     assert out.stderr.strip().count('\n') == 0 and 'allowed range' in out.stderr
 
 
+def test_negative_numbers_with_an_exponent_are_numbers():
+    # as numpy prints them: argparse took -2.7e-17 for an unknown option
+    out = run('plan', '--start', '0', '-2.7755575615628914e-17', '0', '--goal', '0.1', '0',
+              '-1e-3', '--height', '0.02', '--json')
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert json.loads(out.stdout)['T'] > 0.0
+    assert run('plan', '--start', '0', '0', '0', '--goal', '0.1', '0', '0', '--height',
+               '0.02', '-x').returncode == 2  # an option it does not have is still refused
+
+
 def test_nan_on_the_command_line_is_refused():
     out = run('plan', '--start', 'nan', '0', '0', '--goal', '0.7', '0', '0', '--height', '0.02')
     assert out.returncode == 2 and 'finite' in out.stderr

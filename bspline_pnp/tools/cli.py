@@ -29,6 +29,7 @@ import argparse
 import csv
 import json
 import math
+import re
 import sys
 import time
 from typing import Sequence
@@ -45,6 +46,15 @@ class _Parser(argparse.ArgumentParser):
 
     #: Whether the arguments being parsed ask for JSON (set by ``main``).
     json_errors = False
+
+    def __init__(self, *args, **kwargs):
+        """Make an argparse parser that also takes -2.7e-17 (as numpy prints it) as a number.
+
+        argparse tells a negative number from an option by a pattern without an exponent,
+        so ``--goal 0.2 -2.7e-17 -0.8`` was refused as an unknown option.
+        """
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = re.compile(r'^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$')
 
     def error(self, message):
         """Report a bad argument in one line and exit with status 2."""
