@@ -80,13 +80,22 @@ class JointLimits:
         return JointLimits(tuple(replace(j, torque=j.torque * (1.0 - headroom))
                                  for j in self.joints))
 
-    def first_outside(self, q: Sequence[float]) -> Optional[str]:
-        """Name the first joint position outside its limits, with the range; None if none."""
+    def outside(self, q: Sequence[float], slack: float = 0.0) -> Optional[tuple]:
+        """Return (joint, value) of the first position beyond its limits by more than slack."""
         for joint, value in zip(self.joints, q):
             low, high = joint.position
-            if not low <= value <= high:
-                return f'{joint.name} within its limits [{low:g}, {high:g}] (it is {value:g})'
+            if not low - slack <= value <= high + slack:
+                return joint, value
         return None
+
+    def first_outside(self, q: Sequence[float]) -> Optional[str]:
+        """Name the first joint position outside its limits, with the range; None if none."""
+        found = self.outside(q)
+        if found is None:
+            return None
+        joint, value = found
+        low, high = joint.position
+        return f'{joint.name} within its limits [{low:g}, {high:g}] (it is {value:g})'
 
     def array(self, quantity: str) -> np.ndarray:
         """Limits of one quantity for every joint, shape (n,) (position: (n, 2); no jerk: inf)."""

@@ -224,15 +224,6 @@ def status_report(name: str, level: bytes, message: str, hardware_id: str, stamp
         _status(level, message, hardware_id, values, f'{name}: status')])
 
 
-def joint_positions(message: JointState, names: Sequence[str]):
-    """Positions (n,) of a JointState in the order of ``names``, or None if any is missing."""
-    index = {name: k for k, name in enumerate(message.name)}
-    if len(message.position) != len(message.name) or any(n not in index for n in names):
-        return None
-    values = np.array([message.position[index[n]] for n in names], dtype=float)
-    return values if np.all(np.isfinite(values)) else None
-
-
 def failure_report(error: Exception, robot: str, stamp_ns: int, start: str,
                    goal: str, node: str = '') -> DiagnosticArray:
     """Build an ERROR report naming the failure and the request."""

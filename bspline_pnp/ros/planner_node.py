@@ -247,8 +247,8 @@ class PlannerNode(Node):
         now_ns = self.get_clock().now().nanoseconds
         watch = self._watch
         try:
-            watch.update(message.name, message.position, message.velocity, now_ns)
-            if watch.received_ns == now_ns and watch.problem is None:
+            ours = watch.update(message.name, message.position, message.velocity, now_ns)
+            if ours and watch.problem is None:
                 self._report_outcome(self._follower.update(watch.position, watch.velocity,
                                                            now_ns))
         except Exception:  # noqa: B902 - a callback must never raise

@@ -48,12 +48,16 @@ class StateWatch:
         self.ignored = 0  # messages of other robots (not every joint named)
 
     def update(self, names: Sequence[str], position: Sequence[float],
-               velocity: Sequence[float], now_ns: int) -> None:
-        """Take a JointState (its names, positions and velocities) received at ``now_ns``."""
+               velocity: Sequence[float], now_ns: int) -> bool:
+        """Take a JointState (its names, positions and velocities) received at ``now_ns``.
+
+        Returns:
+            Whether it is this robot's (else it is only counted in ``ignored``).
+        """
         index = {name: k for k, name in enumerate(names)}
         if len(position) != len(names) or any(n not in index for n in self.names):
             self.ignored += 1
-            return
+            return False
         q = np.array([position[index[n]] for n in self.names], dtype=float)
         qd = None
         if len(velocity) == len(names):
@@ -61,6 +65,7 @@ class StateWatch:
         self.received_ns = now_ns
         self.problem = self._problem(q, qd)
         self.position, self.velocity = q, qd
+        return True
 
     def _problem(self, q: np.ndarray, qd: Optional[np.ndarray]) -> Optional[str]:
         for name, value in zip(self.names, q):
@@ -70,12 +75,13 @@ class StateWatch:
             for name, value in zip(self.names, qd):
                 if not np.isfinite(value):
                     return f'joint_states gives {name} velocity {value}'
-        for joint, value in zip(self.limits.joints, q):
-            low, high = joint.position
-            if not low - LIMIT_SLACK <= value <= high + LIMIT_SLACK:
-                return (f'joint_states puts {joint.name} at {value:.6g}, outside its limits '
-                        f'[{low:g}, {high:g}] (a wrapped or uncalibrated encoder?)')
-        return None
+        found = self.limits.outside(q, LIMIT_SLACK)
+        if found is None:
+            return None
+        joint, value = found
+        low, high = joint.position
+        return (f'joint_states puts {joint.name} at {value:.6g}, outside its limits '
+                f'[{low:g}, {high:g}] (a wrapped or uncalibrated encoder?)')
 
     def age(self, now_ns: int) -> float:
         """Seconds since the latest state arrived (inf if none has)."""

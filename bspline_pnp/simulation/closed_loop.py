@@ -379,26 +379,48 @@ class Simulator:
             raise TrajectoryRejected('start distance from the current state', distance,
                                      f'[0, {self.settings.start_tolerance:g}]')
 
-    def _check_limits(self, reference: Reference) -> None:
-        """Refuse points outside the position or velocity limits (the worst one named)."""
+    def _limit_excess(self, position: np.ndarray, velocity: np.ndarray):
+        """(quantity, relative excess, values, allowed) of the position and velocity limits.
+
+        The excess is per sample and joint, > 0 where a limit is broken (beyond a rounding
+        slack of 1e-9 relative).
+        """
         bounds = self.robot.limits.array('position')
-        position = np.asarray(reference.position, dtype=float)
         span = np.maximum(bounds[:, 1] - bounds[:, 0], 1e-12)
         slack = 1e-9 * np.maximum(np.abs(bounds), 1.0)
-        excess = np.maximum(bounds[:, 0] - slack[:, 0] - position,
-                            position - bounds[:, 1] - slack[:, 1]) / span
-        self._refuse_worst(excess, position, reference, 'position',
-                           [f'[{a:.6g}, {b:.6g}]' for a, b in bounds])
+        yield ('position', np.maximum(bounds[:, 0] - slack[:, 0] - position,
+                                      position - bounds[:, 1] - slack[:, 1]) / span,
+               position, [f'[{a:.6g}, {b:.6g}]' for a, b in bounds])
         limit = self.robot.limits.array('velocity')
-        velocity = np.asarray(reference.velocity, dtype=float)
-        self._refuse_worst(np.abs(velocity) / (limit * (1.0 + 1e-9)) - 1.0, velocity,
-                           reference, 'velocity', [f'{b:.6g}' for b in limit])
+        yield ('velocity', np.abs(velocity) / (limit * (1.0 + 1e-9)) - 1.0, velocity,
+               [f'{b:.6g}' for b in limit])
+
+    @staticmethod
+    def _worst(excess: np.ndarray) -> Optional[tuple[int, int, int]]:
+        """(sample, joint, samples of that joint over) of the largest excess > 0, or None."""
+        bad = excess > 0.0
+        if not np.any(bad):
+            return None
+        k, j = np.unravel_index(int(np.argmax(np.where(bad, excess, -np.inf))), bad.shape)
+        return int(k), int(j), int(np.sum(bad[:, j]))
+
+    def _check_limits(self, reference: Reference) -> None:
+        """Refuse points outside the position, velocity or torque limits (the worst named)."""
+        checks = list(self._limit_excess(np.asarray(reference.position, dtype=float),
+                                         np.asarray(reference.velocity, dtype=float)))
         if reference.effort is not None:
             limit = self.robot.limits.array('torque')
             effort = np.asarray(reference.effort, dtype=float)
-            self._refuse_worst(np.abs(effort) / (limit * (1.0 + 1e-9)) - 1.0, effort,
-                               reference, 'effort', [f'{b:.6g} (its torque limit)'
-                                                     for b in limit])
+            checks.append(('effort', np.abs(effort) / (limit * (1.0 + 1e-9)) - 1.0, effort,
+                           [f'{b:.6g} (its torque limit)' for b in limit]))
+        for quantity, excess, values, allowed in checks:
+            worst = self._worst(excess)
+            if worst is not None:
+                k, j, count = worst
+                raise TrajectoryRejected(
+                    f'{self.robot.joint_names[j]} {quantity}', float(values[k, j]),
+                    allowed[j], f'point {k} at {float(reference.t[k]):.6g} s, the worst of '
+                    f'{count} points over the limit')
 
     def check_interpolated(self, times: np.ndarray, q_ref: np.ndarray,
                            qd_ref: np.ndarray) -> None:
@@ -409,36 +431,15 @@ class Simulator:
         ``times``, ``q_ref``, ``qd_ref`` are the servo-step samples of that quintic, as
         executed.
         """
-        bounds = self.robot.limits.array('position')
-        slack = 1e-9 * np.maximum(np.abs(bounds), 1.0)
-        span = np.maximum(bounds[:, 1] - bounds[:, 0], 1e-12)
-        checks = (('position', np.maximum(bounds[:, 0] - slack[:, 0] - q_ref,
-                                          q_ref - bounds[:, 1] - slack[:, 1]) / span, q_ref,
-                   [f'[{a:.6g}, {b:.6g}]' for a, b in bounds]),)
-        limit = self.robot.limits.array('velocity')
-        checks += (('velocity', np.abs(qd_ref) / (limit * (1.0 + 1e-9)) - 1.0, qd_ref,
-                    [f'{b:.6g}' for b in limit]),)
-        for quantity, excess, values, allowed in checks:
-            bad = excess > 0.0
-            if np.any(bad):
-                k, j = np.unravel_index(int(np.argmax(np.where(bad, excess, -np.inf))),
-                                        bad.shape)
+        for quantity, excess, values, allowed in self._limit_excess(q_ref, qd_ref):
+            worst = self._worst(excess)
+            if worst is not None:
+                k, j, _ = worst
                 raise TrajectoryRejected(
                     f'{self.robot.joint_names[j]} interpolated {quantity}',
                     float(values[k, j]), allowed[j],
                     f'between the points, at {float(times[k]):.6g} s: the motion through '
                     'the points leaves the limit although the points keep it')
-
-    def _refuse_worst(self, excess: np.ndarray, values: np.ndarray, reference: Reference,
-                      quantity: str, allowed: list) -> None:
-        bad = excess > 0.0
-        if not np.any(bad):
-            return
-        k, j = np.unravel_index(int(np.argmax(np.where(bad, excess, -np.inf))), bad.shape)
-        raise TrajectoryRejected(
-            f'{self.robot.joint_names[j]} {quantity}', float(values[k, j]), allowed[j],
-            f'point {k} at {float(reference.t[k]):.6g} s, the worst of '
-            f'{int(np.sum(bad[:, j]))} points over the limit')
 
     @property
     def substeps(self) -> int:
