@@ -33,6 +33,7 @@ planner_node:
     path_tolerance: [0.1]        # [rad] a joint further from the path: the move is aborted
     goal_tolerance: [0.01]       # [rad] within it, at rest, by T + goal_time: executed
     goal_time: 0.5               # [s]
+    dwell: 0.0                   # [s] a request during a move of ours: its goal, then this
     state_timeout: 0.5           # [s] an older joint state is not planned from; 0: any age
     still_velocity: 0.02         # [rad/s] a faster robot no plan of ours explains: refused
     state_wait: 2.0              # [s] serve once a joint state arrived, or after this long

@@ -17,6 +17,7 @@
 from bspline_pnp.ros.execution import ABORTED, EXECUTED, Follower, Move, NOT_STARTED, \
     SUPERSEDED
 import numpy as np
+import pytest
 
 NAMES = ('a', 'b')
 T = 0.5
@@ -84,7 +85,42 @@ def test_a_robot_that_never_moves_has_not_started():
 
 def test_a_newer_plan_supersedes_the_one_under_way():
     follower = _follower()
-    assert follower.begin(Move(1, 0, TIMES, PATH)) is None
-    outcome = follower.begin(Move(2, int(0.2 * NS), TIMES, PATH))
+    assert follower.begin(Move(1, 0, TIMES, PATH)) == []
+    [outcome] = follower.begin(Move(2, int(0.2 * NS), TIMES, PATH))
     assert outcome.outcome == SUPERSEDED and outcome.plan_id == 1 and outcome.at == 0.2
     assert follower.move.plan_id == 2
+
+
+BACK = PATH[::-1].copy()  # joint a 1 -> 0: the way back from the goal
+
+
+def _back_to_back(follower, lag=0.0, stall=None, dwell=0.1, rate=1000.0):
+    """Two moves queued back to back; the robot follows `lag` s late, or stalls at `stall`."""
+    assert follower.begin(Move(1, 0, TIMES, PATH)) == []
+    second = int((T + dwell) * NS)
+    assert follower.begin(Move(2, second, TIMES, BACK), queued=True) == []
+    times = np.concatenate([TIMES, second / NS + TIMES])
+    path = np.concatenate([PATH, BACK])
+    outcomes = []
+    for t in np.arange(0.0, 2 * T + dwell + 1.5, 1.0 / rate):
+        at = t - lag if stall is None else min(t - lag, stall)
+        q = np.array([np.interp(at, times, path[:, j]) for j in range(2)])
+        outcomes += follower.updates(q, np.zeros(2) if t > 2 * T + dwell + lag else None,
+                                     int(t * NS))
+    return outcomes
+
+
+@pytest.mark.parametrize('dwell', [0.0, 0.1])
+def test_moves_back_to_back_are_each_executed(dwell):
+    first, second = _back_to_back(_follower(), lag=0.01, dwell=dwell)
+    assert (first.plan_id, first.outcome) == (1, EXECUTED) and 'plan 2 follows' in first.detail
+    assert (second.plan_id, second.outcome) == (2, EXECUTED)
+    assert first.at == pytest.approx(T, abs=0.02)  # decided at its goal, not after a rest
+
+
+def test_a_queued_move_is_not_superseded_and_a_stall_aborts_the_first():
+    outcomes = _back_to_back(Follower(NAMES, np.full(2, 10.0), np.full(2, 0.01), 0.5, 0.02),
+                             stall=0.3)
+    assert [o.plan_id for o in outcomes][:1] == [1] and outcomes[0].outcome == ABORTED
+    assert 'when plan 2 had begun' in outcomes[0].detail
+    assert all(o.outcome != SUPERSEDED for o in outcomes)

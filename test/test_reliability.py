@@ -726,8 +726,9 @@ def _malformed_trajectory(rng, names, home):
         times[int(rng.integers(1, count))] = times[0]
     elif kind == 4:  # beyond the position limits
         points[1:, 0] = float(rng.choice([3.5, -3.5, 10.0]))
-    elif kind == 5:  # far from the simulated state
+    elif kind == 5:  # far from the simulated state (from time 0: not reached by a quintic)
         points[:, 1] += 0.5
+        times = list(np.arange(count) * 0.1)
     else:  # longer than max_duration
         times[-1] = float(rng.uniform(61.0, 10_000.0))
     return _trajectory(names, points, times)

@@ -80,6 +80,6 @@ def test_a_moving_robot_is_refused_unless_a_plan_of_ours_explains_it():
     assert error.value.name == 'arm_1 speed' and error.value.value == 0.5
     with pytest.raises(InvalidRequestError) as error:
         watch.checked(0, 0.5, 0.02, ours_until_ns=SECOND // 4)
-    assert 'executing the previous plan for another 0.25 s' in str(error.value)
+    assert 'settling after the previous plan (for at most another 0.25 s)' in str(error.value)
     assert watch.checked(0, 0.5, 0.0) is not None  # 0: not checked
     assert _watch(velocity=()).checked(0, 0.5, 0.02) is not None  # no velocities given

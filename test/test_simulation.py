@@ -212,3 +212,38 @@ def test_settle_time_is_never_before_the_move_ends(config, eac):
     still = dataclasses.replace(record, end_effector=np.zeros_like(record.end_effector))
     assert summarize(still, config.robot.joint_names, config.simulation)['settle_time'] == \
         pytest.approx(record.duration)
+
+
+def test_a_continuation_taken_in_late_carries_on_seamlessly(config, eac):
+    # Moves back to back: the planner publishes the rest of the executing trajectory (then
+    # more); timed from its arrival, it replaces the one under way without a seam, even
+    # when the simulator takes it in a few steps after it arrived.
+    from bspline_pnp.ros.schedule import Schedule, Segment
+    plain = Session(config.robot, config.simulation, eac.position[0])
+    plain.submit(eac)
+    reference = plain.advance(300).position
+    spliced = Session(config.robot, config.simulation, eac.position[0])
+    spliced.submit(eac)
+    before = spliced.advance(100).position
+    schedule = Schedule()
+    schedule.restart(0, Segment(1, 0.0, eac.t, eac.position, eac.velocity, eac.acceleration,
+                                eac.effort))
+    points = schedule.points_from(int(0.095 * 1e9))  # published 5 steps ago
+    rest = Reference(eac.names, points.t, points.position, points.velocity,
+                     points.acceleration, points.effort)
+    spliced.start(spliced.prepare(rest, arrival=spliced.time - 0.005))
+    after = spliced.advance(200).position
+    assert np.max(np.abs(np.vstack([before, after]) - reference)) < 1e-9
+
+
+def test_a_trajectory_whose_first_point_comes_later_is_reached_from_the_state(config):
+    # As the controller interpolates from its state before the first point.
+    robot = config.robot
+    session = Session(robot, config.simulation, config.home)
+    goal = np.asarray(config.home) + [0.05, -0.05, 0.05, 0.0]  # beyond start_tolerance
+    zero = np.zeros((2, 4))
+    session.submit(Reference(tuple(robot.joint_names), np.array([0.2, 0.3]),
+                             np.stack([goal, goal]), zero, zero, None))
+    chunk = session.advance(600)
+    assert np.max(np.abs(chunk.position[-1] - goal)) < 1e-3
+    assert np.max(np.abs(np.diff(chunk.position, axis=0))) < 0.002  # no step: a quintic

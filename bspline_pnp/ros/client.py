@@ -17,9 +17,10 @@
 ``bspline-pnp call [--start X Y Z [YAW]] --goal X Y Z [YAW] [--goal ...]`` sends GetPlan
 requests, waits for each answer and for the planner's report on ``/diagnostics`` about
 it, and prints a compact summary. Without ``--start`` the planner plans from the robot's
-state; with several goals each is planned from where the last one ends, after the robot
-has executed it (the client watches ``joint_states``). ``--namespace`` addresses the
-nodes of one cell. Exit status: 0 planned, 1 planning failed, 3 timed out.
+state; several goals are sent at once, and the planner runs them back to back, each from
+the goal before it. The client then waits for each move's outcome. ``--namespace``
+addresses the nodes of one cell. Exit status: 0 executed (or planned, with no robot to
+follow), 1 planning failed, 3 timed out, 4 aborted, not started or superseded.
 """
 
 from __future__ import annotations
@@ -137,19 +138,37 @@ class PlanClient:
 
     def call(self, start: PoseStamped, goal: PoseStamped, timeout: float) -> dict:
         """Send one request; return a summary dict with 'status' planned/failed/timeout."""
+        return self.call_all([(start, goal)], timeout)[0]
+
+    def call_all(self, requests: Sequence[tuple], timeout: float) -> list:
+        """Send every (start, goal) request at once; return a summary dict for each.
+
+        The planner serves them in order: each one that arrives while a move of ours
+        executes is planned from the goal of the one before it (moves back to back).
+        """
         deadline = time.monotonic() + timeout
         if not self.client.wait_for_service(timeout_sec=timeout):
-            return {'status': 'timeout', 'reason': 'the service is not available'}
+            return [{'status': 'timeout', 'reason': 'the service is not available'}
+                    for _ in requests]
         began = time.perf_counter()
-        future = self.client.call_async(GetPlan.Request(start=start, goal=goal))
-        if not self.spin_until(future.done, deadline):
-            self.client.remove_pending_request(future)
-            return {'status': 'timeout', 'reason': f'no answer within {timeout:g} s'}
-        round_trip = time.perf_counter() - began
-        keys = (conversions.pose_text(start), conversions.pose_text(goal),
-                self.node.get_namespace())
-        report = self._wait_report(keys, min(deadline, time.monotonic() + REPORT_WAIT))
-        plan = future.result().plan
+        futures = [self.client.call_async(GetPlan.Request(start=start, goal=goal))
+                   for start, goal in requests]
+        out, taken = [], set()
+        for (start, goal), future in zip(requests, futures):
+            if not self.spin_until(future.done, deadline):
+                self.client.remove_pending_request(future)
+                out.append({'status': 'timeout', 'reason': f'no answer within {timeout:g} s'})
+                continue
+            keys = (conversions.pose_text(start), conversions.pose_text(goal),
+                    self.node.get_namespace())
+            report = self._wait_report(keys, min(deadline, time.monotonic() + REPORT_WAIT),
+                                       taken)
+            out.append(self._summary(future.result().plan, report,
+                                     time.perf_counter() - began))
+        return out
+
+    @staticmethod
+    def _summary(plan, report, round_trip: float) -> dict:
         out = {'status': 'planned' if plan.poses else 'failed', 'round_trip': round_trip,
                'via_points': len(plan.poses)}
         if plan.poses:
@@ -165,17 +184,24 @@ class PlanClient:
                     out[kv.key] = _number(kv.value)
         return out
 
-    def _wait_report(self, keys, deadline: float):
+    def _wait_report(self, keys, deadline: float, taken: set):
+        """Return the first report of a request (start and goal texts) not ``taken`` yet."""
         def match():
-            for status in self._reports:
+            for k, status in enumerate(self._reports):
+                if k in taken or status.name != conversions.DIAGNOSTIC_NAME:
+                    continue
                 values = {kv.key: kv.value for kv in status.values}
                 node = values.get('node', '')
                 if ((values.get('start'), values.get('goal')) == keys[:2]
                         and node.rsplit('/', 1)[0] in (keys[2].rstrip('/'), '')):
-                    return status
+                    return k
             return None
         self.spin_until(lambda: match() is not None, deadline)
-        return match()
+        found = match()
+        if found is None:
+            return None
+        taken.add(found)
+        return self._reports[found]
 
     def destroy(self) -> None:
         """Destroy the node."""
@@ -185,17 +211,18 @@ class PlanClient:
 def call(start: Optional[Sequence[float]], goals: Sequence[Sequence[float]],
          timeout: float = 5.0, frame: str = '', namespace: str = '',
          args: Optional[list] = None) -> dict:
-    """Call the running planner for each goal in turn (initializes and shuts down rclpy).
+    """Call the running planner with every goal at once (initializes and shuts down rclpy).
 
-    The first goal is planned from ``start`` (None: from the robot's state); each later one
-    from the robot's state after the previous move has been executed. After each plan the
-    client waits for the planner's report of how the move ended (``execution``: executed,
-    aborted, not started or superseded; ``status`` becomes that outcome), up to T +
-    ``timeout``; where no joint_states arrive (no robot) the plan is not followed and the
-    status stays ``planned``. Stops at the first goal that is not executed.
+    The first goal is planned from ``start`` (None: from the robot's state), each later one
+    from the goal before it: the planner queues them back to back (``dwell`` apart). Then
+    the client waits for the planner's report of how each move ended (``execution``:
+    executed, aborted, not started or superseded; ``status`` becomes that outcome), up to
+    the moves' T + ``timeout``; where no joint_states arrive (no robot) the plans are not
+    followed and the status stays ``planned``.
 
     Returns:
-        The summary of the last request, with ``moves``: the summaries of all of them.
+        The summary of the first request that was not executed (else of the last), with
+        ``moves``: the summaries of all of them, when there are several.
     """
     if not (math.isfinite(timeout) and timeout > 0.0):
         raise ValueError(f'timeout = {timeout!r} is outside the allowed range (0, inf)')
@@ -203,32 +230,27 @@ def call(start: Optional[Sequence[float]], goals: Sequence[Sequence[float]],
     try:
         client = PlanClient(namespace=namespace)
         try:
-            moves = []
-            for k, goal in enumerate(goals):
-                first = start if k == 0 else None
-                result = client.call(pose_message(first, frame), pose_message(goal, frame),
-                                     timeout)
-                moves.append(result)
-                if result['status'] != 'planned':
-                    break
-                # Where a robot (or the simulator) publishes joint_states, return only when
-                # it is at rest again, so that the next request plans from the end. A plan
-                # from the robot's state (or checked against it) shows that the planner
-                # receives joint_states: then wait for them however long discovery takes.
-                source = result.get('start_source')
-                known = first is None or source in (START_FROM_STATE, START_CHECKED)
-                if not client.robot_publishes_state(timeout, known):
-                    continue  # no robot: nobody follows the move
-                found = client.wait_for_outcome(int(result.get('plan_id', 0)),
-                                                time.monotonic() + result['T'] + timeout)
-                if found is None:
-                    result['status'] = 'timeout'
-                    result['reason'] = (f'no execution report within T + {timeout:g} s')
-                    break
-                result['status'], result['execution'] = found[0], found[1]
-                if found[0] != 'executed':
-                    break
-            return dict(moves[-1], moves=moves) if len(goals) > 1 else moves[-1]
+            requests = [(pose_message(start if k == 0 else None, frame),
+                         pose_message(goal, frame)) for k, goal in enumerate(goals)]
+            moves = client.call_all(requests, timeout)
+            planned = [m for m in moves if m['status'] == 'planned']
+            # A plan from the robot's state (or checked against it) shows that the planner
+            # receives joint_states: then wait for them however long discovery takes.
+            known = start is None or any(m.get('start_source') in (
+                START_FROM_STATE, START_CHECKED) for m in planned)
+            if planned and client.robot_publishes_state(timeout, known):
+                deadline = time.monotonic() + sum(m['T'] for m in planned) + timeout
+                for move in planned:
+                    found = client.wait_for_outcome(int(move.get('plan_id', 0)), deadline)
+                    if found is None:
+                        move['status'] = 'timeout'
+                        move['reason'] = ("no execution report within the moves' T + "
+                                          f'{timeout:g} s')
+                    else:
+                        move['status'], move['execution'] = found
+            worst = next((m for m in moves if m['status'] not in ('planned', 'executed')),
+                         moves[-1])
+            return dict(worst, moves=moves) if len(goals) > 1 else worst
         finally:
             client.destroy()
     finally:

@@ -22,6 +22,7 @@ from typing import Optional, Sequence
 
 from bspline_pnp.robots.thinning import thin
 from bspline_pnp.ros.pick_place import PlanOutcome, PoseRequest
+from bspline_pnp.ros.schedule import Points
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import AccelStamped, Point, Pose, PoseStamped, Quaternion
@@ -131,18 +132,31 @@ def joint_trajectory(outcome: PlanOutcome, frame: str, stamp_ns: int,
         point_tolerance: > 0: only the samples ``robots.thinning.thin`` keeps, so that
             the controller's quintic between them reproduces every sample within it.
     """
+    return trajectory_message(outcome.result.joints.names, frame, stamp_ns,
+                              trajectory_points(outcome, point_tolerance), effort)
+
+
+def trajectory_points(outcome: PlanOutcome, point_tolerance: float = 0.0) -> Points:
+    """Return the points of a plan's trajectory (see ``joint_trajectory``) as arrays."""
     joints = outcome.result.joints
     velocity, acceleration = np.array(joints.velocity), np.array(joints.acceleration)
     velocity[-1] = acceleration[-1] = 0.0
     keep = thin(joints.t, joints.position, velocity, acceleration, point_tolerance)
-    nanoseconds = np.rint(np.asarray(joints.t)[keep] * NANO).astype(np.int64)
+    return Points(np.asarray(joints.t)[keep], np.asarray(joints.position)[keep],
+                  velocity[keep], acceleration[keep], np.asarray(joints.effort)[keep])
+
+
+def trajectory_message(names: Sequence[str], frame: str, stamp_ns: int, points: Points,
+                       effort: bool = False) -> JointTrajectory:
+    """Build a JointTrajectory of points (times from header.stamp; effort if asked)."""
+    nanoseconds = np.rint(np.asarray(points.t) * NANO).astype(np.int64)
     seconds, rest = np.divmod(nanoseconds, NANO)
-    torque = joints.effort[keep].tolist() if effort else [()] * len(nanoseconds)
-    rows = zip(joints.position[keep].tolist(), velocity[keep].tolist(),
-               acceleration[keep].tolist(), torque, seconds.tolist(), rest.tolist())
-    points = [_trajectory_point(*row) for row in rows]
+    torque = points.effort.tolist() if effort else [()] * len(nanoseconds)
+    rows = zip(points.position.tolist(), points.velocity.tolist(),
+               points.acceleration.tolist(), torque, seconds.tolist(), rest.tolist())
     return JointTrajectory(header=Header(frame_id=frame, stamp=time_msg(stamp_ns)),
-                           joint_names=list(joints.names), points=points)
+                           joint_names=list(names),
+                           points=[_trajectory_point(*row) for row in rows])
 
 
 def _trajectory_point(q: list, qd: list, qdd: list, tau: list, sec: int,

@@ -24,6 +24,11 @@ compares each joint state with the planned motion and decides, once per move:
 - ``not started``: by T + ``goal_time`` the robot never left the start;
 - ``superseded``: a newer plan was published before this one was decided.
 
+A move queued behind another (moves back to back, see ``ros.schedule``) is followed once
+the one before it is decided; the one before it is ``executed`` when the robot comes
+within ``goal_tolerance`` of its goal by the time the next has run ``LATENCY`` (at rest
+or not: the next move is already commanded), else ``aborted``.
+
 The plan starts when it is published (the controller starts on receipt); a state is
 compared with the path over the last ``LATENCY`` seconds before it, so that the
 delivery and the driver's own period do not count as path errors.
@@ -70,7 +75,7 @@ class Outcome:
 
 
 class Follower:
-    """Follows one move at a time against the joint states."""
+    """Follows one move at a time against the joint states, and those queued behind it."""
 
     def __init__(self, names: Sequence[str], path_tolerance: np.ndarray,
                  goal_tolerance: np.ndarray, goal_time: float, still: float):
@@ -80,18 +85,37 @@ class Follower:
         self.goal_tolerance = np.asarray(goal_tolerance, dtype=float)
         self.goal_time = float(goal_time)
         self.still = float(still)
-        self.move: Optional[Move] = None
+        self.moves: list[Move] = []  # the one followed, then those queued behind it
         self._left_start = False
 
-    def begin(self, move: Move) -> Optional[Outcome]:
-        """Follow ``move`` from now; the one followed until now, if any, is superseded."""
-        previous = self.move
-        self.move, self._left_start = move, False
-        if previous is None:
-            return None
-        return Outcome(previous.plan_id, SUPERSEDED, f'plan {move.plan_id} was published '
-                       'before this one ended', (move.start_ns - previous.start_ns) * 1e-9,
-                       start=previous.start, goal=previous.goal)
+    @property
+    def move(self) -> Optional[Move]:
+        """The move followed now (None: none)."""
+        return self.moves[0] if self.moves else None
+
+    def begin(self, move: Move, queued: bool = False) -> list[Outcome]:
+        """Follow ``move``: after those followed (``queued``), or instead of them.
+
+        Returns:
+            The moves it supersedes (none if queued).
+        """
+        if queued and self.moves:
+            self.moves.append(move)
+            return []
+        previous, self.moves, self._left_start = self.moves, [move], False
+        return [Outcome(old.plan_id, SUPERSEDED, f'plan {move.plan_id} was published '
+                        'before this one ended', (move.start_ns - old.start_ns) * 1e-9,
+                        start=old.start, goal=old.goal) for old in previous]
+
+    def updates(self, q: np.ndarray, qd: Optional[np.ndarray], now_ns: int) -> list[Outcome]:
+        """Compare a joint state with the moves; return the outcomes it decides, in order."""
+        out = []
+        while self.moves:
+            outcome = self.update(q, qd, now_ns)
+            if outcome is None:
+                break
+            out.append(outcome)
+        return out
 
     def update(self, q: np.ndarray, qd: Optional[np.ndarray], now_ns: int) -> Optional[Outcome]:
         """Compare a joint state with the move; return its outcome once decided."""
@@ -119,6 +143,8 @@ class Follower:
                                  f'{t:.4g} s', t, j, float(error[j]))
             return None
         gap = np.abs(q - move.position[-1])
+        if len(self.moves) > 1:
+            return self._handed_over(gap, t, duration)
         resting = qd is None or self.still <= 0.0 or bool(np.all(np.abs(qd) <= self.still))
         if np.all(gap <= self.goal_tolerance) and resting:
             return self._end(EXECUTED, f'at the goal {t - duration:.3g} s after T', t)
@@ -135,6 +161,20 @@ class Follower:
                              float(gap[j]))
         return None
 
+    def _handed_over(self, gap: np.ndarray, t: float, duration: float) -> Optional[Outcome]:
+        """Decide a move that the next one follows: its goal reached as the next begins."""
+        following = self.moves[1]
+        if np.all(gap <= self.goal_tolerance):
+            return self._end(EXECUTED, f'at the goal {t - duration:.3g} s after T; plan '
+                             f'{following.plan_id} follows', t)
+        begins = (following.start_ns - self.moves[0].start_ns) * 1e-9
+        if t <= begins + LATENCY:
+            return None
+        j = int(np.argmax(gap - self.goal_tolerance))
+        return self._end(ABORTED, f'{self.names[j]} is {gap[j]:.4g} from the goal '
+                         f'(goal_tolerance {self.goal_tolerance[j]:g}) when plan '
+                         f'{following.plan_id} had begun ({t:.4g} s)', t, j, float(gap[j]))
+
     def _at(self, t: float) -> np.ndarray:
         move = self.move
         return np.array([np.interp(t, move.t, move.position[:, j])
@@ -142,7 +182,8 @@ class Follower:
 
     def _end(self, outcome: str, detail: str, t: float, joint: int = -1,
              error: float = 0.0) -> Outcome:
-        move, self.move = self.move, None
+        move = self.moves.pop(0)
+        self._left_start = False
         return Outcome(move.plan_id, outcome, detail, t, self.names[joint] if joint >= 0
                        else '', error, move.start, move.goal)
 

@@ -57,6 +57,8 @@ NORM_WARNING = 1e-6
 START_FROM_STATE = 'robot state'
 START_CHECKED = 'request, checked against the robot state'
 START_UNCHECKED = 'request, no robot state'
+#: ... of a request that arrived while a move of ours executed (followed by its plan id).
+START_QUEUED = 'the goal of plan'
 
 
 @dataclass(frozen=True)
@@ -174,7 +176,7 @@ def _start_from_state(settings: PlannerSettings, state: Optional[np.ndarray]):
 
 
 def _check_start_distance(settings: PlannerSettings, position, rotation,
-                          state: np.ndarray) -> None:
+                          state: np.ndarray, queued: str = '') -> None:
     tolerance = settings.state_tolerance
     if tolerance <= 0.0:
         return
@@ -185,13 +187,15 @@ def _check_start_distance(settings: PlannerSettings, position, rotation,
         raise InvalidRequestError(
             'start distance from the robot state', float(gaps[worst]),
             f'[0, {tolerance:g}] rad (state_tolerance)',
-            f'the robot is not at the start: {settings.robot.joint_names[worst]} is at '
-            f'{state[worst]:.6g}, the start needs {q[worst]:.6g}; plan from the current '
-            'state (leave start out) or move the robot there first')
+            (f'the move under way (plan {queued}) does not end at the start: '
+             if queued else 'the robot is not at the start: ')
+            + f'{settings.robot.joint_names[worst]} is at {state[worst]:.6g} there, the '
+            f'start needs {q[worst]:.6g}; plan from the current state (leave start out) or '
+            'move the robot there first')
 
 
 def plan_request(settings: PlannerSettings, start: Optional[PoseRequest], goal: PoseRequest,
-                 state: Optional[np.ndarray] = None) -> PlanOutcome:
+                 state: Optional[np.ndarray] = None, queued: str = '') -> PlanOutcome:
     """Check a request and plan it with the settings' robot, limits and policies.
 
     Args:
@@ -199,6 +203,8 @@ def plan_request(settings: PlannerSettings, start: Optional[PoseRequest], goal: 
         start: Pick pose, or None (or a zero quaternion) for "from the current state".
         goal: Place pose.
         state: The robot's joint positions (n,) in its joint order, or None if unknown.
+        queued: The id of the plan under way whose goal ``state`` is, if it is one (the
+            move is planned to follow it); '' if ``state`` is the robot's.
 
     Raises:
         InvalidRequestError: A bad pose (frame, non-finite value, quaternion, tilt), a start
@@ -218,7 +224,7 @@ def plan_request(settings: PlannerSettings, start: Optional[PoseRequest], goal: 
                 warnings.append(f'{NO_STATE}: planned from the requested start without '
                                 'checking where the robot is')
         else:
-            _check_start_distance(settings, p0, r0, state)
+            _check_start_distance(settings, p0, r0, state, queued)
     p1, r1 = check_pose('goal', goal, settings, warnings)
     for position, rotation in ((p0, r0), (p1, r1)):  # both ends reachable before planning
         settings.robot.inverse_kinematics(position[None], rotation[None], seed=state)
@@ -252,6 +258,8 @@ def plan_request(settings: PlannerSettings, start: Optional[PoseRequest], goal: 
     cartesian = result.cartesian
     orientation = _quaternions(cartesian.samples, *rotations)
     via = _quaternions(cartesian.evaluate(cartesian.via_times), *rotations)
+    if queued:
+        source = f'{START_QUEUED} {queued}'
     return PlanOutcome(result, orientation, via, tuple(warnings), time.perf_counter() - began,
                        source)
 

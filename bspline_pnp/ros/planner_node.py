@@ -62,6 +62,7 @@ from bspline_pnp.ros.pick_place import NO_STATE, plan_request
 from bspline_pnp.ros.planner_settings import build_settings, load_values, NODE_NAME, PARAMETERS, \
     PlannerSettings, SPECS
 from bspline_pnp.ros.robot_state import StateWatch
+from bspline_pnp.ros.schedule import Schedule, Segment
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Path
 from nav_msgs.srv import GetPlan
@@ -111,9 +112,9 @@ class PlannerNode(Node):
         self._outbox = collections.deque()
         self._flush = self.create_guard_condition(self._publish_pending)
         self._watch = StateWatch(settings.robot.limits)  # the robot's latest joint state
-        self._ours_until_ns = 0  # until when the last trajectory we published executes
+        self._schedule = Schedule()  # the moves published that have not ended
         self._follower = self._make_follower(settings)
-        self._plan_id = 0
+        self._plan_id = 0  # of the last plan
         self._counts = {'planned': 0, 'failed': 0, 'answers_lost': 0}
         self._service = None
         self._missing = []
@@ -230,7 +231,7 @@ class PlannerNode(Node):
             else:
                 self._watch.limits = settings.robot.limits
             follower = self._make_follower(settings)
-            follower.move = self._follower.move  # the move under way is still followed
+            follower.moves = self._follower.moves  # the moves under way are still followed
             self._follower = follower
             self._settings = settings
         return apply_or_refuse(apply)
@@ -249,8 +250,8 @@ class PlannerNode(Node):
         try:
             ours = watch.update(message.name, message.position, message.velocity, now_ns)
             if ours and watch.problem is None:
-                self._report_outcome(self._follower.update(watch.position, watch.velocity,
-                                                           now_ns))
+                for outcome in self._follower.updates(watch.position, watch.velocity, now_ns):
+                    self._report_outcome(outcome)
         except Exception:  # noqa: B902 - a callback must never raise
             self.get_logger().error('internal error on a joint state:\n'
                                     + traceback.format_exc())
@@ -280,8 +281,10 @@ class PlannerNode(Node):
         return [f'{i.node_namespace.rstrip("/")}/{i.node_name}'
                 for i in self.get_publishers_info_by_topic(topic)]
 
-    def _checked_state(self, now_ns: int):
+    def _checked_state(self, now_ns: int, moving: bool = False):
         """Return the robot's positions to plan from, None if none is known (``StateWatch``).
+
+        ``moving``: a move of ours executes, so the robot's motion is not checked.
 
         Raises:
             InvalidRequestError: More than one node publishes joint_states, or the state is
@@ -295,8 +298,20 @@ class PlannerNode(Node):
                     'two sources of the robot state: a plan could start from either; stop '
                     'one (the simulator beside a real driver?) or remap it')
         settings = self._settings
-        return self._watch.checked(now_ns, settings.state_timeout, settings.still_velocity,
-                                   self._ours_until_ns)
+        ends = self._schedule.end_ns() + int(SETTLING * 1e9) if self._schedule.segments else 0
+        return self._watch.checked(now_ns, settings.state_timeout,
+                                   0.0 if moving else settings.still_velocity, ends)
+
+    def _at_rest_at(self, goal: np.ndarray, now_ns: int) -> bool:
+        """Whether the latest joint state is fresh, within goal_tolerance of goal, at rest."""
+        watch, settings = self._watch, self._settings
+        timeout = settings.state_timeout
+        if watch.problem is not None or (timeout > 0.0 and watch.age(now_ns) > timeout):
+            return False
+        tolerance = np.resize(settings.goal_tolerance, len(goal))
+        still = (watch.velocity is None or settings.still_velocity <= 0.0
+                 or bool(np.all(np.abs(watch.velocity) <= settings.still_velocity)))
+        return still and bool(np.all(np.abs(watch.position - goal) <= tolerance))
 
     def _report_status(self) -> None:
         now_ns = self.get_clock().now().nanoseconds
@@ -350,16 +365,27 @@ class PlannerNode(Node):
         start_text = conversions.pose_text(request.start)
         goal_text = conversions.pose_text(request.goal)
         robot = settings.robot.name
+        schedule = self._schedule
+        # A robot executes our moves (else this is a planning service only): queue on them,
+        # unless the robot is at rest at their goal already (a simulation faster than life).
+        queued = (self._watch.position is not None and schedule.executing(now_ns)
+                  and not self._at_rest_at(schedule.goal(), now_ns))
         try:
+            state = self._checked_state(now_ns, moving=queued)
+            after = ''
+            if queued:  # planned from the goal of what executes, to follow it
+                state, after = schedule.goal(), str(schedule.last_plan())
             outcome = plan_request(settings, conversions.pose_request(request.start),
-                                   conversions.pose_request(request.goal),
-                                   self._checked_state(now_ns))
-            start_ns = now_ns + int(round(settings.start_delay * 1e9))
-            trajectory = conversions.joint_trajectory(
-                outcome, settings.base_frame, start_ns if settings.stamp_policy == 'now' else 0,
-                effort=settings.effort == 'feed_forward',
-                point_tolerance=settings.point_tolerance)
-            plan = conversions.via_path(outcome, settings.base_frame, start_ns)
+                                   conversions.pose_request(request.goal), state, after)
+            points = conversions.trajectory_points(outcome, settings.point_tolerance)
+            if queued:  # built when it goes out: the rest of what executes, from then on
+                trajectory = None
+            else:
+                start_ns = now_ns + int(round(settings.start_delay * 1e9))
+                trajectory = conversions.trajectory_message(
+                    outcome.result.joints.names, settings.base_frame,
+                    start_ns if settings.stamp_policy == 'now' else 0, points,
+                    settings.effort == 'feed_forward')
         except BsplinePnpError as error:
             self._fail(error, robot, now_ns, start_text, goal_text)
             return response
@@ -372,36 +398,51 @@ class PlannerNode(Node):
                 self.get_logger().warning(warning, once=True)
             else:
                 self.get_logger().warning(warning)
-        # The response goes out first; the topics follow as soon as this callback returns.
         self._plan_id += 1
-        self._outbox.append((outcome, trajectory, settings.base_frame, start_ns, robot, now_ns,
-                             start_text, goal_text, self._plan_id))
-        begins = start_ns if settings.stamp_policy == 'now' else now_ns
-        self._ours_until_ns = begins + int(round((outcome.result.T + SETTLING) * 1e9))
+        segment = Segment(self._plan_id, 0.0, points.t, points.position, points.velocity,
+                          points.acceleration, points.effort)
+        if queued:
+            schedule.append(segment, settings.dwell)
+        else:  # anchored where it starts (on receipt: set again when it is published)
+            schedule.restart(start_ns if settings.stamp_policy == 'now' else now_ns, segment)
+        start_ns = schedule.begin_ns(segment)
+        # The response goes out first; the topics follow as soon as this callback returns.
+        self._outbox.append((outcome, trajectory, segment, settings.base_frame, robot, now_ns,
+                             start_text, goal_text))
         self._flush.trigger()
         self._counts['planned'] += 1
-        response.plan = plan
+        response.plan = conversions.via_path(outcome, settings.base_frame, start_ns)
         return response
 
     def _publish_pending(self) -> None:
+        schedule = self._schedule
         while self._outbox:
-            outcome, trajectory, frame, start_ns, robot, now_ns, start, goal, plan_id = \
+            outcome, trajectory, segment, frame, robot, now_ns, start, goal = \
                 self._outbox.popleft()
+            settings = self._settings
             try:
-                path = conversions.dense_path(outcome, frame, start_ns)
-                report = conversions.success_report(
-                    outcome, robot, now_ns, start, goal, self.get_fully_qualified_name(),
-                    len(trajectory.points), plan_id)
+                queued = trajectory is None
+                if queued:  # the rest of what executes, from this instant, then this move
+                    at_ns = self.get_clock().now().nanoseconds
+                    trajectory = conversions.trajectory_message(
+                        outcome.result.joints.names, frame,
+                        at_ns if settings.stamp_policy == 'now' else 0,
+                        schedule.points_from(at_ns), settings.effort == 'feed_forward')
                 self._trajectory.publish(trajectory)
-                published_ns = self.get_clock().now().nanoseconds
+                if (not queued and settings.stamp_policy != 'now'
+                        and schedule.segments[0] is segment):
+                    schedule.anchor_ns = self.get_clock().now().nanoseconds  # on receipt
+                start_ns = schedule.begin_ns(segment)
                 if self._watch.position is not None:  # a robot to follow the move on
                     joints = outcome.result.joints
-                    begins = start_ns if self._settings.stamp_policy == 'now' else published_ns
-                    self._report_outcome(self._follower.begin(Move(
-                        plan_id, begins, np.asarray(joints.t), np.asarray(joints.position),
-                        start, goal)))
-                self._path.publish(path)
-                self._diagnostics.publish(report)
+                    for ended in self._follower.begin(Move(
+                            segment.plan_id, start_ns, np.asarray(joints.t),
+                            np.asarray(joints.position), start, goal), queued):
+                        self._report_outcome(ended)
+                self._path.publish(conversions.dense_path(outcome, frame, start_ns))
+                self._diagnostics.publish(conversions.success_report(
+                    outcome, robot, now_ns, start, goal, self.get_fully_qualified_name(),
+                    len(trajectory.points), segment.plan_id))
             except Exception:  # noqa: B902 - a callback must never raise
                 self.get_logger().error('could not publish a plan:\n' + traceback.format_exc())
 

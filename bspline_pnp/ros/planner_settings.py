@@ -132,6 +132,10 @@ PARAMETERS = (
                   '(one value for all joints, or one per joint)', 0.0, 10.0, True),
     ParameterSpec('goal_time', 'double', 0.5, 's',
                   'how long after T a move may take to reach the goal', 0.0, 60.0),
+    ParameterSpec('dwell', 'double', 0.0, 's',
+                  'a request that arrives while a move of ours executes is planned from its '
+                  'goal and starts this long after it ends (the gripper at the pick or place)',
+                  0.0, 60.0),
     ParameterSpec('state_timeout', 'double', 0.5, 's',
                   'oldest joint state a plan may use (50 periods of a 100 Hz driver); older: '
                   'refused; 0: any age', 0.0, 60.0),

@@ -95,7 +95,7 @@ class StateWatch:
             now_ns: The time now, on the clock of ``update``.
             timeout: Oldest usable state [s]; 0: any age.
             still: Fastest joint speed of a robot at rest; 0: not checked.
-            ours_until_ns: Until when a trajectory of ours is executing (0: none).
+            ours_until_ns: Until when a trajectory of ours explains a motion (0: none).
 
         Raises:
             InvalidRequestError: The state is stale, invalid, or the robot is moving.
@@ -119,9 +119,9 @@ class StateWatch:
                 if now_ns < ours_until_ns:
                     raise InvalidRequestError(
                         f'{name} speed', round(speed, 6), f'[0, {still:g}] (still_velocity)',
-                        f'the robot is executing the previous plan for another '
-                        f'{(ours_until_ns - now_ns) * 1e-9:.3g} s; send the next request '
-                        'when it has ended')
+                        'the robot is still settling after the previous plan (for at most '
+                        f'another {(ours_until_ns - now_ns) * 1e-9:.3g} s); send the next '
+                        'request during a move (it is queued) or once the robot is at rest')
                 raise InvalidRequestError(
                     f'{name} speed', round(speed, 6), f'[0, {still:g}] (still_velocity)',
                     'the robot is moving and no plan of ours explains it: a plan from '

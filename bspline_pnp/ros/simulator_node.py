@@ -21,10 +21,15 @@ velocity, effort = the estimated motor torque) and ``end_effector_acceleration``
 RMS torque per joint, peak tracking error, residual vibration along u and v over
 ``residual_window`` after the move, settle time, clipped torque steps).
 
-Policies: a trajectory executes on receipt (header.stamp is not used); a new one during
-a move replaces it at once, as ros2_control's joint_trajectory_controller does, if it
-starts within ``start_tolerance`` of the simulated state. A trajectory with unknown or
-missing joints, arrays of the wrong length, non-finite values, times that do not
+Policies: a trajectory executes on receipt (header.stamp is not used), its times counted
+from its arrival; a new one during a move replaces it at once, as ros2_control's
+joint_trajectory_controller does. It must start within ``start_tolerance`` of the
+simulated state, or, if its first point has a time_from_start > 0, the drive goes there
+from its state by a quintic, as the controller interpolates from its state before a first
+point: a trajectory that holds the rest of the executing one continues it seamlessly.
+While a trajectory is taken in, the simulation waits at the instant it arrived (at most
+``CATCH_UP``) and catches up once it has started. A trajectory with unknown or missing
+joints, arrays of the wrong length, non-finite values, times that do not
 increase, more than ``max_points`` points or longer than ``max_duration``, a point
 outside the robot's position or velocity limits, or a far start is rejected with an
 ERROR report naming the worst value, and the simulation carries on unchanged. Should the
@@ -101,6 +106,8 @@ class SimulatorNode(Node):
         self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', qos)
         self._incoming = queue.Queue(TAKE_IN_QUEUE)  # raw trajectories, in order of arrival
         self._taken = collections.deque()  # prepared moves or the errors that refused them
+        # (simulated, wall-clock) arrival times of the trajectories not started yet
+        self._arrivals = collections.deque()
         self._worker = threading.Thread(target=self._take_in, name='trajectory take-in',
                                         daemon=True)
         self._worker.start()
@@ -165,9 +172,25 @@ class SimulatorNode(Node):
             self.get_fully_qualified_name(), level, message, self._config.robot.name,
             self._stamp(), values))
 
+    def _simulated_now(self):
+        """Return the simulated time the wall clock is at now, on the step grid [s].
+
+        None when the simulation runs as fast as it can: a trajectory then starts when it
+        has been taken in.
+        """
+        factor = self._config.values['real_time_factor']
+        if factor == 0.0:
+            return None
+        wall, simulated = self._origin
+        dt = self._config.simulation.dt
+        now = (time.monotonic() - wall) * factor + simulated
+        return max(round(now / dt) * dt, self._session.time)
+
     def _on_trajectory(self, data: bytes) -> None:
-        try:
-            self._incoming.put_nowait(data)
+        arrival = self._simulated_now()
+        try:  # timed from its arrival, as a controller times it from its receipt
+            self._incoming.put_nowait((data, arrival))
+            self._arrivals.append((arrival, time.monotonic()))
         except queue.Full:
             self._reject(TrajectoryRejected(
                 'trajectories waiting to be taken in', TAKE_IN_QUEUE + 1,
@@ -176,13 +199,14 @@ class SimulatorNode(Node):
     def _take_in(self) -> None:
         """Deserialize, check and sample each trajectory, away from the control loop."""
         while True:
-            data = self._incoming.get()
-            if data is None:
+            item = self._incoming.get()
+            if item is None:
                 return
+            data, arrival = item
             try:
                 message = deserialize_message(data, JointTrajectory)
                 self._taken.append(self._session.prepare(
-                    conversions.reference_from_message(message)))
+                    conversions.reference_from_message(message), arrival))
             except Exception as error:  # noqa: B902 - every refusal is reported by the loop
                 self._taken.append(error)
 
@@ -190,6 +214,7 @@ class SimulatorNode(Node):
         """Start (or report the refusal of) what was taken in since the last tick."""
         while self._taken:
             item = self._taken.popleft()
+            self._arrivals.popleft()
             try:
                 if isinstance(item, Exception):
                     raise item
@@ -239,6 +264,13 @@ class SimulatorNode(Node):
     def _on_tick(self) -> None:
         self._start_taken()
         steps = self._steps_due()
+        if self._arrivals and self._arrivals[0][0] is not None:
+            # A trajectory arrived and is being taken in: simulate up to its arrival only,
+            # so that it starts there (and catch up then), unless it takes too long.
+            arrival, wall = self._arrivals[0]
+            if time.monotonic() - wall <= CATCH_UP:
+                dt = self._config.simulation.dt
+                steps = min(steps, int(round((arrival - self._session.time) / dt)))
         if steps <= 0:
             return
         try:
@@ -255,10 +287,15 @@ class SimulatorNode(Node):
                 RuntimeError(fault), self._config.robot.name, stamp,
                 self.get_fully_qualified_name(), 'simulation fault'))
         names = self._config.robot.joint_names
-        self._states.publish(conversions.joint_state(
-            names, stamp, chunk.position[-1], chunk.velocity[-1], chunk.torque[-1]))
-        self._acceleration.publish(conversions.acceleration_message(
-            self._config.robot.base_frame, stamp, chunk.end_effector[-1]))
+        # One state per joint_state period, those a late tick caught up included (as fast
+        # as possible: the last only).
+        every = self._steps if self._config.values['real_time_factor'] > 0.0 else len(chunk.t)
+        for k in range((len(chunk.t) - 1) % every, len(chunk.t), every):
+            at = stamp - int(round((chunk.t[-1] - chunk.t[k]) * 1e9))
+            self._states.publish(conversions.joint_state(
+                names, at, chunk.position[k], chunk.velocity[k], chunk.torque[k]))
+            self._acceleration.publish(conversions.acceleration_message(
+                self._config.robot.base_frame, at, chunk.end_effector[k]))
         for summary in chunk.summaries:
             self._counts['moves'] += 1
             if summary['saturated_steps']:

@@ -336,13 +336,14 @@ class Simulator:
         compiled_form = hasattr(self.robot, 'kernel_parameters')
         self._compiled = settings.backend == 'compiled' and compiled_form
 
-    def check(self, reference: Reference, limits: bool = True) -> None:
+    def check(self, reference: Reference, limits: bool = True, start: bool = True) -> None:
         """Raise TrajectoryRejected for a trajectory this robot cannot start executing now.
 
         Unknown or missing joints, more points than ``max_points``, sizes that do not
         match, non-finite values, times that do not increase strictly or go beyond
-        ``max_duration``, a point outside the robot's position or velocity limits, or a
-        first point further than the start tolerance from the current simulated state.
+        ``max_duration``, a point outside the robot's position or velocity limits, or
+        (with ``start``) a first point further than the start tolerance from the current
+        simulated state.
         """
         names = tuple(self.robot.joint_names)
         if len(reference.t) > self.settings.max_points:
@@ -375,7 +376,7 @@ class Simulator:
         if limits:
             self._check_limits(reference)
         distance = float(np.max(np.abs(np.asarray(reference.position)[0] - self.q)))
-        if distance > self.settings.start_tolerance:
+        if start and distance > self.settings.start_tolerance:
             raise TrajectoryRejected('start distance from the current state', distance,
                                      f'[0, {self.settings.start_tolerance:g}]')
 
@@ -462,10 +463,14 @@ class Simulator:
         dt = self.settings.dt
         count = int(math.ceil((reference.duration + window) / dt - 1e-9))
         starts = np.arange(count * self._substeps) * (dt / self._substeps)
-        q_ref, qd_ref, qdd_ref, effort = sample_reference(reference, starts)
+        # After its last point the reference holds that point: sampled (and its inverse
+        # dynamics computed) once, then repeated over the residual window.
+        moving = int(np.searchsorted(starts, reference.duration, side='right'))
+        repeat = max(len(starts) - moving - 1, 0)
+        sampled = np.append(starts[:moving], reference.duration) if repeat else starts
+        q_ref, qd_ref, qdd_ref, effort = sample_reference(reference, sampled)
         if limits:
-            self.check_interpolated(starts, q_ref, qd_ref)
-        q_end = sample_reference(reference, (np.arange(count) + 1) * dt)[0]
+            self.check_interpolated(sampled, q_ref, qd_ref)
         mode = self.settings.feed_forward
         if mode == 'trajectory' and effort is not None:
             feed_forward = effort
@@ -473,6 +478,9 @@ class Simulator:
             feed_forward = np.zeros_like(q_ref)
         else:
             feed_forward = self.robot.inverse_dynamics(q_ref, qd_ref, qdd_ref)
+        q_ref, qd_ref, feed_forward = (np.vstack([a, np.repeat(a[-1:], repeat, 0)])
+                                       for a in (q_ref, qd_ref, feed_forward))
+        q_end = sample_reference(reference, (np.arange(count) + 1) * dt)[0]
         return (np.arange(count) + 1) * dt, q_ref, qd_ref, feed_forward, q_end
 
     def coarse(self, values: np.ndarray) -> np.ndarray:
@@ -586,12 +594,19 @@ class Chunk:
     faults: list = field(default_factory=list)
 
 
+#: A trajectory that arrives during a move may start this far behind the robot (the time
+#: its delivery takes, times each joint's speed), beyond the start tolerance [s].
+DELIVERY = 0.02
+
+
 class Session:
     """A running simulation: holds still, executes trajectories, reports each move.
 
     A new trajectory replaces the one being executed at once (as ros2_control's
-    joint_trajectory_controller does with a new goal), provided it starts at the
-    current state; a rejected one changes nothing.
+    joint_trajectory_controller does with a new goal), timed from its arrival: a
+    trajectory holding the rest of the executing one, then more, continues it seamlessly.
+    It must start at the current state, or (a first point after time 0) is reached from it
+    by a quintic; a rejected one changes nothing.
     """
 
     def __init__(self, robot: Robot, settings: SimulationSettings, home: np.ndarray):
@@ -645,35 +660,101 @@ class Session:
         """
         self.start(self.prepare(reference))
 
-    def prepare(self, reference: Reference) -> dict:
+    def prepare(self, reference: Reference, arrival: Optional[float] = None) -> dict:
         """Check a trajectory and sample it for execution (raises TrajectoryRejected).
 
         The costly half of ``submit``, which changes nothing: a node may run it away from
-        its control loop, then ``start`` the result.
+        its control loop, then ``start`` the result. ``arrival``: the simulated time at
+        which the trajectory arrived, from which its times run (None: from its start).
         """
-        self.simulator.check(reference)
+        self.simulator.check(reference, start=False)  # checked where it starts
         times, q_ref, qd_ref, feed_forward, q_end = self.simulator.plan_steps(reference)
         return {'reference': reference, 'q_ref': q_ref, 'qd_ref': qd_ref,
-                'feed_forward': feed_forward, 'q_end': q_end, 'times': times}
+                'feed_forward': feed_forward, 'q_end': q_end, 'times': times,
+                'arrival': arrival}
 
     def start(self, prepared: dict) -> None:
         """Start executing a prepared trajectory now (replacing any; see ``submit``).
 
+        As a joint_trajectory_controller times a trajectory from its receipt, a
+        trajectory that arrives during a move runs from its ``arrival``: taken in later, it
+        starts that far into its points (one that arrives at rest starts at its
+        beginning). Before its first point (a time_from_start > 0) the drive follows a
+        quintic from the simulated state (position, velocity, zero acceleration) to that
+        point, as the controller interpolates from its state; otherwise the reference at
+        the start must be within the start tolerance of the simulated state (during a
+        move, plus the way each joint covers in ``DELIVERY``).
+
         Raises:
-            TrajectoryRejected: Its first point is no longer within the start tolerance of
-                the simulated state (the robot moved while it was prepared).
+            TrajectoryRejected: The reference at the start is no longer within the start
+                tolerance of the simulated state (the robot moved while it was prepared),
+                or the way to the first point leaves the limits.
         """
         reference = prepared['reference']
-        distance = float(np.max(np.abs(np.asarray(reference.position)[0] - self.simulator.q)))
-        if distance > self.settings.start_tolerance:
-            raise TrajectoryRejected('start distance from the current state', distance,
-                                     f'[0, {self.settings.start_tolerance:g}]')
+        dt, sub = self.settings.dt, self.simulator.substeps
+        times = prepared['times']
+        arrival = prepared.get('arrival')
         previous = self._move
+        moving = previous is not None and not (previous['parts'] and previous['times'][
+            previous['cursor'] - 1] >= previous['reference'].duration)
+        # During a move, what arrived continues it from its arrival on; a robot at rest
+        # starts it from its beginning once taken in (which is harmless to delay).
+        offset = max(self.time - arrival, 0.0) if moving and arrival is not None else 0.0
+        first = min(int(round(offset / dt)), len(times) - 1)
+        if first * dt < float(reference.t[0]) - 1e-12:
+            prepared = self._bridged(prepared, first)
+        else:
+            # during a move, the robot covers some way while the trajectory is delivered
+            slack = np.abs(self.simulator.qd) * DELIVERY if moving else 0.0
+            gap = np.abs(prepared['q_ref'][first * sub] - self.simulator.q) - slack
+            if np.max(gap) > self.settings.start_tolerance:
+                j = int(np.argmax(gap))
+                raise TrajectoryRejected(
+                    'start distance from the current state',
+                    float(abs(prepared['q_ref'][first * sub][j] - self.simulator.q[j])),
+                    f'[0, {self.settings.start_tolerance + float(np.max(slack)):g}]',
+                    f'the furthest joint: {self.robot.joint_names[j]}' + (
+                        f' (allowed: start_tolerance + its speed x '
+                        f'{DELIVERY:g} s)' if moving else ''))
         if previous is not None and previous['parts'] and previous['times'][
                 previous['cursor'] - 1] >= previous['reference'].duration:
             self._pending.append(self._finish(previous))
         self._u = move_axis(self.robot, reference)
-        self._move = dict(prepared, cursor=0, parts=[])
+        self._move = dict(prepared, cursor=first, first=first, parts=[])
+
+    def _bridged(self, prepared: dict, first: int) -> dict:
+        """Replace the samples before the first point with the way there from the state."""
+        reference = prepared['reference']
+        dt, sub = self.settings.dt, self.simulator.substeps
+        t0 = float(reference.t[0])
+        begin = first * dt
+        starts = np.arange(first * sub, len(prepared['q_ref'])) * (dt / sub)
+        rows = first * sub + int(np.searchsorted(starts, t0))
+        servo = starts[:rows - first * sub]
+        ends = (np.arange(first, len(prepared['times'])) + 1) * dt
+        steps = first + int(np.searchsorted(ends, t0))
+        control = ends[:steps - first]
+        n = len(self.simulator.q)
+        here = (self.simulator.q, self.simulator.qd, np.zeros(n))
+        there = (reference.position[0], reference.velocity[0], reference.acceleration[0])
+
+        def way(at):
+            count = len(at)
+            ends_of = [np.broadcast_to(v, (count, n)) for v in (*here, *there)]
+            return quintic(at, np.full(count, begin), np.full(count, t0), *ends_of)
+        q, qd, qdd = way(servo)
+        self.simulator.check_interpolated(servo, q, qd)
+        out = {key: (value.copy() if isinstance(value, np.ndarray) else value)
+               for key, value in prepared.items()}
+        out['q_ref'][first * sub:rows] = q
+        out['qd_ref'][first * sub:rows] = qd
+        if self.settings.feed_forward == 'none':
+            out['feed_forward'][first * sub:rows] = 0.0
+        elif len(servo):
+            out['feed_forward'][first * sub:rows] = self.robot.inverse_dynamics(q, qd, qdd)
+        if len(control):
+            out['q_end'][first:steps] = way(control)[0]
+        return out
 
     def advance(self, steps: int) -> Chunk:
         """Simulate ``steps`` steps of dt (holding, or executing the current move)."""
@@ -776,7 +857,8 @@ class Session:
 
     def _finish(self, move) -> dict:
         parts = [np.concatenate(p) for p in zip(*move['parts'])]
-        done = slice(0, move['cursor'])  # all steps, or those made before it was replaced
+        # all steps from its start, or those made before it was replaced
+        done = slice(move['first'], move['cursor'])
         feed_forward = self.simulator.coarse(move['feed_forward'])[done]
         record = MoveRecord(move['times'][done], parts[0], parts[1], parts[2], feed_forward,
                             move['q_end'][done], parts[3], parts[4], parts[5],
