@@ -151,9 +151,11 @@ class PlanClient:
             return [{'status': 'timeout', 'reason': 'the service is not available'}
                     for _ in requests]
         began = time.perf_counter()
+        # the reports of these requests come after those heard so far
+        taken = set(range(len(self._reports)))
         futures = [self.client.call_async(GetPlan.Request(start=start, goal=goal))
                    for start, goal in requests]
-        out, taken = [], set()
+        out = []
         for (start, goal), future in zip(requests, futures):
             if not self.spin_until(future.done, deadline):
                 self.client.remove_pending_request(future)

@@ -80,6 +80,10 @@ MATCH_CHECK = 0.05
 FOLLOW_CHECK = 0.1
 #: After its T, a move of ours still explains the robot's motion this long (it settles) [s].
 SETTLING = 0.5
+#: A joint state stamped within this long before its receipt (or STAMP_AHEAD after it)
+#: was stamped on our clock: its moves are followed at its stamp [s].
+STAMP_AGE = 1.0
+STAMP_AHEAD = 0.005
 #: Longest a stopping planner waits for the subscribers of a trajectory it published in
 #: its stop (answered just before the signal) to acknowledge it [s].
 LAST_PLAN_ACK = 1.0
@@ -250,11 +254,24 @@ class PlannerNode(Node):
         try:
             ours = watch.update(message.name, message.position, message.velocity, now_ns)
             if ours and watch.problem is None:
-                for outcome in self._follower.updates(watch.position, watch.velocity, now_ns):
+                for outcome in self._follower.updates(watch.position, watch.velocity,
+                                                      self._measured_at(message, now_ns)):
                     self._report_outcome(outcome)
         except Exception:  # noqa: B902 - a callback must never raise
             self.get_logger().error('internal error on a joint state:\n'
                                     + traceback.format_exc())
+
+    @staticmethod
+    def _measured_at(message: JointState, now_ns: int) -> int:
+        """When the state was measured: its stamp, if on our clock (else its receipt).
+
+        A state that spent a while on its way (a driver that sends several at once) is
+        compared with where the move was when it was measured, not when it arrived.
+        """
+        stamp = message.header.stamp.sec * 10**9 + message.header.stamp.nanosec
+        if -STAMP_AHEAD * 1e9 <= now_ns - stamp <= STAMP_AGE * 1e9:
+            return stamp
+        return now_ns
 
     def _expire_move(self) -> None:
         self._report_outcome(self._follower.expire(self.get_clock().now().nanoseconds))
@@ -301,17 +318,6 @@ class PlannerNode(Node):
         ends = self._schedule.end_ns() + int(SETTLING * 1e9) if self._schedule.segments else 0
         return self._watch.checked(now_ns, settings.state_timeout,
                                    0.0 if moving else settings.still_velocity, ends)
-
-    def _at_rest_at(self, goal: np.ndarray, now_ns: int) -> bool:
-        """Whether the latest joint state is fresh, within goal_tolerance of goal, at rest."""
-        watch, settings = self._watch, self._settings
-        timeout = settings.state_timeout
-        if watch.problem is not None or (timeout > 0.0 and watch.age(now_ns) > timeout):
-            return False
-        tolerance = np.resize(settings.goal_tolerance, len(goal))
-        still = (watch.velocity is None or settings.still_velocity <= 0.0
-                 or bool(np.all(np.abs(watch.velocity) <= settings.still_velocity)))
-        return still and bool(np.all(np.abs(watch.position - goal) <= tolerance))
 
     def _report_status(self) -> None:
         now_ns = self.get_clock().now().nanoseconds
@@ -366,10 +372,10 @@ class PlannerNode(Node):
         goal_text = conversions.pose_text(request.goal)
         robot = settings.robot.name
         schedule = self._schedule
-        # A robot executes our moves (else this is a planning service only): queue on them,
-        # unless the robot is at rest at their goal already (a simulation faster than life).
+        # A robot executes our moves (else this is a planning service only), and one of
+        # them is under way (not yet decided): queue on them.
         queued = (self._watch.position is not None and schedule.executing(now_ns)
-                  and not self._at_rest_at(schedule.goal(), now_ns))
+                  and bool(self._outbox or self._follower.moves))
         try:
             state = self._checked_state(now_ns, moving=queued)
             after = ''
@@ -423,10 +429,10 @@ class PlannerNode(Node):
             try:
                 queued = trajectory is None
                 if queued:  # the rest of what executes, from this instant, then this move
+                    # stamped with that instant, so that its delivery takes nothing off it
                     at_ns = self.get_clock().now().nanoseconds
                     trajectory = conversions.trajectory_message(
-                        outcome.result.joints.names, frame,
-                        at_ns if settings.stamp_policy == 'now' else 0,
+                        outcome.result.joints.names, frame, at_ns,
                         schedule.points_from(at_ns), settings.effort == 'feed_forward')
                 self._trajectory.publish(trajectory)
                 if (not queued and settings.stamp_policy != 'now'

@@ -21,15 +21,17 @@ velocity, effort = the estimated motor torque) and ``end_effector_acceleration``
 RMS torque per joint, peak tracking error, residual vibration along u and v over
 ``residual_window`` after the move, settle time, clipped torque steps).
 
-Policies: a trajectory executes on receipt (header.stamp is not used), its times counted
-from its arrival; a new one during a move replaces it at once, as ros2_control's
-joint_trajectory_controller does. It must start within ``start_tolerance`` of the
-simulated state, or, if its first point has a time_from_start > 0, the drive goes there
-from its state by a quintic, as the controller interpolates from its state before a first
-point: a trajectory that holds the rest of the executing one continues it seamlessly.
-While a trajectory is taken in, the simulation waits at the instant it arrived (at most
-``CATCH_UP``) and catches up once it has started. A trajectory with unknown or missing
-joints, arrays of the wrong length, non-finite values, times that do not
+Policies: as ros2_control's joint_trajectory_controller does, a trajectory's time 0 is its
+header.stamp, or its receipt if the stamp is 0 (with ``real_time_factor`` 0, when it has
+been taken in); a new one during a move replaces the one under way. It must start within
+``start_tolerance`` of the simulated state, or, if its first point has a time_from_start
+> 0, the drive goes there from its state by a quintic, as the controller interpolates from
+its state before a first point: a trajectory that holds the rest of the executing one
+continues it seamlessly. While a trajectory that arrived at a robot at rest is taken in,
+the simulation waits at the instant it arrived (at most ``CATCH_UP``) and catches up once
+it has started; joint_states are stamped on the ROS clock (a stall beyond ``CATCH_UP`` is
+lost, not caught up). A trajectory with unknown or missing joints, arrays of the wrong
+length, non-finite values, times that do not
 increase, more than ``max_points`` points or longer than ``max_duration``, a point
 outside the robot's position or velocity limits, or a far start is rejected with an
 ERROR report naming the worst value, and the simulation carries on unchanged. Should the
@@ -60,11 +62,12 @@ from bspline_pnp.common.errors import BsplinePnpError
 from bspline_pnp.ros import conversions
 from bspline_pnp.ros.node_parameters import apply_or_refuse, configure, run_node, \
     updated_values
-from bspline_pnp.simulation.closed_loop import Session, TrajectoryRejected
+from bspline_pnp.simulation.closed_loop import Chunk, Session, TrajectoryRejected
 from bspline_pnp.simulation.settings import build_config, load_values, NODE_NAME, PARAMETERS, \
     SPECS
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import AccelStamped
+import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -78,6 +81,11 @@ FAST_TICK_STEPS = 100
 STATUS_PERIOD = 1.0
 #: Longest simulated time a late tick catches up [s].
 CATCH_UP = 0.25
+#: What the take-in gives for a trajectory that a newer one superseded on arrival.
+SUPERSEDED = 'superseded on arrival'
+#: How often the interpreter lets another thread run [s] (Python's default: 5 ms, which
+#: would hold the control loop up that long while the take-in thread works).
+SWITCH_INTERVAL = 0.0005
 #: Trajectories that may wait to be taken in (the subscription's history depth); one more
 #: is refused.
 TAKE_IN_QUEUE = 200
@@ -93,6 +101,8 @@ class SimulatorNode(Node):
             ConfigurationError: A bad simulator file, robot file or parameter value.
         """
         super().__init__(NODE_NAME)
+        # the control loop gets the interpreter back soon while the take-in thread works
+        sys.setswitchinterval(SWITCH_INTERVAL)
         config, source = configure(self, PARAMETERS, load_values, build_config,
                                    'simulator.yaml')
         self._config = config
@@ -115,7 +125,7 @@ class SimulatorNode(Node):
                                  raw=True)
         self._tick = None
         self._start_ticking()
-        self._counts = {'moves': 0, 'rejected': 0, 'faults': 0}
+        self._counts = {'moves': 0, 'rejected': 0, 'faults': 0, 'superseded': 0}
         self._last_fault = ''
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.create_timer(STATUS_PERIOD, self._report_status)
@@ -135,7 +145,7 @@ class SimulatorNode(Node):
         period = steps * dt / factor if factor > 0.0 else 1e-4
         self._steps = max(steps, FAST_TICK_STEPS) if factor == 0.0 else steps
         # simulated time follows the wall clock from here: a late tick catches up
-        self._origin = (time.monotonic(), self._session.time)
+        self._set_origin(self._session.time)
         if self._tick is not None:
             self.destroy_timer(self._tick)
         self._tick = self.create_timer(period, self._on_tick)
@@ -154,8 +164,18 @@ class SimulatorNode(Node):
                 self._start_ticking()
         return apply_or_refuse(apply)
 
-    def _stamp(self) -> int:
-        return self._start_ns + int(round(self._session.time * 1e9))
+    def _set_origin(self, simulated: float) -> None:
+        """Tie simulated time to the wall and ROS clocks from now on (a stall is lost)."""
+        self._origin = (time.monotonic(), simulated, self.get_clock().now().nanoseconds)
+
+    def _stamp(self, simulated=None) -> int:
+        """Return the ROS time [ns] of a simulated time (default: now's), as stamped."""
+        simulated = self._session.time if simulated is None else simulated
+        factor = self._config.values['real_time_factor']
+        if factor == 0.0:
+            return self._start_ns + int(round(simulated * 1e9))
+        _, origin, ros = self._origin
+        return ros + int(round((simulated - origin) / factor * 1e9))
 
     def _report_status(self) -> None:
         session = self._session
@@ -163,6 +183,7 @@ class SimulatorNode(Node):
         values = [('simulated_time', f'{session.time:.6g}'),
                   ('moves', str(self._counts['moves'])),
                   ('rejected', str(self._counts['rejected'])),
+                  ('superseded_on_arrival', str(self._counts['superseded'])),
                   ('faults', str(self._counts['faults'])), ('activity', activity)]
         level, message = DiagnosticStatus.OK, activity
         if self._counts['faults']:
@@ -172,23 +193,11 @@ class SimulatorNode(Node):
             self.get_fully_qualified_name(), level, message, self._config.robot.name,
             self._stamp(), values))
 
-    def _simulated_now(self):
-        """Return the simulated time the wall clock is at now, on the step grid [s].
-
-        None when the simulation runs as fast as it can: a trajectory then starts when it
-        has been taken in.
-        """
-        factor = self._config.values['real_time_factor']
-        if factor == 0.0:
-            return None
-        wall, simulated = self._origin
-        dt = self._config.simulation.dt
-        now = (time.monotonic() - wall) * factor + simulated
-        return max(round(now / dt) * dt, self._session.time)
-
-    def _on_trajectory(self, data: bytes) -> None:
-        arrival = self._simulated_now()
-        try:  # timed from its arrival, as a controller times it from its receipt
+    def _on_trajectory(self, data: bytes, info: dict) -> None:
+        # timed from its receipt by the middleware, as a controller times it from its own
+        received = info.get('received_timestamp') or self.get_clock().now().nanoseconds
+        arrival = self._simulated_at(received)
+        try:
             self._incoming.put_nowait((data, arrival))
             self._arrivals.append((arrival, time.monotonic()))
         except queue.Full:
@@ -196,31 +205,94 @@ class SimulatorNode(Node):
                 'trajectories waiting to be taken in', TAKE_IN_QUEUE + 1,
                 f'[0, {TAKE_IN_QUEUE}]', 'this one is refused'))
 
+    def _simulated_at(self, ros_ns: int):
+        """Return the simulated time of a ROS time [ns]; None as fast as possible."""
+        factor = self._config.values['real_time_factor']
+        if factor == 0.0:
+            return None
+        _, origin, ros = self._origin
+        return origin + (ros_ns - ros) * 1e-9 * factor
+
     def _take_in(self) -> None:
-        """Deserialize, check and sample each trajectory, away from the control loop."""
+        """Deserialize, check and sample each trajectory, away from the control loop.
+
+        As the controller uses only the newest of the trajectories that came since its
+        last cycle, one that a newer one already waits behind is checked (a bad one is
+        refused with its report) but not sampled: it is superseded on arrival.
+        """
         while True:
-            item = self._incoming.get()
-            if item is None:
-                return
-            data, arrival = item
-            try:
-                message = deserialize_message(data, JointTrajectory)
-                self._taken.append(self._session.prepare(
-                    conversions.reference_from_message(message), arrival))
-            except Exception as error:  # noqa: B902 - every refusal is reported by the loop
-                self._taken.append(error)
+            waiting = [self._incoming.get()]
+            while waiting[-1] is not None and not self._incoming.empty():
+                waiting.append(self._incoming.get_nowait())
+            for k, item in enumerate(waiting):
+                if item is None:
+                    return
+                last = k == len(waiting) - 1 or waiting[k + 1] is None
+                self._taken.append(self._taken_in(*item, sample=last))
+
+    def _taken_in(self, data: bytes, arrival, sample: bool):
+        """Return a trajectory prepared to start, SUPERSEDED, or the error refusing it."""
+        try:
+            message = deserialize_message(data, JointTrajectory)
+            stamp = message.header.stamp.sec * 10**9 + message.header.stamp.nanosec
+            stamped = bool(stamp) and arrival is not None
+            if stamped:  # its time 0, as the controller takes it
+                arrival = self._simulated_at(stamp)
+            reference = conversions.reference_from_message(message)
+            if not sample:
+                self._session.simulator.check(reference, start=False)
+                return SUPERSEDED
+            return self._session.prepare(reference, arrival, stamped)
+        except Exception as error:  # noqa: B902 - every refusal is reported by the loop
+            return error
 
     def _start_taken(self) -> None:
-        """Start (or report the refusal of) what was taken in since the last tick."""
+        """Start (or report the refusal of) what was taken in and has arrived by now.
+
+        A trajectory taken in before the simulation has come to its arrival (it waited for
+        an earlier one) starts when it does.
+        """
+        dt = self._config.simulation.dt
         while self._taken:
+            arrival = self._starts_at(self._taken[0])
+            if arrival is not None and arrival > self._session.time + dt / 2:
+                return
             item = self._taken.popleft()
             self._arrivals.popleft()
+            if item is SUPERSEDED:
+                self._counts['superseded'] += 1
+                continue
             try:
                 if isinstance(item, Exception):
                     raise item
                 self._session.start(item)
             except Exception as error:  # noqa: B902 - a callback must never raise
                 self._reject(error)
+
+    @staticmethod
+    def _starts_at(item):
+        """Return the simulated time a taken-in trajectory starts at (None: at once)."""
+        return item['arrival'] if isinstance(item, dict) else None
+
+    def _advance(self, steps: int):
+        """Simulate ``steps`` steps, starting each trajectory taken in at its arrival."""
+        dt = self._config.simulation.dt
+        chunks = []
+        while True:
+            self._start_taken()
+            if steps <= 0:
+                break
+            count = steps
+            arrival = self._starts_at(self._taken[0]) if self._taken else None
+            if arrival is not None:
+                count = min(count, max(1, int(round((arrival - self._session.time) / dt))))
+            chunks.append(self._session.advance(count))
+            steps -= count
+        if len(chunks) == 1:
+            return chunks[0]
+        return Chunk(*(np.concatenate([getattr(c, name) for c in chunks])
+                       for name in ('t', 'position', 'velocity', 'torque', 'end_effector')),
+                     sum((c.summaries for c in chunks), []), sum((c.faults for c in chunks), []))
 
     def _reject(self, error: Exception) -> None:
         self._counts['rejected'] += 1
@@ -252,29 +324,31 @@ class SimulatorNode(Node):
         if factor == 0.0:
             return self._steps
         dt = self._config.simulation.dt
-        wall, simulated = self._origin
+        wall, simulated, _ = self._origin
         due = int(round(((time.monotonic() - wall) * factor + simulated - self._session.time)
                         / dt))
         most = max(self._steps, int(CATCH_UP / dt))
         if due > most:
-            self._origin = (time.monotonic(), self._session.time + most * dt)
+            self._set_origin(self._session.time + most * dt)
             return most
         return due
 
     def _on_tick(self) -> None:
-        self._start_taken()
         steps = self._steps_due()
-        if self._arrivals and self._arrivals[0][0] is not None:
-            # A trajectory arrived and is being taken in: simulate up to its arrival only,
-            # so that it starts there (and catch up then), unless it takes too long.
+        if self._arrivals and self._arrivals[0][0] is not None and not self._session.moving:
+            # A trajectory arrived at a robot at rest and is being taken in: simulate up to
+            # its arrival only (or not at all if that has passed), so that it starts there
+            # and the simulation catches up then, unless it takes too long. (During a move
+            # the trajectory continues from its arrival, see Session.start.)
             arrival, wall = self._arrivals[0]
             if time.monotonic() - wall <= CATCH_UP:
                 dt = self._config.simulation.dt
-                steps = min(steps, int(round((arrival - self._session.time) / dt)))
+                steps = min(steps, max(0, int(round((arrival - self._session.time) / dt))))
         if steps <= 0:
+            self._start_taken()
             return
         try:
-            chunk = self._session.advance(steps)
+            chunk = self._advance(steps)
         except Exception:  # noqa: B902 - a callback must never raise
             self.get_logger().error('simulation step failed:\n' + traceback.format_exc())
             return
@@ -291,7 +365,7 @@ class SimulatorNode(Node):
         # as possible: the last only).
         every = self._steps if self._config.values['real_time_factor'] > 0.0 else len(chunk.t)
         for k in range((len(chunk.t) - 1) % every, len(chunk.t), every):
-            at = stamp - int(round((chunk.t[-1] - chunk.t[k]) * 1e9))
+            at = self._stamp(chunk.t[k])
             self._states.publish(conversions.joint_state(
                 names, at, chunk.position[k], chunk.velocity[k], chunk.torque[k]))
             self._acceleration.publish(conversions.acceleration_message(

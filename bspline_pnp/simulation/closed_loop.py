@@ -646,6 +646,13 @@ class Session:
         """Whether a move (or its residual window) is running."""
         return self._move is not None
 
+    @property
+    def moving(self) -> bool:
+        """Whether a trajectory is running (before its last point: not its residual window)."""
+        move = self._move
+        return move is not None and not (move['parts'] and move['times'][
+            move['cursor'] - 1] >= move['reference'].duration)
+
     def _holding_torque(self, q: np.ndarray) -> np.ndarray:
         if self.settings.feed_forward == 'none':
             return np.zeros(len(q))
@@ -660,30 +667,33 @@ class Session:
         """
         self.start(self.prepare(reference))
 
-    def prepare(self, reference: Reference, arrival: Optional[float] = None) -> dict:
+    def prepare(self, reference: Reference, arrival: Optional[float] = None,
+                stamped: bool = False) -> dict:
         """Check a trajectory and sample it for execution (raises TrajectoryRejected).
 
         The costly half of ``submit``, which changes nothing: a node may run it away from
         its control loop, then ``start`` the result. ``arrival``: the simulated time at
-        which the trajectory arrived, from which its times run (None: from its start).
+        which the trajectory arrived, from which its times run (None: from its start);
+        ``stamped``: that time is its header.stamp's, not its receipt's.
         """
         self.simulator.check(reference, start=False)  # checked where it starts
         times, q_ref, qd_ref, feed_forward, q_end = self.simulator.plan_steps(reference)
         return {'reference': reference, 'q_ref': q_ref, 'qd_ref': qd_ref,
                 'feed_forward': feed_forward, 'q_end': q_end, 'times': times,
-                'arrival': arrival}
+                'arrival': arrival, 'stamped': stamped}
 
     def start(self, prepared: dict) -> None:
         """Start executing a prepared trajectory now (replacing any; see ``submit``).
 
-        As a joint_trajectory_controller times a trajectory from its receipt, a
-        trajectory that arrives during a move runs from its ``arrival``: taken in later, it
-        starts that far into its points (one that arrives at rest starts at its
-        beginning). Before its first point (a time_from_start > 0) the drive follows a
+        As a joint_trajectory_controller times a trajectory from its stamp or its
+        receipt, a trajectory runs from its ``arrival``: taken in later, it starts that far
+        into its points (at rest, unless that is further than the start tolerance from the
+        state: then at its beginning). Before its first point (a time_from_start > 0) the drive follows a
         quintic from the simulated state (position, velocity, zero acceleration) to that
         point, as the controller interpolates from its state; otherwise the reference at
         the start must be within the start tolerance of the simulated state (during a
-        move, plus the way each joint covers in ``DELIVERY``).
+        move, of the reference the drive follows, plus the way each joint covers in
+        ``DELIVERY``).
 
         Raises:
             TrajectoryRejected: The reference at the start is no longer within the start
@@ -695,23 +705,31 @@ class Session:
         times = prepared['times']
         arrival = prepared.get('arrival')
         previous = self._move
-        moving = previous is not None and not (previous['parts'] and previous['times'][
-            previous['cursor'] - 1] >= previous['reference'].duration)
-        # During a move, what arrived continues it from its arrival on; a robot at rest
-        # starts it from its beginning once taken in (which is harmless to delay).
-        offset = max(self.time - arrival, 0.0) if moving and arrival is not None else 0.0
+        moving = self.moving
+        # What arrived runs from its arrival (its stamp, or its receipt). A robot at rest
+        # that it would have to jump to catch up (taken in too late) starts it at its
+        # beginning instead, which is harmless to delay.
+        offset = max(self.time - arrival, 0.0) if arrival is not None else 0.0
         first = min(int(round(offset / dt)), len(times) - 1)
+        if first and not moving and not prepared.get('stamped', False) and np.max(np.abs(
+                prepared['q_ref'][first * sub] - self.simulator.q)) > self.settings.start_tolerance:
+            first = 0
         if first * dt < float(reference.t[0]) - 1e-12:
             prepared = self._bridged(prepared, first)
         else:
-            # during a move, the robot covers some way while the trajectory is delivered
-            slack = np.abs(self.simulator.qd) * DELIVERY if moving else 0.0
-            gap = np.abs(prepared['q_ref'][first * sub] - self.simulator.q) - slack
+            # During a move it joins what the drive follows (not the state, which lags it),
+            # up to the way each joint covers while the trajectory is delivered.
+            here, slack = self.simulator.q, 0.0
+            if moving:
+                row = max(previous['cursor'] * sub - 1, previous['first'] * sub)
+                here = previous['q_ref'][row]
+                slack = np.abs(previous['qd_ref'][row]) * DELIVERY
+            gap = np.abs(prepared['q_ref'][first * sub] - here) - slack
             if np.max(gap) > self.settings.start_tolerance:
                 j = int(np.argmax(gap))
                 raise TrajectoryRejected(
                     'start distance from the current state',
-                    float(abs(prepared['q_ref'][first * sub][j] - self.simulator.q[j])),
+                    float(abs(prepared['q_ref'][first * sub][j] - here[j])),
                     f'[0, {self.settings.start_tolerance + float(np.max(slack)):g}]',
                     f'the furthest joint: {self.robot.joint_names[j]}' + (
                         f' (allowed: start_tolerance + its speed x '
