@@ -688,12 +688,12 @@ class Session:
         As a joint_trajectory_controller times a trajectory from its stamp or its
         receipt, a trajectory runs from its ``arrival``: taken in later, it starts that far
         into its points (at rest, unless that is further than the start tolerance from the
-        state: then at its beginning). Before its first point (a time_from_start > 0) the drive follows a
-        quintic from the simulated state (position, velocity, zero acceleration) to that
-        point, as the controller interpolates from its state; otherwise the reference at
-        the start must be within the start tolerance of the simulated state (during a
-        move, of the reference the drive follows, plus the way each joint covers in
-        ``DELIVERY``).
+        state: then at its beginning). Before its first point (a time_from_start > 0) the
+        drive follows a quintic from the simulated state (position, velocity, zero
+        acceleration) to that point, as the controller interpolates from its state;
+        otherwise the reference at the start must be within the start tolerance of the
+        simulated state (during a move, of the reference the drive follows, plus the way
+        each joint covers in ``DELIVERY``).
 
         Raises:
             TrajectoryRejected: The reference at the start is no longer within the start
@@ -711,8 +711,9 @@ class Session:
         # beginning instead, which is harmless to delay.
         offset = max(self.time - arrival, 0.0) if arrival is not None else 0.0
         first = min(int(round(offset / dt)), len(times) - 1)
-        if first and not moving and not prepared.get('stamped', False) and np.max(np.abs(
-                prepared['q_ref'][first * sub] - self.simulator.q)) > self.settings.start_tolerance:
+        jump = np.max(np.abs(prepared['q_ref'][first * sub] - self.simulator.q))
+        if first and not moving and not prepared.get('stamped', False) \
+                and jump > self.settings.start_tolerance:
             first = 0
         if first * dt < float(reference.t[0]) - 1e-12:
             prepared = self._bridged(prepared, first)
