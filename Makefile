@@ -62,6 +62,7 @@ bench: $(STAMP)
 	$(ISOLATED) $(BIN)/python bench/bench_lut.py
 	$(ISOLATED) $(BIN)/python bench/bench_robots.py
 	$(ISOLATED) $(BIN)/python bench/bench_service.py
+	$(ISOLATED) $(BIN)/python bench/bench_cycle.py
 	$(ISOLATED) $(BIN)/python bench/bench_simulator.py
 	$(ISOLATED) $(BIN)/python bench/bench_recorder.py
 	$(ISOLATED) $(BIN)/python bench/bench_identify.py

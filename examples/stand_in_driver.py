@@ -12,13 +12,14 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""A stand-in robot driver: what the planner needs from yours, in 100 lines.
+"""A stand-in robot driver: what the planner needs from yours, in about 100 lines.
 
 It does what a ros2_control cell with a joint_trajectory_controller does at its
 interfaces: publishes ``joint_states`` (position and velocity of every joint, at
-``--rate`` Hz) and executes each ``joint_trajectory`` on receipt (header.stamp zero),
-replacing the one under way, by interpolating its points in time (here linearly: a
-real controller uses splines). ``--time-constant TAU`` makes it follow sluggishly (a
+``--rate`` Hz) and executes each ``joint_trajectory`` from its header.stamp (zero: from
+its receipt), replacing the one under way, by interpolating its points in time (here
+linearly, from its state before a first point after time 0: a real controller uses
+splines). ``--time-constant TAU`` makes it follow sluggishly (a
 first-order lag of TAU seconds behind the trajectory), as a drive that cannot keep up.
 
     python examples/stand_in_driver.py --robot delta [--rate 100] [--time-constant 0.0]
@@ -26,7 +27,6 @@ first-order lag of TAU seconds behind the trajectory), as a drive that cannot ke
 
 import argparse
 import sys
-import time
 
 import numpy as np
 import rclpy
@@ -47,7 +47,7 @@ class StandInDriver(Node):
         self.gain = min(1.0, self.period / time_constant) if time_constant > 0.0 else 1.0
         self.position = np.array(home, dtype=float)
         self.velocity = np.zeros_like(self.position)
-        self.move = None  # (receipt time, times, positions) of the trajectory under way
+        self.move = None  # (start [ns], times, positions) of the trajectory under way
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self.states = self.create_publisher(JointState, 'joint_states', qos)
         self.create_subscription(JointTrajectory, 'joint_trajectory', self.on_trajectory, qos)
@@ -61,13 +61,16 @@ class StandInDriver(Node):
         times = np.array([p.time_from_start.sec + p.time_from_start.nanosec * 1e-9
                           for p in message.points])
         positions = np.array([p.positions for p in message.points])
-        self.move = (time.monotonic(), times, positions)
+        if times[0] > 0.0:  # from where it is to the first point
+            times, positions = np.append(0.0, times), np.vstack([self.position, positions])
+        stamp = message.header.stamp.sec * 10**9 + message.header.stamp.nanosec
+        self.move = (stamp or self.get_clock().now().nanoseconds, times, positions)
 
     def on_tick(self):
         """Advance the trajectory under way and publish the state."""
         if self.move is not None:
             began, times, positions = self.move
-            t = time.monotonic() - began
+            t = (self.get_clock().now().nanoseconds - began) * 1e-9
             target = np.array([np.interp(t, times, positions[:, j])
                                for j in range(len(self.names))])
             new = self.position + self.gain * (target - self.position)

@@ -151,6 +151,17 @@ def test_beside_a_driver_plans_from_its_state_and_refuses_a_stale_or_doubled_one
     assert spin_until(cell.node, lambda: len(cell.states) > count + 5, 10.0)
     assert len(cell.call(home_tool[0].tolist()).poses) == 5  # back: planned again
     assert _outcome(cell, 2).message.startswith('executed')
+    # Moves back to back on the driver: the second is queued on the first (its
+    # continuation is stamped, and the driver takes it from its stamp).
+    goals = [home_tool[0] + [0.15, 0.05, 0.0], home_tool[0] + [-0.1, -0.05, 0.0]]
+    run = subprocess.run([sys.executable, '-m', 'bspline_pnp.tools.cli', 'call',
+                          *(word for goal in goals for word in
+                            ('--goal', *(f'{v:.6f}' for v in goal))), '--json'],
+                         capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stdout + run.stderr
+    moves = json.loads(run.stdout)['moves']
+    assert [m['status'] for m in moves] == ['executed', 'executed'], moves
+    assert moves[1]['start_source'] == 'the goal of plan 3', moves
     code, out, err = cell.close()
     started = [line for line in out.splitlines() if 'started' in line]
     assert len(started) == 1 and 'planner_node' in started[0]  # no simulator

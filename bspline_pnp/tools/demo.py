@@ -17,10 +17,10 @@
 Starts the planner, the simulator (default Delta, real time) and the recorder as
 processes, asks /plan_pick_place for a move from the home pose to the EAC's pick point,
 the paper's EAC, and a move between different pick and place heights with a tool turn;
-waits for each to be executed in simulation; stops everything cleanly; prints the
-planner's and the simulator's figures; and leaves the bag and the PNG figures (from the
-bag, and of the planned trajectories) in ``demo_output/<time>/``. Exit status 1 if
-anything failed.
+waits for each to be executed in simulation; then runs a 10-move pick-and-place cycle
+one move at a time and back to back; stops everything cleanly; prints the planner's and
+the simulator's figures; and leaves the bag and the PNG figures (from the bag, and of the
+planned trajectories) in ``demo_output/<time>/``. Exit status 1 if anything failed.
 """
 
 from __future__ import annotations
@@ -54,6 +54,48 @@ def _moves():
             ('vertical only (5 cm down)', short, (-0.15, 0.15, -0.8, 0.5)))
 
 
+#: A pick-and-place cycle of the demo and of bench/bench_cycle.py: pick, place, pick, ...
+PICK, PLACE, OTHER = (-0.3, 0.0, -0.8), (0.3, 0.1, -0.8), (0.0, -0.25, -0.85)
+CYCLE = (PICK, PLACE, PICK, OTHER, PICK, PLACE, PICK, OTHER, PICK, PLACE)
+#: The gripper's time at each pick and place in the cycle [s] (the planner's dwell).
+DWELL = 0.1
+
+
+def run_cycle(client: PlanClient, goals, back_to_back: bool, timeout: float = 20.0) -> dict:
+    """Run moves to ``goals`` from the robot's state; time them to the last outcome.
+
+    Back to back: every request at once (the planner queues each on the one before, the
+    planner's dwell apart); else one at a time, each sent once the one before is reported
+    executed and the gripper has had its ``DWELL`` (as a client that waits for the robot
+    does). Returns the wall time from the first request to the last outcome [s], the
+    outcomes and the planned durations.
+    """
+    began = time.monotonic()
+    requests = [(pose_message(None), pose_message(goal)) for goal in goals]
+    batches = [requests] if back_to_back else [[r] for r in requests]
+    moves = []
+    for k, batch in enumerate(batches):
+        if k and not back_to_back:  # the gripper at the pick or place
+            client.spin_until(lambda: False, time.monotonic() + DWELL)
+        answered = client.call_all(batch, timeout)
+        for move in answered:
+            found = None
+            if move['status'] == 'planned':
+                found = client.wait_for_outcome(int(move['plan_id']),
+                                                time.monotonic() + timeout)
+            move['outcome'] = found[0] if found else move['status']
+        moves += answered
+    return {'time': time.monotonic() - began, 'outcomes': [m['outcome'] for m in moves],
+            'T': [m.get('T', 0.0) for m in moves]}
+
+
+def _cycle_line(label: str, run: dict) -> str:
+    picks = len(run['T']) / 2
+    return (f'{label}: {run["time"]:.3f} s for {len(run["T"])} moves, '
+            f'{picks / run["time"] * 60:.1f} picks per minute; outcomes '
+            f'{sorted(set(run["outcomes"]))}')
+
+
 def main() -> int:
     """Run the demo; return the exit status."""
     folder = os.path.join('demo_output', time.strftime('%Y%m%d-%H%M%S', time.gmtime()))
@@ -61,7 +103,8 @@ def main() -> int:
     bag = os.path.join(folder, 'bag')
     # The planner serves once the simulator and the recorder subscribe to its trajectory,
     # so that no plan is executed or recorded by nobody.
-    arguments = {'planner_node': ['--ros-args', '-p', 'wait_for_subscribers:=2'],
+    arguments = {'planner_node': ['--ros-args', '-p', 'wait_for_subscribers:=2', '-p',
+                                  f'dwell:={DWELL}'],
                  'simulator_node': []}
     processes = [subprocess.Popen([sys.executable, '-m', f'bspline_pnp.ros.{name}', *extra])
                  for name, extra in arguments.items()]
@@ -76,7 +119,7 @@ def main() -> int:
     client.node.create_subscription(DiagnosticArray, '/diagnostics',
                                     lambda m: reports.extend(m.status), qos)
     client.node.create_subscription(JointState, 'joint_states', states.append, qos)
-    rows, status = [], 0
+    rows, cycles, status = [], [], 0
     try:
         if not client.spin_until(lambda: states and client.node.count_subscribers(
                 'joint_trajectory') > 1 and client.node.count_subscribers('joint_states') > 1,
@@ -100,6 +143,14 @@ def main() -> int:
             rows.append((label, result, simulated))
             if result['status'] != 'planned' or 'residual_u' not in simulated:
                 status = 1
+        print(f'demo: a pick-and-place cycle of {len(CYCLE)} moves (dwell {DWELL:g} s), '
+              'one at a time, then back to back ...', flush=True)
+        for label, back_to_back in (('one at a time', False), ('back to back', True)):
+            run = run_cycle(client, CYCLE, back_to_back)
+            cycles.append((label, run))
+            print(f'demo:   {_cycle_line(label, run)}', flush=True)
+            if set(run['outcomes']) != {'executed'}:
+                status = 1
     finally:
         client.destroy()
         rclpy.try_shutdown()
@@ -110,6 +161,12 @@ def main() -> int:
         for process in processes + [recorder]:
             process.wait(timeout=20)
     _print_table(rows)
+    if len(cycles) == 2:
+        planned = sum(cycles[1][1]['T']) + DWELL * (len(CYCLE) - 1)
+        print(f'\n{len(CYCLE)}-move cycle: planned {planned:.3f} s (the T of the moves and '
+              f'the dwells); back to back {cycles[1][1]["time"]:.3f} s, one at a time '
+              f'{cycles[0][1]["time"]:.3f} s ({cycles[0][1]["time"] / cycles[1][1]["time"]:.2f}'
+              'x), from the first request to the last outcome')
     from bspline_pnp.tools import figures
     print('\ndemo: drawing the figures ...', flush=True)
     paths = figures.bag_figures(bag, os.path.join(folder, 'figures'))
