@@ -21,8 +21,11 @@ start farther than ``state_tolerance`` from that state is refused. The response 
 via points P1..P5, stamped with the planned start plus their times; it is empty on
 failure. On success the node publishes the JointTrajectory on ``joint_trajectory``, the
 dense path on ``planned_path`` and a report on ``/diagnostics``, right after the response
-has gone out (the JointTrajectory message is built before the response, so a success
-always has its trajectory); on failure only an ERROR report and a log line. Every
+has gone out (the points are made before the response, so a success always has its
+trajectory); on failure only an ERROR report and a log line. A request that arrives
+while a move of ours executes is planned from that move's goal, ``dwell`` after it, and
+published as one trajectory holding the rest of what executes and the new move, stamped
+with the instant it continues from (``ros.schedule``): moves back to back. Every
 ``status_period`` a status report (plans, failures, whether a joint state arrives) goes to
 ``/diagnostics`` as well. Requests are served one at a time (one mutually exclusive
 callback group on a single-threaded executor); up to ``service_queue_depth`` pipelined
