@@ -34,10 +34,12 @@ $(STAMP): requirements.txt setup.py setup.cfg package.xml
 	$(BIN)/python -c 'from bspline_pnp.robots import joint_timing, thinning; joint_timing.warm_up(); thinning.warm_up()'
 	touch $@
 
-# The whole suite on two workers (each with its own ROS domain), then the numeric modules
-# on numba's generic CPU target.
+# The whole suite on two workers (each with its own ROS domain), the tests that time
+# real-time execution alone (a second worker would starve the simulator's control loop on
+# a 2-core machine), then the numeric modules on numba's generic CPU target.
 test: $(STAMP)
-	$(ISOLATED) $(PYTEST) -n 2 --dist loadfile test
+	$(ISOLATED) $(PYTEST) -n 2 --dist loadfile -m 'not realtime' test
+	$(ISOLATED) $(PYTEST) -m realtime test
 	$(GENERIC) $(ISOLATED) $(PYTEST) -n 2 $(NUMERIC)
 
 # No ROS processes and no colcon build: what can be checked in a minute or two.

@@ -18,6 +18,9 @@ One bring-up (planner with ``dwell`` 0.1 s, the simulator publishing joint_state
 serves both tests. The gaps between moves are measured from the joint states the robot
 published: how much later than planned each move left its start and reached its goal,
 fitted between the samples on the tool's distance from them over the way out and in.
+Marked ``realtime``: ``make test`` runs these alone, since the simulator must keep to the
+wall clock (a parallel worker on a 2-core machine starved it: a trajectory taken in
+200 ms late, and the cycle, rightly, reported aborted).
 """
 
 import sys
@@ -38,7 +41,7 @@ from scipy.optimize import minimize_scalar
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.realtime]
 DWELL = 0.1
 #: Distance of the tool from a move's start or goal that marks its departure or arrival,
 #: and one that it reaches only on its way [m].
