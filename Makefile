@@ -28,10 +28,7 @@ $(STAMP): requirements.txt setup.py setup.cfg package.xml
 	$(PIP) install -q -r requirements.txt
 	$(PIP) install -q --no-deps --no-build-isolation -e .
 	ln -sf ../lib/bspline_pnp/bspline-pnp $(BIN)/bspline-pnp  # on PATH in the venv
-	$(BIN)/python -c 'from bspline_pnp.motion import planner; planner.warm_up()'
-	$(BIN)/python -c 'from bspline_pnp.robots import delta_kernels; delta_kernels.warm_up()'
-	$(BIN)/python -c 'from bspline_pnp.robots.config import load_robot; load_robot().warm_up()'
-	$(BIN)/python -c 'from bspline_pnp.robots import joint_timing, thinning; joint_timing.warm_up(); thinning.warm_up()'
+	$(BIN)/python -m bspline_pnp.tools.cli warm-up
 	touch $@
 
 # The whole suite on two workers (each with its own ROS domain), the tests that time

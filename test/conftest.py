@@ -62,11 +62,6 @@ def warm_kernels():
 
     So that no test's time bound depends on whether it happens to run first.
     """
-    from bspline_pnp.motion import planner
-    from bspline_pnp.robots import delta_kernels, joint_timing, thinning
+    from bspline_pnp.robots import kernels
     from bspline_pnp.robots.config import load_robot
-    planner.warm_up()
-    delta_kernels.warm_up()
-    load_robot().warm_up()
-    joint_timing.warm_up()
-    thinning.warm_up()
+    kernels.warm_up(load_robot())

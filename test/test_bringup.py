@@ -138,6 +138,9 @@ def test_a_newcomer_calls_three_goals_and_the_simulator_executes_each(stop_signa
         stop_node(process, timeout=30)  # on failure too: no node may outlive the test
     assert code == 0, stderr
     assert 'Traceback' not in stderr
+    # a first start says what it does before it compiles, and how long it took
+    assert stderr.count('loading the planning kernels') == 2, stderr
+    assert stderr.count('planning kernels ready in') == 2, stderr
     for name in ('planner_node', 'simulator_node'):
         assert f'started {name}' in stdout and f'{name} exited with status 0' in stdout
 

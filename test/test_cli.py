@@ -206,3 +206,12 @@ def test_plot_without_a_bag_draws_the_trajectory_figures(tmp_path):
     assert names == ['fig05_acceleration_jerk.png', 'fig09_joint_acceleration.png',
                      'fig10_joint_jerk.png']
     assert run('plot', str(tmp_path / 'missing'), '--out', str(tmp_path)).returncode == 2
+
+
+def test_warm_up_loads_the_kernels_of_both_robots():
+    out = run_cli('warm-up', '--json')
+    data = json.loads(out.stdout)
+    assert out.returncode == 0 and data['robots'] == ['delta', 'scara']
+    assert all(seconds >= 0.0 for seconds in data['seconds'].values())
+    out = run_cli('warm-up', '--robot', 'delta', '--json')
+    assert out.returncode == 0 and list(json.loads(out.stdout)['seconds']) == ['delta']

@@ -54,8 +54,7 @@ import time
 import traceback
 
 from bspline_pnp.common.errors import BsplinePnpError, ConfigurationError, InvalidRequestError
-from bspline_pnp.motion import planner
-from bspline_pnp.robots import joint_timing, thinning
+from bspline_pnp.robots import kernels
 from bspline_pnp.ros import conversions
 from bspline_pnp.ros.answers import resend_dropped_answers
 from bspline_pnp.ros.execution import EXECUTED, Follower, Move
@@ -131,10 +130,9 @@ class PlannerNode(Node):
         self.create_timer(settings.status_period, self._report_status)
         self.create_timer(FOLLOW_CHECK, self._expire_move)
         # Compiled kernels loaded (or, in a fresh install, compiled) before the first request.
-        planner.warm_up()
-        settings.robot.warm_up()
-        joint_timing.warm_up()
-        thinning.warm_up()
+        self.get_logger().info(kernels.LOADING)
+        seconds = kernels.warm_up(settings.robot)
+        self.get_logger().info(f'planning kernels ready in {seconds:.1f} s')
         self._service_name = self.resolve_service_name('plan_pick_place')
         if self.count_services(self._service_name):
             raise ConfigurationError(OVERRIDES, 'plan_pick_place', self._service_name,

@@ -59,6 +59,7 @@ import time
 import traceback
 
 from bspline_pnp.common.errors import BsplinePnpError
+from bspline_pnp.robots import kernels
 from bspline_pnp.ros import conversions
 from bspline_pnp.ros.node_parameters import apply_or_refuse, configure, run_node, \
     updated_values
@@ -106,6 +107,10 @@ class SimulatorNode(Node):
         config, source = configure(self, PARAMETERS, load_values, build_config,
                                    'simulator.yaml')
         self._config = config
+        # its dynamics kernels loaded (or compiled) before the clock starts
+        self.get_logger().info(kernels.LOADING)
+        seconds = kernels.warm_up(config.robot)
+        self.get_logger().info(f'planning kernels ready in {seconds:.1f} s')
         self._session = Session(config.robot, config.simulation, config.home)
         self._start_ns = self.get_clock().now().nanoseconds
         # A deep history, so that a slow subscriber (a recorder) loses nothing for a second.

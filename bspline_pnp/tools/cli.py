@@ -378,6 +378,17 @@ def cmd_reproduce(args) -> dict:
     return result if args.json else {}
 
 
+def cmd_warm_up(args) -> dict:
+    """Run `warm-up`: load, or compile once and cache, the compiled kernels."""
+    from bspline_pnp.robots import kernels
+    from bspline_pnp.robots.config import load_robot
+    names = args.robot or ['delta', 'scara']
+    seconds = {name: round(kernels.warm_up(load_robot(name)), 3) for name in names}
+    return {'robots': names, 'seconds': seconds,
+            'note': 'the first run after an install compiles (about '
+                    f'{kernels.FIRST_START:.0f} s on 2 cores); later runs load the cache'}
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Build the argument parser of every subcommand."""
     parser = _Parser(prog='bspline-pnp', description=__doc__.splitlines()[0])
@@ -527,6 +538,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = add('reproduce', cmd_reproduce, "the paper's Tables 1 and 2 and cycle times, side by side")
     p.add_argument('--workers', type=int, default=None)
+    p = add('warm-up', cmd_warm_up, 'compile (once after an install) and cache the kernels '
+            'that plans and the simulator use, so that no first start waits for them')
+    p.add_argument('--robot', action='append', default=None, metavar='CONFIG',
+                   help="'delta', 'scara' or a robot file (repeatable; default both)")
     return parser
 
 
