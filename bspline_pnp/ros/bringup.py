@@ -42,6 +42,7 @@ NODES = ('planner_node', 'simulator_node')
 ENTRY = 'bspline_pnp.ros.entry'
 RECORDER = 'recorder_node'
 STOP_TIMEOUT = 5.0
+STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
 #: Exit statuses that mean "stopped cleanly by our signal".
 CLEAN = (0, -signal.SIGINT, -signal.SIGTERM)
 
@@ -60,6 +61,20 @@ def ros_arguments(config: Optional[str], namespace: str = '',
     if trajectory_topic:
         args += ['-r', f'joint_trajectory:={trajectory_topic}']
     return ['--ros-args', *args] if args else []
+
+
+def _spawn(command: list) -> subprocess.Popen:
+    """Start a node with SIGINT and SIGTERM blocked, until its entry point takes them.
+
+    A signal that came while the child's interpreter was still starting (its site module,
+    before any Python handler) killed it with "Fatal Python error" and status 1; blocked, it
+    waits, and ``entry.run`` receives it as a stop.
+    """
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+    try:
+        return subprocess.Popen(command)
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 def _stop(children, echo) -> int:
@@ -150,7 +165,7 @@ def bringup(planner_config: Optional[str] = None, simulator_config: Optional[str
         for name, command in commands:
             if stopping:
                 break
-            child = subprocess.Popen(command)
+            child = _spawn(command)
             children.append((name, child))
             echo(f'bringup: started {name} (pid {child.pid})')
         _supervise(children, stopping, echo, record)

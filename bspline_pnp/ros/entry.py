@@ -16,13 +16,16 @@
 
 Importing a node module takes a second or more (rclpy, NumPy, SciPy, Pinocchio, the
 compiled kernels); a SIGINT in that time (``ros2 launch`` or ``bringup`` stopped at once)
-ends the process with status 0 instead of a KeyboardInterrupt traceback. Once the node's
+ends the process with status 0 instead of a KeyboardInterrupt traceback. ``bringup``
+starts the nodes with SIGINT and SIGTERM blocked (a signal while the interpreter itself
+was starting killed it with status 1), and ``run`` unblocks them. Once the node's
 ``main`` runs, its own handlers take the signals. ``faulthandler`` is on, so a crash in
 native code leaves the Python stacks on stderr.
 """
 
 import faulthandler
 import importlib
+import signal
 import sys
 
 #: Module of every node, by its executable name.
@@ -35,6 +38,9 @@ def run(name: str, argv=None) -> int:
     """Import the node's module and run its main; a SIGINT before its handlers is a stop."""
     faulthandler.enable()
     try:
+        # bring-up starts a node with the stop signals blocked: one that came meanwhile
+        # arrives now, as a KeyboardInterrupt (SIGINT) or the default end (SIGTERM)
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
         return importlib.import_module(NODES[name]).main(argv)
     except KeyboardInterrupt:
         return 0

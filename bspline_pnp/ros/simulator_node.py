@@ -222,8 +222,8 @@ class SimulatorNode(Node):
         """Deserialize, check and sample each trajectory, away from the control loop.
 
         As the controller uses only the newest of the trajectories that came since its
-        last cycle, one that a newer one already waits behind is checked (a bad one is
-        refused with its report) but not sampled: it is superseded on arrival.
+        last cycle, a stamped one that a newer one already waits behind is checked (a bad
+        one is refused with its report) but not sampled: it is superseded on arrival.
         """
         while True:
             waiting = [self._incoming.get()]
@@ -233,10 +233,15 @@ class SimulatorNode(Node):
                 if item is None:
                     return
                 last = k == len(waiting) - 1 or waiting[k + 1] is None
-                self._taken.append(self._taken_in(*item, sample=last))
+                self._taken.append(self._taken_in(*item, newest=last))
 
-    def _taken_in(self, data: bytes, arrival, sample: bool):
-        """Return a trajectory prepared to start, SUPERSEDED, or the error refusing it."""
+    def _taken_in(self, data: bytes, arrival, newest: bool):
+        """Return a trajectory prepared to start, SUPERSEDED, or the error refusing it.
+
+        Only a stamped trajectory (one that continues a schedule, as the planner's moves
+        back to back do) is superseded by a newer one; each trajectory to start on receipt
+        is taken as it is, and refused with its own report if it must be.
+        """
         try:
             message = deserialize_message(data, JointTrajectory)
             stamp = message.header.stamp.sec * 10**9 + message.header.stamp.nanosec
@@ -244,7 +249,7 @@ class SimulatorNode(Node):
             if stamped:  # its time 0, as the controller takes it
                 arrival = self._simulated_at(stamp)
             reference = conversions.reference_from_message(message)
-            if not sample:
+            if stamped and not newest:
                 self._session.simulator.check(reference, start=False)
                 return SUPERSEDED
             return self._session.prepare(reference, arrival, stamped)
