@@ -160,10 +160,12 @@ def test_two_cells_in_namespaces_side_by_side_one_on_the_controller_topic():
         assert [m['status'] for m in data['moves']] == ['executed', 'executed']
         out = _call_when_up('--namespace', '/cell2', '--goal', *GOALS[2][:3])
         assert out.returncode == 0 and json.loads(out.stdout)['status'] == 'executed'
-        # cell1's two moves ran back to back: one trajectory held both (its report is one)
+        # cell1's two moves ran back to back: the simulator reports once per trajectory it
+        # executed to its end (one holding both, or the first too if it ended before the
+        # second arrived); each move's outcome was the planner's, above
         assert spin_until(listener.node, lambda: len(listener.moves('/cell1/simulator_node'))
                           >= 1 and len(listener.moves('/cell2/simulator_node')) >= 1, 30.0)
-        assert len(listener.moves('/cell1/simulator_node')) == 1
+        assert len(listener.moves('/cell1/simulator_node')) in (1, 2)
         assert len(listener.moves('/cell2/simulator_node')) == 1
         assert len(listener.trajectories) == 2  # cell1's plans on the controller's topic
         assert all(len(p.effort) == 0 for t in listener.trajectories for p in t.points)

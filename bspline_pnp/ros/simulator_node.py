@@ -28,7 +28,7 @@ been taken in); a new one during a move replaces the one under way. It must star
 > 0, the drive goes there from its state by a quintic, as the controller interpolates from
 its state before a first point: a trajectory that holds the rest of the executing one
 continues it seamlessly. While a trajectory that arrived at a robot at rest is taken in,
-the simulation waits at the instant it arrived (at most ``CATCH_UP``) and catches up once
+the simulation waits at the instant it arrived (at most ``HOLD``) and catches up once
 it has started; joint_states are stamped on the ROS clock (a stall beyond ``CATCH_UP`` is
 lost, not caught up). A trajectory with unknown or missing joints, arrays of the wrong
 length, non-finite values, times that do not
@@ -82,6 +82,9 @@ FAST_TICK_STEPS = 100
 STATUS_PERIOD = 1.0
 #: Longest simulated time a late tick catches up [s].
 CATCH_UP = 0.25
+#: Longest a robot at rest waits at the arrival of a trajectory being taken in [s]: a move's
+#: take-in is done well before; a larger one starts later, and joint_states go on.
+HOLD = 0.1
 #: What the take-in gives for a trajectory that a newer one superseded on arrival.
 SUPERSEDED = 'superseded on arrival'
 #: How often the interpreter lets another thread run [s] (Python's default: 5 ms, which
@@ -351,7 +354,7 @@ class SimulatorNode(Node):
             # and the simulation catches up then, unless it takes too long. (During a move
             # the trajectory continues from its arrival, see Session.start.)
             arrival, wall = self._arrivals[0]
-            if time.monotonic() - wall <= CATCH_UP:
+            if time.monotonic() - wall <= HOLD:
                 dt = self._config.simulation.dt
                 steps = min(steps, max(0, int(round((arrival - self._session.time) / dt))))
         if steps <= 0:

@@ -448,12 +448,14 @@ class Simulator:
         return self._substeps
 
     def plan_steps(self, reference: Reference, window: Optional[float] = None,
-                   limits: bool = True):
+                   limits: bool = True, phase: float = 0.0):
         """Sample the reference: (end times, q_ref, qd_ref, feed-forward, q_end).
 
         Raises TrajectoryRejected if the samples leave the limits (``check_interpolated``;
         not with ``limits`` off).
 
+        ``phase`` [0, dt): the trajectory's time at the start of the first step (a
+        trajectory that arrived between two steps).
         ``times`` (K,) are the ends of the control steps, ``q_end`` (K, n) the reference
         there, against which the state after each step is compared; the drive acts on
         ``q_ref``, ``qd_ref`` and the feed-forward (K S, n), sampled at the start of each
@@ -462,7 +464,7 @@ class Simulator:
         window = self.settings.residual_window if window is None else window
         dt = self.settings.dt
         count = int(math.ceil((reference.duration + window) / dt - 1e-9))
-        starts = np.arange(count * self._substeps) * (dt / self._substeps)
+        starts = phase + np.arange(count * self._substeps) * (dt / self._substeps)
         # After its last point the reference holds that point: sampled (and its inverse
         # dynamics computed) once, then repeated over the residual window.
         moving = int(np.searchsorted(starts, reference.duration, side='right'))
@@ -480,8 +482,8 @@ class Simulator:
             feed_forward = self.robot.inverse_dynamics(q_ref, qd_ref, qdd_ref)
         q_ref, qd_ref, feed_forward = (np.vstack([a, np.repeat(a[-1:], repeat, 0)])
                                        for a in (q_ref, qd_ref, feed_forward))
-        q_end = sample_reference(reference, (np.arange(count) + 1) * dt)[0]
-        return (np.arange(count) + 1) * dt, q_ref, qd_ref, feed_forward, q_end
+        ends = phase + (np.arange(count) + 1) * dt
+        return ends, q_ref, qd_ref, feed_forward, sample_reference(reference, ends)[0]
 
     def coarse(self, values: np.ndarray) -> np.ndarray:
         """Pick the rows (K S, ...) of the last servo step of each control step (K, ...)."""
@@ -677,10 +679,15 @@ class Session:
         ``stamped``: that time is its header.stamp's, not its receipt's.
         """
         self.simulator.check(reference, start=False)  # checked where it starts
-        times, q_ref, qd_ref, feed_forward, q_end = self.simulator.plan_steps(reference)
+        dt = self.settings.dt
+        # the first step at or after its arrival, and the trajectory's time there
+        grid = None if arrival is None else math.ceil(arrival / dt - 1e-9) * dt
+        phase = 0.0 if arrival is None else grid - arrival
+        times, q_ref, qd_ref, feed_forward, q_end = self.simulator.plan_steps(
+            reference, phase=phase)
         return {'reference': reference, 'q_ref': q_ref, 'qd_ref': qd_ref,
                 'feed_forward': feed_forward, 'q_end': q_end, 'times': times,
-                'arrival': arrival, 'stamped': stamped}
+                'arrival': grid, 'phase': phase, 'stamped': stamped}
 
     def start(self, prepared: dict) -> None:
         """Start executing a prepared trajectory now (replacing any; see ``submit``).
@@ -711,11 +718,12 @@ class Session:
         # beginning instead, which is harmless to delay.
         offset = max(self.time - arrival, 0.0) if arrival is not None else 0.0
         first = min(int(round(offset / dt)), len(times) - 1)
+        phase = prepared.get('phase', 0.0)
         jump = np.max(np.abs(prepared['q_ref'][first * sub] - self.simulator.q))
         if first and not moving and not prepared.get('stamped', False) \
                 and jump > self.settings.start_tolerance:
             first = 0
-        if first * dt < float(reference.t[0]) - 1e-12:
+        if phase + first * dt < float(reference.t[0]) - 1e-12:
             prepared = self._bridged(prepared, first)
         else:
             # During a move it joins what the drive follows (not the state, which lags it),
@@ -746,11 +754,12 @@ class Session:
         reference = prepared['reference']
         dt, sub = self.settings.dt, self.simulator.substeps
         t0 = float(reference.t[0])
-        begin = first * dt
-        starts = np.arange(first * sub, len(prepared['q_ref'])) * (dt / sub)
+        phase = prepared.get('phase', 0.0)
+        begin = phase + first * dt
+        starts = phase + np.arange(first * sub, len(prepared['q_ref'])) * (dt / sub)
         rows = first * sub + int(np.searchsorted(starts, t0))
         servo = starts[:rows - first * sub]
-        ends = (np.arange(first, len(prepared['times'])) + 1) * dt
+        ends = phase + (np.arange(first, len(prepared['times'])) + 1) * dt
         steps = first + int(np.searchsorted(ends, t0))
         control = ends[:steps - first]
         n = len(self.simulator.q)
