@@ -43,6 +43,22 @@ EAC_START, EAC_GOAL = (-0.35, 0.0, -0.8), (0.35, 0.0, -0.8)
 MARKER = (0.2, 0.05, -0.8)
 
 
+def _first_from(items: list, found):
+    """Return a search for the first of ``items`` from their present end that found() says.
+
+    Each call looks only at what came since the last one.
+    """
+    cursor = [len(items)]
+
+    def search():
+        while cursor[0] < len(items):
+            if found(items[cursor[0]]):
+                return cursor[0]
+            cursor[0] += 1
+        return None
+    return search
+
+
 class Harness:
     """A test node: a drive-bridge subscriber, a diagnostics listener and a service client."""
 
@@ -90,24 +106,25 @@ class Harness:
             The numbers of trajectories and of plan reports received before the marker's.
         """
         robot = self.robot
+        text = f'position {MARKER!r}'
 
-        def marker_trajectory():
-            for index, message in enumerate(self.trajectories):
-                tool, _ = robot.forward_kinematics(np.array(message.points[-1].positions)[None])
-                if np.allclose(tool[0], MARKER, atol=1e-9):
-                    return index
-            return None
+        def is_marker_trajectory(message):
+            tool, _ = robot.forward_kinematics(np.array(message.points[-1].positions)[None])
+            return np.allclose(tool[0], MARKER, atol=1e-9)
 
-        def marker_report():
-            text = f'position {MARKER!r}'
-            return next((i for i, s in enumerate(self.reports)
-                         if any(kv.key == 'goal' and text in kv.value for kv in s.values)), None)
+        def is_marker_report(status):
+            return any(kv.key == 'goal' and text in kv.value for kv in status.values)
 
-        def marker_path():
-            return next((i for i, m in enumerate(self.paths) if np.allclose(
-                [getattr(m.poses[-1].pose.position, a) for a in 'xyz'], MARKER, atol=1e-9)),
-                None)
+        def is_marker_path(message):
+            return np.allclose([getattr(message.poses[-1].pose.position, a) for a in 'xyz'],
+                               MARKER, atol=1e-9)
 
+        # each list is searched once, from where it stood before the marker was sent (a
+        # scan of everything at every poll took minutes after the 1,600-request load)
+        marker_trajectory, marker_report, marker_path = (
+            _first_from(items, found) for items, found in (
+                (self.trajectories, is_marker_trajectory), (self.reports, is_marker_report),
+                (self.paths, is_marker_path)))
         assert len(self.call(_pose(EAC_START), _pose(MARKER)).poses) == 5
         assert spin_until(self.node, lambda: marker_trajectory() is not None
                           and marker_report() is not None and marker_path() is not None, 20.0)
