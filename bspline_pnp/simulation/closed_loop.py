@@ -719,9 +719,9 @@ class Session:
         offset = max(self.time - arrival, 0.0) if arrival is not None else 0.0
         first = min(int(round(offset / dt)), len(times) - 1)
         phase = prepared.get('phase', 0.0)
-        jump = np.max(np.abs(prepared['q_ref'][first * sub] - self.simulator.q))
-        if first and not moving and not prepared.get('stamped', False) \
-                and jump > self.settings.start_tolerance:
+        tolerance = self.settings.start_tolerance
+        if first and not moving and not prepared.get('stamped', False) and np.max(np.abs(
+                prepared['q_ref'][first * sub] - self.simulator.q)) > tolerance:
             first = 0
         if phase + first * dt < float(reference.t[0]) - 1e-12:
             prepared = self._bridged(prepared, first)
@@ -743,8 +743,7 @@ class Session:
                     f'the furthest joint: {self.robot.joint_names[j]}' + (
                         f' (allowed: start_tolerance + its speed x '
                         f'{DELIVERY:g} s)' if moving else ''))
-        if previous is not None and previous['parts'] and previous['times'][
-                previous['cursor'] - 1] >= previous['reference'].duration:
+        if previous is not None and previous['parts'] and not moving:  # in its window
             self._pending.append(self._finish(previous))
         self._u = move_axis(self.robot, reference)
         self._move = dict(prepared, cursor=first, first=first, parts=[])
