@@ -23,6 +23,7 @@ from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 import numpy as np
 import pytest
+from rclpy._rclpy_pybind11 import RMWError
 from rclpy.serialization import deserialize_message, serialize_message
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -109,3 +110,74 @@ def test_the_report_carries_the_backward_travel_along_u():
     u = (dense - plan.frame.origin) @ plan.frame.u_axis
     assert max(-u.min(), u.max() - plan.frame.b) == pytest.approx(overshoot, rel=1e-6)
     assert 0.002 < overshoot < 0.0023
+
+
+def _random_trajectory(rng, lengths=None):
+    """Make a JointTrajectory with random names (odd lengths: padding), times, arrays."""
+    n = int(rng.integers(1, 7))
+    names = [('j' * int(rng.integers(1, 6))) + str(k) for k in range(n)]
+    count = int(rng.integers(1, 40))
+    given = {field: bool(rng.integers(0, 2)) for field in ('velocities', 'accelerations',
+                                                            'effort')}
+    if lengths is not None:  # that field in every point, one of the wrong length
+        given[lengths[1]] = True
+    points = []
+    for k in range(count):
+        arrays = {'positions': rng.normal(size=n).tolist()}
+        for field, present in given.items():
+            arrays[field] = rng.normal(size=n).tolist() if present else []
+        if lengths is not None and k == lengths[0]:
+            arrays[lengths[1]] = rng.normal(size=lengths[2]).tolist()
+        points.append(JointTrajectoryPoint(
+            **arrays, time_from_start=Duration(sec=k // 7, nanosec=int(rng.integers(0, 10**9)))))
+    message = JointTrajectory(joint_names=names, points=points)
+    message.header.frame_id = 'f' * int(rng.integers(0, 5))
+    message.header.stamp.sec = int(rng.integers(0, 2**31))
+    message.header.stamp.nanosec = int(rng.integers(0, 10**9))
+    return message
+
+
+def _same_reference(a, b):
+    assert a.names == b.names
+    for field in ('t', 'position', 'velocity', 'acceleration'):
+        np.testing.assert_array_equal(getattr(a, field), getattr(b, field))
+    assert (a.effort is None) == (b.effort is None)
+    if a.effort is not None:
+        np.testing.assert_array_equal(a.effort, b.effort)
+
+
+def test_the_serialized_trajectory_reads_as_the_deserialized_message():
+    # The simulator reads the middleware's bytes directly; it must give what rclpy's
+    # deserialization and the message conversion give, padding and empty arrays included.
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        message = _random_trajectory(rng)
+        data = serialize_message(message)
+        assert conversions._parse_trajectory(data) is not None  # the direct reading
+        stamp, reference = conversions.trajectory_from_cdr(data)
+        assert stamp == message.header.stamp.sec * 10**9 + message.header.stamp.nanosec
+        _same_reference(reference, conversions.reference_from_message(message))
+
+
+@pytest.mark.parametrize('field', ['positions', 'velocities', 'effort'])
+def test_a_serialized_point_of_the_wrong_length_is_refused_as_the_message_is(field):
+    from bspline_pnp.simulation.closed_loop import TrajectoryRejected
+    rng = np.random.default_rng(3)
+    message = _random_trajectory(rng, lengths=(2, field, 9))
+    data = serialize_message(message)
+    with pytest.raises(TrajectoryRejected) as direct:
+        conversions.trajectory_from_cdr(data)
+    with pytest.raises(TrajectoryRejected) as converted:
+        conversions.reference_from_message(message)
+    assert str(direct.value) == str(converted.value)
+    assert f'points[2].{field} length' in str(direct.value)
+
+
+def test_bytes_that_do_not_parse_go_through_rclpy():
+    message = _random_trajectory(np.random.default_rng(5))
+    data = serialize_message(message)
+    cut = data[:len(data) // 2]
+    assert conversions._parse_trajectory(cut) is None
+    assert conversions._parse_trajectory(data[:40] + b'\xff' * 8) is None
+    with pytest.raises(RMWError, match='failed to deserialize'):  # rclpy refuses it too
+        conversions.trajectory_from_cdr(cut)

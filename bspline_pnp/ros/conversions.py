@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import array
 import importlib
+import struct
 from typing import Optional, Sequence
 
 from bspline_pnp.robots.thinning import thin
@@ -270,29 +271,125 @@ def reference_from_message(message: JointTrajectory):
         TrajectoryRejected: A point whose array has another length than joint_names
             (naming the point, the field and both lengths), or no points.
     """
-    from bspline_pnp.simulation.closed_loop import Reference, TrajectoryRejected
     points = message.points
-    n = len(message.joint_names)
-    if not points:
-        raise TrajectoryRejected('points', 0, '[1, inf)')
-
-    def column(field, default_zero=True):
-        rows = [getattr(p, field) for p in points]
-        if field != 'positions' and all(len(r) == 0 for r in rows):
-            return np.zeros((len(points), n)) if default_zero else None
-        for k, row in enumerate(rows):
-            if len(row) != n:
-                raise TrajectoryRejected(
-                    f'points[{k}].{field} length', len(row),
-                    f'{n} (one per joint_names)' + ('' if field == 'positions' else
-                                                    ', or empty in every point'))
-        return np.array([list(r) for r in rows], dtype=float).reshape(len(points), n)
-
     times = np.array([p.time_from_start.sec + p.time_from_start.nanosec * 1e-9
                       for p in points])
-    return Reference(tuple(message.joint_names), times, column('positions'),
-                     column('velocities'), column('accelerations'),
-                     column('effort', default_zero=False))
+
+    def column(field):
+        return np.array([list(getattr(p, field)) for p in points], dtype=float)
+    lengths = {field: np.array([len(getattr(p, field)) for p in points], dtype=np.int64)
+               for field in _POINT_FIELDS}
+    return _reference(message.joint_names, times, lengths, column)
+
+
+#: The arrays of a JointTrajectoryPoint, in their serialized order.
+_POINT_FIELDS = ('positions', 'velocities', 'accelerations', 'effort')
+_U32 = struct.Struct('<I')
+_DURATION = struct.Struct('<iI')
+
+
+def trajectory_from_cdr(data: bytes):
+    """Return (header.stamp [ns], Reference) of a serialized JointTrajectory.
+
+    Reads the little-endian CDR the middleware delivers straight into arrays: a rclpy
+    message costs about 25 us a point to deserialize and 10 us more to convert (a
+    3,000-point trajectory 0.1 s), this a few microseconds. Another encoding, or bytes
+    that do not parse, go through rclpy's deserialization. Raises as
+    ``reference_from_message``.
+    """
+    parsed = _parse_trajectory(data) if data[:2] == b'\x00\x01' else None
+    if parsed is None:
+        message = deserialize_message(bytes(data), JointTrajectory)
+        stamp = message.header.stamp.sec * NANO + message.header.stamp.nanosec
+        return stamp, reference_from_message(message)
+    stamp, names, times, lengths, starts = parsed
+    octets = np.frombuffer(data, dtype=np.uint8)
+
+    def column(field):
+        count = int(lengths[field][0])
+        where = 4 + starts[field][:, None] + np.arange(8 * count)
+        return octets[where].view('<f8').reshape(len(times), count)
+    return stamp, _reference(names, times, lengths, column)
+
+
+def _parse_trajectory(data: bytes):
+    """Locate a JointTrajectory's fields in little-endian CDR (None if it does not parse).
+
+    Offsets count from the end of the 4-byte encapsulation header; a sequence of doubles
+    that is not empty is aligned to 8 bytes.
+    """
+    size = len(data) - 4
+    unpack = _U32.unpack_from
+
+    def number(at):  # an aligned uint32, and where what follows starts
+        at = (at + 3) & ~3
+        return unpack(data, 4 + at)[0], at + 4
+
+    def text(at):
+        length, at = number(at)
+        return bytes(data[4 + at:3 + at + length]).decode(), at + length
+    try:
+        sec, nanosec = _DURATION.unpack_from(data, 4)
+        _, at = text(8)  # frame_id
+        count, at = number(at)
+        names = []
+        for _ in range(min(count, size)):
+            name, at = text(at)
+            names.append(name)
+        count, at = number(at)
+        if count * 24 > size:  # each point takes at least 24 bytes
+            return None
+        lengths = {field: np.zeros(count, dtype=np.int64) for field in _POINT_FIELDS}
+        starts = {field: np.zeros(count, dtype=np.int64) for field in _POINT_FIELDS}
+        times = np.empty(count)
+        fields = [(lengths[f], starts[f]) for f in _POINT_FIELDS]
+        duration = _DURATION.unpack_from
+        for k in range(count):
+            for length_of, start_of in fields:
+                at = (at + 3) & ~3
+                length = unpack(data, 4 + at)[0]
+                at += 4
+                if length:
+                    at = (at + 7) & ~7
+                    length_of[k] = length
+                    start_of[k] = at
+                    at += 8 * length
+            at = (at + 3) & ~3
+            seconds, nanoseconds = duration(data, 4 + at)
+            times[k] = seconds + nanoseconds * 1e-9
+            at += 8
+    except (struct.error, UnicodeDecodeError):
+        return None
+    if at > size:
+        return None
+    return sec * NANO + nanosec, names, times, lengths, starts
+
+
+def _reference(names, times: np.ndarray, lengths: dict, column):
+    """Check each point's array lengths, then build the Reference (see above)."""
+    from bspline_pnp.simulation.closed_loop import Reference, TrajectoryRejected
+    n = len(names)
+    if not len(times):
+        raise TrajectoryRejected('points', 0, '[1, inf)')
+    values = {}
+    for field in _POINT_FIELDS:
+        given = lengths[field]
+        if field != 'positions' and not given.any():
+            values[field] = None
+            continue
+        wrong = np.flatnonzero(given != n)
+        if len(wrong):
+            k = int(wrong[0])
+            raise TrajectoryRejected(
+                f'points[{k}].{field} length', int(given[k]),
+                f'{n} (one per joint_names)' + ('' if field == 'positions' else
+                                                ', or empty in every point'))
+        values[field] = column(field).reshape(len(times), n)
+    zeros = np.zeros((len(times), n))
+    return Reference(tuple(names), times, values['positions'],
+                     zeros if values['velocities'] is None else values['velocities'],
+                     zeros if values['accelerations'] is None else values['accelerations'],
+                     values['effort'])
 
 
 def joint_state(names, stamp_ns: int, position, velocity, effort) -> JointState:

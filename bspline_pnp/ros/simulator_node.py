@@ -28,8 +28,8 @@ been taken in); a new one during a move replaces the one under way. It must star
 > 0, the drive goes there from its state by a quintic, as the controller interpolates from
 its state before a first point: a trajectory that holds the rest of the executing one
 continues it seamlessly. While a trajectory that arrived at a robot at rest is taken in,
-the simulation waits at the instant it arrived (at most ``HOLD``) and catches up once
-it has started; joint_states are stamped on the ROS clock (a stall beyond ``CATCH_UP`` is
+the simulation waits at the instant it arrived (at most ``HOLD``; one to start on receipt
+that took longer starts at its beginning) and catches up once it has started; joint_states are stamped on the ROS clock (a stall beyond ``CATCH_UP`` is
 lost, not caught up). A trajectory with unknown or missing joints, arrays of the wrong
 length, non-finite values, times that do not
 increase, more than ``max_points`` points or longer than ``max_duration``, a point
@@ -72,7 +72,6 @@ import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
@@ -246,12 +245,10 @@ class SimulatorNode(Node):
         is taken as it is, and refused with its own report if it must be.
         """
         try:
-            message = deserialize_message(data, JointTrajectory)
-            stamp = message.header.stamp.sec * 10**9 + message.header.stamp.nanosec
+            stamp, reference = conversions.trajectory_from_cdr(data)
             stamped = bool(stamp) and arrival is not None
             if stamped:  # its time 0, as the controller takes it
                 arrival = self._simulated_at(stamp)
-            reference = conversions.reference_from_message(message)
             if stamped and not newest:
                 self._session.simulator.check(reference, start=False)
                 return SUPERSEDED

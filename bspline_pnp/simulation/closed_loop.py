@@ -694,13 +694,12 @@ class Session:
 
         As a joint_trajectory_controller times a trajectory from its stamp or its
         receipt, a trajectory runs from its ``arrival``: taken in later, it starts that far
-        into its points (at rest, unless that is further than the start tolerance from the
-        state: then at its beginning). Before its first point (a time_from_start > 0) the
-        drive follows a quintic from the simulated state (position, velocity, zero
-        acceleration) to that point, as the controller interpolates from its state;
-        otherwise the reference at the start must be within the start tolerance of the
-        simulated state (during a move, of the reference the drive follows, plus the way
-        each joint covers in ``DELIVERY``).
+        into its points (at rest, one to start on receipt starts at its beginning).
+        Before its first point (a time_from_start > 0) the drive follows a quintic from
+        the simulated state (position, velocity, zero acceleration) to that point, as
+        the controller interpolates from its state; otherwise the reference at the start
+        must be within the start tolerance of the simulated state (during a move, of the
+        reference the drive follows, plus the way each joint covers in ``DELIVERY``).
 
         Raises:
             TrajectoryRejected: The reference at the start is no longer within the start
@@ -713,16 +712,14 @@ class Session:
         arrival = prepared.get('arrival')
         previous = self._move
         moving = self.moving
-        # What arrived runs from its arrival (its stamp, or its receipt). A robot at rest
-        # that it would have to jump to catch up (taken in too late) starts it at its
-        # beginning instead, which is harmless to delay.
+        # What arrived runs from its arrival (its stamp, or its receipt). One to start on
+        # receipt that a robot at rest took in late starts at its beginning, as the
+        # controller times such a trajectory from its first sample.
         offset = max(self.time - arrival, 0.0) if arrival is not None else 0.0
         first = min(int(round(offset / dt)), len(times) - 1)
-        phase = prepared.get('phase', 0.0)
-        tolerance = self.settings.start_tolerance
-        if first and not moving and not prepared.get('stamped', False) and np.max(np.abs(
-                prepared['q_ref'][first * sub] - self.simulator.q)) > tolerance:
+        if not moving and not prepared.get('stamped', False):
             first = 0
+        phase = prepared.get('phase', 0.0)
         if phase + first * dt < float(reference.t[0]) - 1e-12:
             prepared = self._bridged(prepared, first)
         else:
