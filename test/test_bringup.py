@@ -21,7 +21,7 @@ import subprocess
 import sys
 import time
 
-from bspline_pnp.ros.conversions import SIMULATOR_DIAGNOSTIC
+from bspline_pnp.ros.conversions import is_report, SIMULATOR_DIAGNOSTIC
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import pytest
 import rclpy
@@ -60,11 +60,11 @@ class Listener:
         rclpy.init()
         self.node = rclpy.create_node('bringup_test')
         self.reports, self.trajectories = [], []
-        self.statuses = set()  # names of the node statuses heard on /diagnostics
+        self.statuses = set()  # (name, hardware_id) of every report heard on /diagnostics
         self.node.create_subscription(
             DiagnosticArray, '/diagnostics', lambda m: (
-                self.reports.extend(s for s in m.status if s.name == SIMULATOR_DIAGNOSTIC),
-                self.statuses.update(s.name for s in m.status)), 100)
+                self.reports.extend(s for s in m.status if is_report(s, SIMULATOR_DIAGNOSTIC)),
+                self.statuses.update((s.name, s.hardware_id) for s in m.status)), 100)
         self.subscription = self.node.create_subscription(
             JointTrajectory, trajectory_topic, self.trajectories.append, 100)
 
@@ -82,7 +82,10 @@ class Listener:
         self.node.destroy_subscription(subscription)
         # The move reports are volatile: hear the simulator on /diagnostics before any move.
         simulator = states.rsplit('/', 1)[0] + '/simulator_node: status'
-        assert spin_until(self.node, lambda: simulator in self.statuses, 60.0), self.statuses
+        assert spin_until(self.node, lambda: simulator in self.names(), 60.0), self.statuses
+
+    def names(self):
+        return {name for name, _ in self.statuses}
 
     def moves(self, node):
         return [s for s in self.reports if {kv.key: kv.value for kv in s.values}.get('node')
@@ -169,6 +172,19 @@ def test_two_cells_in_namespaces_side_by_side_one_on_the_controller_topic():
         assert len(listener.moves('/cell2/simulator_node')) == 1
         assert len(listener.trajectories) == 2  # cell1's plans on the controller's topic
         assert all(len(p.effort) == 0 for t in listener.trajectories for p in t.points)
+        # Issue 24: every report is named after its node, and its hardware_id carries the
+        # cell, so that a monitor tells the two cells apart.
+        for cell in ('/cell1', '/cell2'):
+            assert {f'{cell}/planner_node: {kind}' for kind in (
+                'status', 'plan_pick_place', 'execution')} | {
+                f'{cell}/simulator_node: {kind}' for kind in ('status', 'simulation')} <= \
+                listener.names(), listener.statuses
+        for name, hardware_id in listener.statuses:
+            sender = name.rpartition(': ')[0]
+            assert sender.split('/')[1] in ('cell1', 'cell2'), name
+            assert hardware_id.rpartition('/')[0] == sender.rpartition('/')[0], (
+                name, hardware_id)
+            assert hardware_id.rpartition('/')[2] in ('delta_default', 'recorder'), hardware_id
     finally:
         listener.close()
         results = [stop_node(cell, timeout=30) for cell in cells]

@@ -117,8 +117,8 @@ def _random_trajectory(rng, lengths=None):
     n = int(rng.integers(1, 7))
     names = [('j' * int(rng.integers(1, 6))) + str(k) for k in range(n)]
     count = int(rng.integers(1, 40))
-    given = {field: bool(rng.integers(0, 2)) for field in ('velocities', 'accelerations',
-                                                            'effort')}
+    optional = ('velocities', 'accelerations', 'effort')
+    given = {field: bool(rng.integers(0, 2)) for field in optional}
     if lengths is not None:  # that field in every point, one of the wrong length
         given[lengths[1]] = True
     points = []

@@ -27,7 +27,7 @@ import subprocess
 import sys
 
 from bspline_pnp.robots.config import load_robot
-from bspline_pnp.ros.conversions import DIAGNOSTIC_NAME, EXECUTION_NAME
+from bspline_pnp.ros.conversions import DIAGNOSTIC_NAME, EXECUTION_NAME, is_report
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.srv import GetPlan
@@ -74,9 +74,9 @@ class Cell:
 
     def last_refusal(self, before):
         assert spin_until(self.node, lambda: any(
-            s.name == DIAGNOSTIC_NAME and s.level == DiagnosticStatus.ERROR
+            is_report(s, DIAGNOSTIC_NAME) and s.level == DiagnosticStatus.ERROR
             for s in self.reports[before:]), 10.0)
-        return [s for s in self.reports[before:] if s.name == DIAGNOSTIC_NAME][-1].message
+        return [s for s in self.reports[before:] if is_report(s, DIAGNOSTIC_NAME)][-1].message
 
     def close(self):
         if self.node is not None:
@@ -100,9 +100,9 @@ def cell(request):
 
 def _outcome(cell, plan_id):
     assert spin_until(cell.node, lambda: any(
-        s.name == EXECUTION_NAME and {kv.key: kv.value for kv in s.values}['plan_id']
+        is_report(s, EXECUTION_NAME) and {kv.key: kv.value for kv in s.values}['plan_id']
         == str(plan_id) for s in cell.reports), 20.0)
-    return next(s for s in cell.reports if s.name == EXECUTION_NAME
+    return next(s for s in cell.reports if is_report(s, EXECUTION_NAME)
                 and {kv.key: kv.value for kv in s.values}['plan_id'] == str(plan_id))
 
 

@@ -19,7 +19,7 @@ import time
 
 from bspline_pnp.robots.config import load_robot
 from bspline_pnp.ros.client import pose_message
-from bspline_pnp.ros.conversions import DIAGNOSTIC_NAME
+from bspline_pnp.ros.conversions import DIAGNOSTIC_NAME, is_report
 from bspline_pnp.ros.pick_place import plan_request, PoseRequest
 from bspline_pnp.ros.planner_settings import build_settings, load_values
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -72,7 +72,7 @@ class Harness:
         self.node.create_subscription(Path, 'planned_path', self.paths.append, qos)
         self.node.create_subscription(DiagnosticArray, '/diagnostics',
                                       lambda m: self.reports.extend(
-                                          s for s in m.status if s.name == DIAGNOSTIC_NAME),
+                                          s for s in m.status if is_report(s, DIAGNOSTIC_NAME)),
                                       qos)
         self.statuses = []  # the node's periodic status reports: (stamp [s], status)
         self.node.create_subscription(DiagnosticArray, '/diagnostics',

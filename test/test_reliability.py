@@ -33,7 +33,7 @@ from bspline_pnp.motion.planner import plan
 from bspline_pnp.motion.timing import PAPER_LIMITS
 from bspline_pnp.robots.config import load_robot, robot_file
 from bspline_pnp.ros import conversions
-from bspline_pnp.ros.conversions import SIMULATOR_DIAGNOSTIC
+from bspline_pnp.ros.conversions import is_report, SIMULATOR_DIAGNOSTIC
 from bspline_pnp.ros.planner_settings import build_settings, load_values
 from bspline_pnp.simulation.closed_loop import Reference, Session, TrajectoryRejected
 from bspline_pnp.simulation.settings import build_config, load_values as simulator_values
@@ -499,6 +499,35 @@ def test_parameters_as_ros_users_write_them(ros):
         _stopped_cleanly(simulator)
 
 
+@pytest.mark.ros
+def test_one_parameter_file_for_a_namespaced_cell(ros, tmp_path):
+    # Issue 24: config_file refused a combined multi-node file and namespaced keys.
+    cell = tmp_path / 'cell.yaml'
+    cell.write_text('/**:\n  ros__parameters:\n    use_sim_time: false\n'
+                    '    real_time_factor: 1.0\n'
+                    '/cell1/planner_node:\n  ros__parameters:\n    v_max: 3\n'
+                    '/cell1:\n  simulator_node:\n    ros__parameters:\n'
+                    '      residual_window: 0.3\n')
+    for given in (('-p', f'config_file:={cell}'), ('--params-file', str(cell))):
+        started = [start_node(f'bspline_pnp.ros.{name}', '-r', '__ns:=/cell1', *given)
+                   for name in ('planner_node', 'simulator_node')]
+        probe = Probe('reliability_cell_file', trajectories=False)
+        try:
+            values = []
+            for node, name in (('/cell1/planner_node', 'v_max'),
+                               ('/cell1/simulator_node', 'residual_window')):
+                client = AsyncParameterClient(probe.node, node)
+                assert client.wait_for_services(timeout_sec=60.0)
+                future = client.get_parameters([name])
+                assert spin_until(probe.node, future.done, 10.0)
+                values.append(future.result().values[0].double_value)
+            assert values == [3.0, 0.3], given
+        finally:
+            probe.close()
+            for process in started:
+                _stopped_cleanly(process)
+
+
 #: Pose values (x, y, z, qx, qy, qz, qw) that no plan may accept: each a start or a goal.
 BAD_VALUES = [math.nan, math.inf, -math.inf, 1e308, -1e308, 1e9, 5.0, -5.0]
 
@@ -735,12 +764,12 @@ def _malformed_trajectory(rng, names, home):
 
 
 def _rejected(probe):
-    return [s for s in probe.reports if s.name == SIMULATOR_DIAGNOSTIC
+    return [s for s in probe.reports if is_report(s, SIMULATOR_DIAGNOSTIC)
             and s.level == DiagnosticStatus.ERROR]
 
 
 def _moves(probe):
-    return [s for s in probe.reports if s.name == SIMULATOR_DIAGNOSTIC
+    return [s for s in probe.reports if is_report(s, SIMULATOR_DIAGNOSTIC)
             and s.level != DiagnosticStatus.ERROR]
 
 

@@ -18,7 +18,7 @@ import time
 
 from bspline_pnp.robots.config import load_robot
 from bspline_pnp.ros.client import PlanClient, pose_message
-from bspline_pnp.ros.conversions import SIMULATOR_DIAGNOSTIC
+from bspline_pnp.ros.conversions import is_report, SIMULATOR_DIAGNOSTIC
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import pytest
 import rclpy
@@ -30,7 +30,7 @@ pytestmark = pytest.mark.ros
 
 
 def _simulator_reports(reports):
-    return [s for s in reports if s.name == SIMULATOR_DIAGNOSTIC]
+    return [s for s in reports if is_report(s, SIMULATOR_DIAGNOSTIC)]
 
 
 def test_a_plan_request_is_executed_and_reported(tmp_path):

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
+import re
 from typing import Any, Optional, Sequence
 
 from bspline_pnp.common.errors import ConfigurationError
@@ -102,29 +103,106 @@ class ParameterSpec:
         return int(number) if self.kind == 'integer' else number
 
 
-def read_parameter_file(path: str, node_name: str, specs: Sequence[ParameterSpec]) -> dict:
+#: Parameters every rclpy node has besides its own: a file may set them for rclpy (through
+#: ``--params-file``); reading a node's own file, they are left to rclpy.
+STANDARD_PARAMETERS = ('use_sim_time', 'start_type_description_service')
+
+
+def read_parameter_file(path: str, node_name: str, specs: Sequence[ParameterSpec],
+                        namespace: str = '/', others: Sequence[str] = ()) -> dict:
     """Every parameter's value: the file's where it sets one, else the default.
 
+    The file is in the layout of ``--params-file``: sections keyed by node name (``name``,
+    ``/ns/name``, nested namespace mappings, or patterns with ``*`` and ``**`` such as
+    ``/**``), each with ``ros__parameters``. The sections that match the node
+    (``namespace`` + ``node_name``) apply, the patterns first, then the plain name, then
+    the fully qualified one, each later one overriding; the other nodes' sections are left
+    to them. In a pattern's section, a parameter of another of the package's nodes
+    (``others``) is left to that node; any other unknown key is refused.
+
     Raises:
-        ConfigurationError: Unreadable or malformed YAML, a wrong layout, an unknown key,
-            or a value out of range.
+        ConfigurationError: Unreadable or malformed YAML, a wrong layout, no section for
+            this node, an unknown key, or a value out of range (one line: file, key,
+            reason).
     """
     document = read_yaml(path)
-    if not isinstance(document, dict) or len(document) != 1:
-        raise ConfigurationError(path, '<root>', document,
-                                 f'one mapping {node_name}: {{ros__parameters: {{...}}}}')
-    (node, section), = document.items()
-    if node not in (node_name, f'/{node_name}', '/**') or not isinstance(section, dict) or \
-            set(section) != {'ros__parameters'}:
-        raise ConfigurationError(path, str(node), section,
-                                 f'{node_name} (or /**) with one key ros__parameters')
-    given = section['ros__parameters'] or {}
-    if not isinstance(given, dict):
-        raise ConfigurationError(path, f'{node}.ros__parameters', given, 'a mapping')
+    sections = _sections(document, path, '')
+    qualified = namespace.rstrip('/') + '/' + node_name
+    matching = sorted((section for section in sections
+                       if _specificity(section[0], qualified, node_name) is not None),
+                      key=lambda section: _specificity(section[0], qualified, node_name))
+    if not matching:
+        raise ConfigurationError(path, '<node sections>', [name for name, _ in sections],
+                                 f'a section for {qualified}: {node_name}, {qualified}, /** '
+                                 'or a pattern matching it')
     by_name = {spec.name: spec for spec in specs}
     values = {spec.name: spec.default for spec in specs}
-    for key, value in given.items():
-        if key not in by_name:
-            raise ConfigurationError(path, key, value, f'a parameter of {sorted(by_name)}')
-        values[key] = by_name[key].check(value, path)
+    for section, given in matching:
+        shared = '*' in section
+        for key, value in given.items():
+            if key in STANDARD_PARAMETERS or key.startswith('qos_overrides.'):
+                continue
+            if key not in by_name:
+                if shared and key in others:
+                    continue
+                raise ConfigurationError(path, f'{section}.ros__parameters.{key}', value,
+                                         f'a parameter of {node_name}: {sorted(by_name)}')
+            values[key] = by_name[key].check(value, path)
     return values
+
+
+def _sections(document, path: str, prefix: str) -> list:
+    """List (node name or pattern, flat parameters) of a parameter file, in file order."""
+    if not isinstance(document, dict) or not document:
+        raise ConfigurationError(path, prefix or '<root>', document,
+                                 'a mapping of node names to {ros__parameters: {...}}')
+    out = []
+    for key, value in document.items():
+        text = str(key)
+        name = f'{prefix}/{text.strip("/")}' if prefix else text.rstrip('/') or '/'
+        if isinstance(value, dict) and 'ros__parameters' in value:
+            if set(value) != {'ros__parameters'}:
+                extra = sorted(str(k) for k in value if k != 'ros__parameters')
+                raise ConfigurationError(path, f'{name}.{extra[0]}', value[extra[0]],
+                                         'only ros__parameters under a node name')
+            given = value['ros__parameters'] or {}
+            if not isinstance(given, dict):
+                raise ConfigurationError(path, f'{name}.ros__parameters', given, 'a mapping')
+            out.append((name, _flat(given, '')))
+        else:  # a namespace: the names under it are fully qualified
+            out.extend(_sections(value, path, '/' + name.strip('/')))
+    return out
+
+
+def _flat(given: dict, prefix: str) -> dict:
+    """Flatten nested parameter mappings into dotted names, as ROS does."""
+    out = {}
+    for key, value in given.items():
+        name = f'{prefix}{key}'
+        if isinstance(value, dict):
+            out.update(_flat(value, name + '.'))
+        else:
+            out[name] = value
+    return out
+
+
+def _specificity(section: str, qualified: str, node_name: str) -> Optional[int]:
+    """Rank of a section that applies to the node (None: another node's)."""
+    if section == qualified:
+        return 2
+    if section == node_name:  # a plain name: the node in any namespace
+        return 1
+    if '*' in section and re.fullmatch(_pattern(section), qualified):
+        return 0
+    return None
+
+
+def _pattern(section: str) -> str:
+    """Return the regular expression of a node-name pattern (``*`` one name, ``**`` any)."""
+    parts = []
+    for token in section.strip('/').split('/'):
+        if token == '**':
+            parts.append('(?:/[^/]+)*')
+        else:
+            parts.append('/' + '[^/]+'.join(re.escape(piece) for piece in token.split('*')))
+    return ''.join(parts)

@@ -114,11 +114,14 @@ class PlanClient:
         self.spin_until(decided, began + timeout)
         return self.state is not None
 
-    def wait_for_outcome(self, plan_id: int, deadline: float):
-        """Wait for the execution report of plan ``plan_id`` (None if none came in time)."""
+    def wait_for_outcome(self, plan_id: int, deadline: float, node: str = ''):
+        """Wait for the execution report of plan ``plan_id`` (None if none came in time).
+
+        ``node``: the planner that made the plan (its plan ids are its own), if known.
+        """
         def match():
             for status in self._reports:
-                if status.name != conversions.EXECUTION_NAME:
+                if not conversions.is_report(status, conversions.EXECUTION_NAME, node):
                     continue
                 values = {kv.key: kv.value for kv in status.values}
                 if values.get('plan_id') == str(plan_id):
@@ -190,7 +193,7 @@ class PlanClient:
         """Return the first report of a request (start and goal texts) not ``taken`` yet."""
         def match():
             for k, status in enumerate(self._reports):
-                if k in taken or status.name != conversions.DIAGNOSTIC_NAME:
+                if k in taken or not conversions.is_report(status, conversions.DIAGNOSTIC_NAME):
                     continue
                 values = {kv.key: kv.value for kv in status.values}
                 node = values.get('node', '')
@@ -243,7 +246,8 @@ def call(start: Optional[Sequence[float]], goals: Sequence[Sequence[float]],
             if planned and client.robot_publishes_state(timeout, known):
                 deadline = time.monotonic() + sum(m['T'] for m in planned) + timeout
                 for move in planned:
-                    found = client.wait_for_outcome(int(move.get('plan_id', 0)), deadline)
+                    found = client.wait_for_outcome(int(move.get('plan_id', 0)), deadline,
+                                                    str(move.get('node', '')))
                     if found is None:
                         move['status'] = 'timeout'
                         move['reason'] = ("no execution report within the moves' T + "

@@ -35,10 +35,14 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-DIAGNOSTIC_NAME = 'bspline_pnp: plan_pick_place'
-#: Name of the per-move execution reports on /diagnostics.
-EXECUTION_NAME = 'bspline_pnp: execution'
-SIMULATOR_DIAGNOSTIC = 'bspline_pnp: simulator'
+#: Kinds of the reports on /diagnostics, each named ``<node>: <kind>`` after the fully
+#: qualified node that sent it (two cells are told apart), with hardware_id
+#: ``<namespace>/<robot>``: one per plan request, one per move followed to its outcome,
+#: one per trajectory the simulator executed or refused, and each node's periodic status.
+DIAGNOSTIC_NAME = 'plan_pick_place'
+EXECUTION_NAME = 'execution'
+SIMULATOR_DIAGNOSTIC = 'simulation'
+STATUS_NAME = 'status'
 NANO = 1_000_000_000
 #: Makes a message object without its generated constructor (see ``_trajectory_point``).
 _new = object.__new__
@@ -182,9 +186,17 @@ def _trajectory_point(q: list, qd: list, qdd: list, tau: list, sec: int,
     return point
 
 
-def _status(level: bytes, message: str, hardware_id: str, values: Sequence[tuple[str, str]],
-            name: str = DIAGNOSTIC_NAME) -> DiagnosticStatus:
-    return DiagnosticStatus(level=level, name=name, message=message, hardware_id=hardware_id,
+def is_report(status: DiagnosticStatus, kind: str, node: str = '') -> bool:
+    """Whether a status is a report of that kind (from that node, if one is given)."""
+    sender, _, named = status.name.rpartition(': ')
+    return named == kind and (not node or sender == node)
+
+
+def _status(level: bytes, message: str, robot: str, values: Sequence[tuple[str, str]],
+            kind: str = DIAGNOSTIC_NAME, node: str = '') -> DiagnosticStatus:
+    sender = node or 'bspline_pnp'  # offline tools have no node
+    return DiagnosticStatus(level=level, name=f'{sender}: {kind}', message=message,
+                            hardware_id=f'{node.rpartition("/")[0]}/{robot}',
                             values=[KeyValue(key=k, value=v) for k, v in values])
 
 
@@ -217,7 +229,7 @@ def success_report(outcome: PlanOutcome, robot: str, stamp_ns: int, start: str,
         message += '; ' + '; '.join(outcome.warnings)
     level = DiagnosticStatus.WARN if outcome.warnings else DiagnosticStatus.OK
     return DiagnosticArray(header=Header(stamp=time_msg(stamp_ns)),
-                           status=[_status(level, message, robot, values)])
+                           status=[_status(level, message, robot, values, node=node)])
 
 
 def execution_report(outcome, robot: str, stamp_ns: int, node: str = '') -> DiagnosticArray:
@@ -229,14 +241,15 @@ def execution_report(outcome, robot: str, stamp_ns: int, node: str = '') -> Diag
               ('at', f'{outcome.at:.6g}'), ('joint', outcome.joint),
               ('error', f'{outcome.error:.6g}')]
     return DiagnosticArray(header=Header(stamp=time_msg(stamp_ns)), status=[_status(
-        level, f'{outcome.outcome}: {outcome.detail}', robot, values, EXECUTION_NAME)])
+        level, f'{outcome.outcome}: {outcome.detail}', robot, values, EXECUTION_NAME,
+        node)])
 
 
-def status_report(name: str, level: bytes, message: str, hardware_id: str, stamp_ns: int,
+def status_report(node: str, level: bytes, message: str, robot: str, stamp_ns: int,
                   values: Sequence[tuple[str, str]]) -> DiagnosticArray:
-    """Build a periodic status report of a node (``name`` is its fully qualified name)."""
+    """Build a periodic status report of a node (its fully qualified name)."""
     return DiagnosticArray(header=Header(stamp=time_msg(stamp_ns)), status=[
-        _status(level, message, hardware_id, values, f'{name}: status')])
+        _status(level, message, robot, values, STATUS_NAME, node)])
 
 
 def failure_report(error: Exception, robot: str, stamp_ns: int, start: str,
@@ -245,7 +258,7 @@ def failure_report(error: Exception, robot: str, stamp_ns: int, start: str,
     values = [('start', start), ('goal', goal), ('node', node), ('error', type(error).__name__),
               ('reason', str(error))]
     return DiagnosticArray(header=Header(stamp=time_msg(stamp_ns)), status=[_status(
-        DiagnosticStatus.ERROR, f'planning failed: {error}', robot, values)])
+        DiagnosticStatus.ERROR, f'planning failed: {error}', robot, values, node=node)])
 
 
 def parameter_descriptor(spec) -> ParameterDescriptor:
@@ -426,7 +439,7 @@ def move_report(summary: dict, robot: str, stamp_ns: int, node: str = '') -> Dia
         message += f'; torque clipped at its limit in {summary["saturated_steps"]} steps'
     level = DiagnosticStatus.WARN if saturated else DiagnosticStatus.OK
     return DiagnosticArray(header=Header(stamp=time_msg(stamp_ns)), status=[
-        _status(level, message, robot, values, SIMULATOR_DIAGNOSTIC)])
+        _status(level, message, robot, values, SIMULATOR_DIAGNOSTIC, node)])
 
 
 def rejection_report(error: Exception, robot: str, stamp_ns: int,
@@ -434,5 +447,5 @@ def rejection_report(error: Exception, robot: str, stamp_ns: int,
     """Build an ERROR report for a trajectory the simulator refused (or a fault)."""
     values = [('node', node), ('error', type(error).__name__), ('reason', str(error))]
     return DiagnosticArray(header=Header(stamp=time_msg(stamp_ns)), status=[_status(
-        DiagnosticStatus.ERROR, f'{what}: {error}', robot, values,
-        SIMULATOR_DIAGNOSTIC)])
+        DiagnosticStatus.ERROR, f'{what}: {error}', robot, values, SIMULATOR_DIAGNOSTIC,
+        node)])

@@ -23,7 +23,7 @@ import sys
 from typing import Callable, Sequence
 
 from bspline_pnp.common.errors import BsplinePnpError, ConfigurationError
-from bspline_pnp.common.parameters import ParameterSpec
+from bspline_pnp.common.parameters import ParameterSpec, STANDARD_PARAMETERS
 from bspline_pnp.ros.conversions import parameter_descriptor
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 import rclpy
@@ -34,8 +34,6 @@ from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
 OVERRIDES = '<ros parameters>'
-#: Parameters every rclpy node may be given besides its own (``-p`` or a params file).
-STANDARD_PARAMETERS = ('use_sim_time', 'start_type_description_service')
 #: Longest wait of one executor turn [s]: how soon a stop signal is acted on.
 SPIN_TIMEOUT = 0.1
 #: Longest a node may take to stop after a stop signal [s]; then the stacks of every thread
@@ -115,17 +113,29 @@ def check_overrides(node: Node, specs: Sequence[ParameterSpec]) -> None:
         ConfigurationError: Naming the unknown parameter and the closest known names.
     """
     known = {spec.name for spec in specs} | {'config_file', *STANDARD_PARAMETERS}
+    siblings = sibling_parameters(specs)
     # rclpy keeps the overrides of the command line and params files here (no public
     # accessor); each is applied when its parameter is declared.
     overrides = getattr(node, '_parameter_overrides', {}) or {}
     for name in sorted(overrides):
         if name in known or name.startswith('qos_overrides.'):
             continue
+        if name in siblings:  # a shared section (/**) of a file for the whole cell
+            node.get_logger().warning(f'parameter {name} is not one of {node.get_name()}: '
+                                      'another bspline_pnp node has it, it is left to that')
+            continue
         close = difflib.get_close_matches(name, sorted(known), n=3)
         hint = f' (did you mean {", ".join(close)}?)' if close else ''
         raise ConfigurationError(OVERRIDES, name, overrides[name].value,
                                  f'a parameter of {node.get_name()}{hint}; known: '
                                  f'{sorted(known)}')
+
+
+def sibling_parameters(specs: Sequence[ParameterSpec]) -> set:
+    """Names of the package's other nodes' parameters (not in ``specs``)."""
+    from bspline_pnp.ros.planner_settings import PARAMETERS as planner
+    from bspline_pnp.simulation.settings import PARAMETERS as simulator
+    return {spec.name for spec in (*planner, *simulator)} - {spec.name for spec in specs}
 
 
 def configure(node: Node, specs: Sequence[ParameterSpec], load: Callable, build: Callable,
@@ -138,7 +148,7 @@ def configure(node: Node, specs: Sequence[ParameterSpec], load: Callable, build:
     """
     config_file = declare_config_file(node)
     check_overrides(node, specs)
-    values = load(config_file or None)
+    values = load(config_file or None, node.get_namespace(), sibling_parameters(specs))
     source = config_file or f'{default_name} (package default)'
     settings = build(values, source)
     if declare_parameters(node, specs, values):

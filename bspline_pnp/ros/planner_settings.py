@@ -33,7 +33,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import os
-from typing import Any, Optional
+from typing import Any, Optional, Sequence
 
 from bspline_pnp.common.data_files import config_dir
 from bspline_pnp.common.errors import BsplinePnpError, ConfigurationError, DomainError, \
@@ -186,14 +186,16 @@ def default_file() -> str:
     return os.path.join(config_dir(), DEFAULT_FILE)
 
 
-def load_values(path: Optional[str] = None) -> dict:
+def load_values(path: Optional[str] = None, namespace: str = '/',
+                others: Sequence[str] = ()) -> dict:
     """Read and check a planner file; parameters it does not set keep their defaults.
 
     Raises:
         ConfigurationError: Unreadable or malformed YAML, an unknown key, or a value
             out of range (names the file, key, value and allowed range).
     """
-    return read_parameter_file(path or default_file(), NODE_NAME, PARAMETERS)
+    return read_parameter_file(path or default_file(), NODE_NAME, PARAMETERS, namespace,
+                               others)
 
 
 def build_settings(values: dict, source: str) -> PlannerSettings:

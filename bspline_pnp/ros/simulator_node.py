@@ -24,23 +24,23 @@ RMS torque per joint, peak tracking error, residual vibration along u and v over
 Policies: as ros2_control's joint_trajectory_controller does, a trajectory's time 0 is its
 header.stamp, or its receipt if the stamp is 0 (with ``real_time_factor`` 0, when it has
 been taken in); a new one during a move replaces the one under way. It must start within
-``start_tolerance`` of the simulated state, or, if its first point has a time_from_start
-> 0, the drive goes there from its state by a quintic, as the controller interpolates from
+``start_tolerance`` of the simulated state, or, if its first point has a time_from_start >
+0, the drive goes there from its state by a quintic, as the controller interpolates from
 its state before a first point: a trajectory that holds the rest of the executing one
 continues it seamlessly. While a trajectory that arrived at a robot at rest is taken in,
 the simulation waits at the instant it arrived (at most ``HOLD``; one to start on receipt
-that took longer starts at its beginning) and catches up once it has started; joint_states are stamped on the ROS clock (a stall beyond ``CATCH_UP`` is
-lost, not caught up). A trajectory with unknown or missing joints, arrays of the wrong
-length, non-finite values, times that do not
-increase, more than ``max_points`` points or longer than ``max_duration``, a point
-outside the robot's position or velocity limits, or a far start is rejected with an
-ERROR report naming the worst value, and the simulation carries on unchanged. Should the
-integration ever fail (non-finite values, the robot leaving the model's workspace), the
-move is stopped, the robot holds its last finite state at rest, and an ERROR report
-says so: ``joint_states`` is always finite. After a (re)start the robot holds the home
-pose. ``real_time_factor`` 1.0 runs at wall-clock speed, 0 as fast as possible.
-Parameters set at runtime apply at once (checked as a whole; the move under way keeps its
-feed-forward), except the read-only ones, which are refused.
+that took longer starts at its beginning) and catches up once it has started; joint_states
+are stamped on the ROS clock (a stall beyond ``CATCH_UP`` is lost, not caught up). A
+trajectory with unknown or missing joints, arrays of the wrong length, non-finite values,
+times that do not increase, more than ``max_points`` points or longer than
+``max_duration``, a point outside the robot's position or velocity limits, or a far start
+is rejected with an ERROR report naming the worst value, and the simulation carries on
+unchanged. Should the integration ever fail (non-finite values, the robot leaving the
+model's workspace), the move is stopped, the robot holds its last finite state at rest, and
+an ERROR report says so: ``joint_states`` is always finite. After a (re)start the robot
+holds the home pose. ``real_time_factor`` 1.0 runs at wall-clock speed, 0 as fast as
+possible. Parameters set at runtime apply at once (checked as a whole; the move under way
+keeps its feed-forward), except the read-only ones, which are refused.
 
 A trajectory is taken in (deserialized, checked, sampled for execution) on a thread of its
 own, in order of arrival, and started by the control loop at its next tick: a large one

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import os
-from typing import Optional
+from typing import Optional, Sequence
 
 from bspline_pnp.common.data_files import config_dir
 from bspline_pnp.common.errors import ConfigurationError, InvalidRequestError
@@ -114,9 +114,11 @@ def default_file() -> str:
     return os.path.join(config_dir(), DEFAULT_FILE)
 
 
-def load_values(path: Optional[str] = None) -> dict:
+def load_values(path: Optional[str] = None, namespace: str = '/',
+                others: Sequence[str] = ()) -> dict:
     """Read and check a simulator file; parameters it does not set keep their defaults."""
-    return read_parameter_file(path or default_file(), NODE_NAME, PARAMETERS)
+    return read_parameter_file(path or default_file(), NODE_NAME, PARAMETERS, namespace,
+                               others)
 
 
 def plant_compliance(robot: Robot, values: dict, source: str) -> Compliance:

@@ -38,7 +38,10 @@ import rclpy
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
-SIMULATOR = conversions.SIMULATOR_DIAGNOSTIC
+
+def _simulated(reports) -> list:
+    """Return the simulator's reports among those heard."""
+    return [s for s in reports if conversions.is_report(s, conversions.SIMULATOR_DIAGNOSTIC)]
 
 
 def _moves():
@@ -128,15 +131,15 @@ def main() -> int:
             return 1
         for label, start, goal in _moves():
             print(f'demo: planning {label} ...', flush=True)
-            done = len([s for s in reports if s.name == SIMULATOR])
+            done = len(_simulated(reports))
             result = client.call(pose_message(start), pose_message(goal), timeout=30.0)
             simulated = {}
             if result['status'] == 'planned':
                 print(f'demo:   T = {result["T"]:.4f} s; executing in simulation ...',
                       flush=True)
-                client.spin_until(lambda: len([s for s in reports if s.name == SIMULATOR])
-                                  > done, time.monotonic() + 30.0)
-                new = [s for s in reports if s.name == SIMULATOR][done:]
+                client.spin_until(lambda: len(_simulated(reports)) > done,
+                                  time.monotonic() + 30.0)
+                new = _simulated(reports)[done:]
                 simulated = {kv.key: kv.value for kv in new[0].values} if new else {}
                 print(f'demo:   {new[0].message if new else "no report from the simulator"}',
                       flush=True)
