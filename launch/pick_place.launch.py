@@ -78,7 +78,7 @@ def generate_launch_description():
              parameters=[{'config_file': simulator_config}],
              condition=IfCondition(LaunchConfiguration('simulator'))),
         Node(package='bspline_pnp', executable='recorder_node', name='recorder_node',
-             namespace=namespace, output='screen',
+             namespace=namespace, output='screen', remappings=remap,
              arguments=['--out', LaunchConfiguration('bag')],
              condition=IfCondition(LaunchConfiguration('record'))),
     ])

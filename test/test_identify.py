@@ -180,3 +180,45 @@ def test_the_loop_identifies_and_the_shaped_replan_arrives_settled(tmp_path, dra
     # lightly damped plants does not settle within its 2 s at all)
     assert after['settle_time'] is not None
     assert before['settle_time'] is None or after['settle_time'] < before['settle_time']
+
+
+def _renamed_copy(source, target, rename):
+    """Write a bag with the messages of ``source``, each topic renamed by ``rename``."""
+    from bspline_pnp.ros.bag import read_messages
+    contents = read_messages(str(source))
+    writer = BagWriter(str(target))
+    for topic, msgtype in contents.topics.items():
+        writer.add_topic(rename(topic), msgtype)
+    for topic, _, stamp, data in contents.messages:
+        writer.write(rename(topic), stamp, data)
+    writer.close()
+
+
+def test_a_namespaced_or_remapped_bag_gives_the_same_figures(tmp_path):
+    # Issue 24: plot on a /cell2 bag printed `figures: []` and exited 0; with a remapped
+    # trajectory topic it dropped Figs. 9-10.
+    bag, _ = _run(tmp_path, DRAWS[0], 0.0)
+
+    def figures(path, out):
+        run = run_cli('plot', str(path), '--out', str(tmp_path / out), '--json')
+        assert run.returncode == 0, run.stderr
+        return sorted(p.rsplit('/', 1)[-1] for p in json.loads(run.stdout)['figures'])
+    plain = figures(bag, 'plain')
+    assert 'fig09_bag_joint_acceleration.png' in plain and len(plain) >= 4, plain
+    _renamed_copy(bag, tmp_path / 'cell2', lambda t: '/cell2' + t)
+    assert figures(tmp_path / 'cell2', 'cell2') == plain
+    _renamed_copy(bag, tmp_path / 'remapped', lambda t: t.replace(
+        '/joint_trajectory', '/cell1/joint_trajectory_controller/joint_trajectory'))
+    assert figures(tmp_path / 'remapped', 'remapped') == plain
+    assert identify(str(tmp_path / 'cell2'))['topic'] == '/cell2/end_effector_acceleration'
+
+
+def test_plot_refuses_a_bag_with_nothing_it_can_draw(tmp_path):
+    bag = tmp_path / 'other'
+    writer = BagWriter(str(bag))
+    writer.add_topic('/imu', 'sensor_msgs/msg/Imu')
+    writer.write('/imu', 10 ** 9, serialize_message(Imu()))
+    writer.close()
+    run = run_cli('plot', str(bag), '--out', str(tmp_path / 'figures'))
+    assert run.returncode != 0 and "['/imu']" in run.stderr, run.stdout + run.stderr
+    assert 'trajectory_msgs/msg/JointTrajectory' in run.stderr

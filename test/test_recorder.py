@@ -258,3 +258,38 @@ def test_what_arrived_before_the_stop_is_taken_by_the_drain():
         writer.destroy_node()
     finally:
         rclpy.try_shutdown()
+
+
+@pytest.mark.parametrize('how', ['record --namespace', 'recorder_node remapped'])
+def test_the_recorder_follows_the_cells_namespace_and_remaps(tmp_path, how):
+    # Issue 24: `record --topics joint_trajectory --namespace /cell1` recorded
+    # /joint_trajectory (0 messages), and the launch file's recorder did not follow
+    # trajectory_topic (it remaps joint_trajectory as the planner does).
+    import sys
+    from ros_helpers import start_process
+    bag = tmp_path / 'bag'
+    if how == 'record --namespace':
+        topic = '/cell1/joint_trajectory'
+        recorder = start_process([sys.executable, '-m', 'bspline_pnp.tools.cli', 'record',
+                                  '--out', str(bag), '--topics', 'joint_trajectory',
+                                  '--namespace', '/cell1'])
+    else:
+        topic = '/cell1/controller/joint_trajectory'
+        recorder = _start_recorder(bag, '--topics', 'joint_trajectory', '--ros-args', '-r',
+                                   '__ns:=/cell1', '-r', 'joint_trajectory:=controller/'
+                                   'joint_trajectory')
+    rclpy.init()
+    node = rclpy.create_node('recorder_namespace_test')
+    try:
+        publisher = node.create_publisher(JointTrajectory, topic, QoSProfile(
+            depth=10, reliability=ReliabilityPolicy.RELIABLE))
+        assert _spin(node, 60, lambda: publisher.get_subscription_count() > 0), read_output(
+            recorder)
+        publisher.publish(JointTrajectory(joint_names=['a']))
+        _spin(node, 0.5)
+    finally:
+        node.destroy_node()
+        rclpy.shutdown()
+        code, out, err = stop_node(recorder, timeout=30)
+    assert code == 0, out + err
+    assert {t: len(m) for t, m in bag_messages(bag).items()} == {topic: 1}

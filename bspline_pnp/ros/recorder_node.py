@@ -82,7 +82,8 @@ class RecorderNode(Node):
         """Open the bag and start watching the graph for the topics."""
         super().__init__('recorder_node')
         self.bag = BagWriter(out, chunk_period)
-        self._wanted = namespaced(topics, self.get_namespace())
+        # in the node's namespace, and remapped as its subscriptions would be
+        self._wanted = [self.resolve_topic_name(t) for t in topics]
         self._recording = {}
         self._types = {}
         self._mismatched = set()

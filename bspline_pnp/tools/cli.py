@@ -349,7 +349,7 @@ def cmd_record(args) -> dict:
     """Run `record`: record topics into a bag until SIGINT or SIGTERM."""
     from bspline_pnp.ros.recorder_node import DEFAULT_TOPICS, namespaced, record
     from bspline_pnp.common.errors import RecordingError
-    topics = args.topics or namespaced(DEFAULT_TOPICS, _namespace(args.namespace))
+    topics = namespaced(args.topics or DEFAULT_TOPICS, _namespace(args.namespace))
     run = record(args.out, topics)
     if run.status:
         raise RecordingError('the recorder could not start (the reason is above)', args.out)
@@ -509,10 +509,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = add('record', cmd_record, 'record topics into a rosbag2 bag (MCAP) until SIGINT/SIGTERM')
     p.add_argument('--out', required=True, help='bag folder to create')
-    p.add_argument('--topics', nargs='+', default=None, help='topics (default: the '
-                   'trajectory, joint states, path, diagnostics, end-effector acceleration)')
-    p.add_argument('--namespace', default='', help='namespace of the nodes whose default '
-                   'topics to record, e.g. /cell1')
+    p.add_argument('--topics', nargs='+', default=None, help='topics, relative ones in the '
+                   'namespace (default: the trajectory, joint states, path, diagnostics, '
+                   'end-effector acceleration)')
+    p.add_argument('--namespace', default='', help='namespace of the cell whose topics to '
+                   'record, e.g. /cell1')
 
     p = add('identify', cmd_identify, 'fit the modes (frequency, damping) of the residual '
             'vibration after the moves in a bag')

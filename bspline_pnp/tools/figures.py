@@ -99,8 +99,36 @@ def trajectory_figures(folder: str, robot_name: str = 'delta', T: float = 0.25) 
     return paths
 
 
-def read_bag(bag: str, topics: Optional[set] = None) -> dict:
-    """Deserialized messages of a bag by topic: lists of (receipt time [ns], message).
+#: What the bag figures use: the default topic names and their types. A topic is found by
+#: its type, so that a namespaced cell (``/cell2/joint_states``) or a remapped topic
+#: (``/cell1/joint_trajectory_controller/joint_trajectory``) gives the same figures.
+BAG_TOPICS = {'planned_path': 'nav_msgs/msg/Path',
+              'joint_trajectory': 'trajectory_msgs/msg/JointTrajectory',
+              'joint_states': 'sensor_msgs/msg/JointState',
+              'end_effector_acceleration': 'geometry_msgs/msg/AccelStamped'}
+
+
+def find_topic(types: dict, name: str, msgtype: str, bag: str = '') -> Optional[str]:
+    """Return the bag's topic for a default topic ``name`` of ``msgtype`` (None: none).
+
+    The one topic of that type; of several, the one named ``name`` (in any namespace).
+
+    Raises:
+        InvalidRequestError: Several topics of that type, none or several named ``name``.
+    """
+    from bspline_pnp.common.errors import InvalidRequestError
+    typed = sorted(t for t, kind in types.items() if kind == msgtype)
+    if len(typed) <= 1:
+        return typed[0] if typed else None
+    named = [t for t in typed if t.rsplit('/', 1)[-1] == name]
+    if len(named) == 1:
+        return named[0]
+    raise InvalidRequestError(f'{bag} topics of type {msgtype}', typed,
+                              f'one, or one named {name} (a bag per cell)')
+
+
+def read_bag(bag: str, topics: Optional[set] = None) -> tuple:
+    """Return the bag's topic types and its messages by topic: (receipt time [ns], message).
 
     A bag cut short (its recorder killed) is read as far as it is readable, and what was
     lost is said on stderr in one line (``bag.read_messages``).
@@ -120,7 +148,7 @@ def read_bag(bag: str, topics: Optional[set] = None) -> dict:
         except (SerdeError, KeyError):  # rosbags refuses rclpy's serialization of some
             message = deserialize(data, msgtype)  # types (and knows fewer): rclpy reads them
         out.setdefault(topic, []).append((timestamp, message))
-    return out
+    return dict(contents.topics), out
 
 
 def _stamp(header) -> float:
@@ -128,12 +156,25 @@ def _stamp(header) -> float:
 
 
 def bag_figures(bag: str, folder: str) -> list:
-    """Write Figs. 5, 9, 10, 12 and 13 from a recorded bag; return the paths."""
+    """Write Figs. 5, 9, 10, 12 and 13 from a recorded bag; return the paths.
+
+    Raises:
+        InvalidRequestError: Nothing in the bag to draw a figure of (naming its topics), or
+            several topics of a type the figures use (``find_topic``).
+    """
+    from bspline_pnp.common.errors import InvalidRequestError
+    types, data = read_bag(bag)
+    found = {name: find_topic(types, name, msgtype, bag) for name, msgtype in BAG_TOPICS.items()}
+
+    def messages(name):
+        return [m for _, m in data.get(found[name], [])]
+    if not any(messages(name) for name in BAG_TOPICS):
+        raise InvalidRequestError(f'{bag} topics', sorted(types) or 'none', 'messages of '
+                                  f'one of the types {", ".join(BAG_TOPICS.values())}')
     pyplot = _pyplot()
     os.makedirs(folder, exist_ok=True)
-    data = read_bag(bag)
     paths: list = []
-    paths_recorded = [m for _, m in data.get('/planned_path', [])]
+    paths_recorded = messages('planned_path')
     if paths_recorded:
         figure, axes = pyplot.subplots(1, 2, figsize=(10, 4))
         for index, message in enumerate(paths_recorded):
@@ -157,7 +198,7 @@ def bag_figures(bag: str, folder: str) -> list:
         figure.suptitle('Fig. 5: acceleration and jerk of the recorded paths (differences of '
                         'planned_path)')
         _save(figure, folder, 'fig05_bag_acceleration_jerk.png', paths)
-    trajectories = [m for _, m in data.get('/joint_trajectory', [])]
+    trajectories = messages('joint_trajectory')
     if trajectories:
         series_a, series_j = [], []
         for index, message in enumerate(trajectories):
@@ -172,7 +213,7 @@ def bag_figures(bag: str, folder: str) -> list:
             figure = _joint_panels(pyplot, series, field, unit)
             figure.suptitle(f'Fig. {number}: joint {field} of the recorded trajectories')
             _save(figure, folder, f'fig{number:02d}_bag_joint_{field}.png', paths)
-    states = [m for _, m in data.get('/joint_states', [])]
+    states = messages('joint_states')
     if states:
         t = np.array([_stamp(m.header) for m in states])
         effort = np.array([m.effort for m in states])
@@ -185,7 +226,7 @@ def bag_figures(bag: str, folder: str) -> list:
         axis.legend()
         figure.suptitle('Fig. 12: joint torques (simulated, from joint_states)')
         _save(figure, folder, 'fig12_joint_torque.png', paths)
-    accelerations = [m for _, m in data.get('/end_effector_acceleration', [])]
+    accelerations = messages('end_effector_acceleration')
     if accelerations:
         t = np.array([_stamp(m.header) for m in accelerations])
         linear = np.array([[m.accel.linear.x, m.accel.linear.y, m.accel.linear.z]
