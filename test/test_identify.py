@@ -222,3 +222,74 @@ def test_plot_refuses_a_bag_with_nothing_it_can_draw(tmp_path):
     run = run_cli('plot', str(bag), '--out', str(tmp_path / 'figures'))
     assert run.returncode != 0 and "['/imu']" in run.stderr, run.stdout + run.stderr
     assert 'trajectory_msgs/msg/JointTrajectory' in run.stderr
+
+
+def _rotation(axis, degrees):
+    from scipy.spatial.transform import Rotation
+    return Rotation.from_rotvec(np.radians(degrees) * np.asarray(axis, dtype=float))
+
+
+#: Sensor frames (rotation of the base frame into the sensor's): as mounted, turned 30 deg
+#: about the vertical, tilted 10 deg, upside down, and all of it at once.
+FRAMES = {'aligned': _rotation((0, 0, 1), 0.0), 'turned': _rotation((0, 0, 1), 30.0),
+          'tilted': _rotation((1, 0, 0), 10.0), 'upside_down': _rotation((1, 0, 0), 180.0),
+          'turned_tilted_offset': _rotation((0, 1, 0), 10.0) * _rotation((0, 0, 1), 30.0)}
+
+
+def _sensor_bag(path, record, frame, kind, offset=(0.0, 0.0, 0.0), gravity=9.80665,
+                noise=0.0):
+    """Write what a real sensor reports: gravity (specific force up), in its own frame."""
+    from bspline_pnp.tools.offline_bag import end_effector_acceleration, START_NS
+    reading = frame.inv().apply(end_effector_acceleration(record) + [0.0, 0.0, gravity])
+    reading = reading + np.asarray(offset)
+    reading = reading + np.random.default_rng(11).normal(scale=noise, size=reading.shape)
+    writer = BagWriter(str(path))
+    msgtype = {'accel': 'geometry_msgs/msg/AccelStamped', 'imu': 'sensor_msgs/msg/Imu'}[kind]
+    writer.add_topic('/sensor', msgtype)
+    for t, a in zip(record.t, reading):
+        message = AccelStamped() if kind == 'accel' else Imu()
+        linear = message.accel.linear if kind == 'accel' else message.linear_acceleration
+        stamp = START_NS + int(round(t * 1e9))
+        message.header.stamp.sec, message.header.stamp.nanosec = divmod(stamp, 10 ** 9)
+        linear.x, linear.y, linear.z = (float(v) for v in a)
+        writer.write('/sensor', stamp, serialize_message(message))
+    writer.close()
+    return str(path)
+
+
+@pytest.mark.parametrize('frame', sorted(FRAMES))
+def test_the_accelerometer_alone_with_gravity_in_any_frame_gives_the_modes(tmp_path, frame):
+    # Issue 24: with gravity in the signal and no trajectory topic, a 20 Hz, zeta 0.03
+    # horizontal mode came out as 14.0 Hz, zeta 0.12, with R^2 given and no refusal.
+    config, _ = _plant(20.0, 30.0, 0.03, 0.03)
+    _, record, _ = simulate_move(config)
+    # the last also with a constant offset and noise (0.5 m/s^2 rms, as a MEMS sensor)
+    offset, noise = ((0.2, -0.15, 0.3), 0.5) if frame.endswith('offset') else ((0, 0, 0), 0)
+    for kind in ('accel', 'imu'):
+        bag = _sensor_bag(tmp_path / f'{frame}_{kind}', record, FRAMES[frame], kind, offset,
+                          noise=noise)
+        result = identify(bag)
+        modes = {m['axis']: m for m in result['modes']}
+        assert result['moves'] == 1
+        for axis, frequency in (('horizontal', 20.0), ('vertical', 30.0)):
+            assert modes[axis]['frequency'] == pytest.approx(frequency, rel=0.01 + 0.01 * (
+                noise > 0)), (kind, modes)
+            assert modes[axis]['damping'] == pytest.approx(0.03, rel=0.2 + 0.1 * (
+                noise > 0)), (kind, modes)
+
+
+def test_a_reading_at_rest_that_is_neither_gravity_nor_none_needs_the_vertical(tmp_path):
+    config, _ = _plant(20.0, 30.0, 0.03, 0.03)
+    _, record, _ = simulate_move(config)
+    frame = FRAMES['tilted']
+    bag = _sensor_bag(tmp_path / 'odd', record, frame, 'accel', gravity=4.0)
+    with pytest.raises(IdentificationError, match='neither gravity .* give it'):
+        identify(bag)
+    up = frame.inv().apply([0.0, 0.0, 1.0])
+    modes = {m['axis']: m for m in identify(bag, vertical=up)['modes']}
+    assert modes['horizontal']['frequency'] == pytest.approx(20.0, rel=0.01)
+    assert modes['vertical']['frequency'] == pytest.approx(30.0, rel=0.01)
+    run = run_cli('identify', bag, '--vertical', *(f'{v:.9f}' for v in up), '--json')
+    assert run.returncode == 0, run.stderr
+    refused = run_cli('identify', bag, '--json')
+    assert refused.returncode == 1 and 'neither gravity' in refused.stdout, refused.stdout

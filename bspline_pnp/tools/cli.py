@@ -323,7 +323,7 @@ def cmd_simulate(args) -> dict:
 def cmd_identify(args) -> dict:
     """Run `identify`: the modes from the residual vibration in a bag."""
     from bspline_pnp.tools.identify import identify, write_robot
-    result = identify(args.bag, args.topic)
+    result = identify(args.bag, args.topic, args.vertical)
     if args.write_robot:
         result['robot_file'] = write_robot(args.robot, result['modes'], args.write_robot)
     return result
@@ -519,6 +519,8 @@ def build_parser() -> argparse.ArgumentParser:
             'vibration after the moves in a bag')
     p.add_argument('bag', help='bag folder with AccelStamped or Imu messages')
     p.add_argument('--topic', default=None, help='acceleration topic (default: found by type)')
+    p.add_argument('--vertical', nargs=3, type=_finite, default=None, metavar=('X', 'Y', 'Z'),
+                   help='the vertical in the sensor frame (default: from gravity at rest)')
     p.add_argument('--write-robot', default=None, metavar='FILE',
                    help='write a copy of the robot file with the identified modes')
     p.add_argument('--robot', default='delta', help='the robot file to copy (default delta)')

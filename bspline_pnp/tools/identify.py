@@ -18,11 +18,17 @@ Input: a rosbag2 bag with the platform's acceleration as ``geometry_msgs/AccelSt
 or ``sensor_msgs/Imu`` (linear acceleration; the topic is found by type, or given), and
 the moves as ``trajectory_msgs/JointTrajectory`` messages (each starts at its receipt
 and lasts its last ``time_from_start``). Without trajectories the moves are found in the
-acceleration itself (where its magnitude exceeds a tenth of its peak).
+acceleration itself (where its dynamic part exceeds a tenth of its peak).
 
-- **Axes.** Vertical is the base z axis. Horizontal, "along the move", is the principal
-  direction of the horizontal acceleration during the move (the move's own direction for
-  a straight pick-and-place; its sign does not matter).
+- **Sensor frame.** What the sensor reads at rest (the median outside the moves) is
+  removed: gravity, as every real accelerometer and IMU driver reports it, and any
+  constant offset. Its direction is the vertical (the sensor may be turned, tilted or
+  upside down); a reading at rest of about 0 (gravity already removed, as the simulator's)
+  means the sensor's z axis is vertical. Anything else (neither about g nor about 0) is
+  refused unless the vertical is given (``vertical``, in the sensor frame).
+- **Axes.** Vertical as above. Horizontal, "along the move", is the principal direction
+  of the acceleration perpendicular to it during the move (the move's own direction for a
+  straight pick-and-place; its sign does not matter).
 - **Fit.** After the move ends the platform rings freely. Over the decay, each axis is
   fitted with one damped mode, :math:`y(t) = e^{-\sigma t}(a\cos\omega_d t +
   b\sin\omega_d t) + c`, by variable projection: for each (sigma, omega_d) the amplitudes
@@ -61,8 +67,17 @@ DECAY_SPAN = 8.0
 #: A move found in the signal alone: peak over median magnitude, and shortest duration [s].
 MOVE_CONTRAST = 10.0
 MIN_MOVE = 0.02
+#: Found in the signal alone: the low-pass that leaves the moves and takes the ringing out
+#: [Hz] (4th order, forwards and backwards: 1.5e-5 in power at 12 Hz), and the longest
+#: pause within one move [s].
+MOVE_CUTOFF = 6.0
+MOVE_GAP = 0.05
 #: Lowest and highest frequency searched [Hz].
 BAND = (2.0, 400.0)
+#: Standard gravity [m/s^2], and how far a reading at rest may be from it (or from 0), as
+#: a fraction of it, to be taken for gravity (or for none).
+GRAVITY = 9.80665
+GRAVITY_TOLERANCE = 0.15
 
 
 class IdentificationError(BsplinePnpError):
@@ -142,37 +157,71 @@ def read_bag(path: str, topic: Optional[str] = None) -> dict:
             'moves': [(s - origin, d) for s, d in sorted(moves)]}
 
 
-def _moves_from_signal(t: np.ndarray, acceleration: np.ndarray) -> list:
-    """Find the moves where |a| exceeds a tenth of its peak (a bag without trajectories).
+def _moves_from_signal(t: np.ndarray, dynamic: np.ndarray) -> list:
+    """Find the moves in the dynamic acceleration itself (a bag without trajectories).
 
-    Only where the peak is at least MOVE_CONTRAST times the median magnitude (a move's
-    acceleration dwarfs the ringing and the noise around it), and lasting MIN_MOVE.
+    A move is a pulse slower than any mode the product is for (``BAND``'s lower end and
+    up: ``MOVE_CUTOFF`` below), the ringing after it is not: low-passed, the moves are
+    where the magnitude exceeds a tenth of its peak, runs closer than ``MOVE_GAP`` taken
+    together (the acceleration passes through 0 within a move). Only where the peak is at
+    least MOVE_CONTRAST times the median magnitude, and lasting MIN_MOVE.
     """
-    magnitude = np.linalg.norm(acceleration, axis=1)
+    from scipy.signal import butter, sosfiltfilt
+    rate = 1.0 / float(np.median(np.diff(t)))
+    slow = dynamic
+    if rate > 4.0 * MOVE_CUTOFF and len(t) > 64:
+        slow = sosfiltfilt(butter(4, MOVE_CUTOFF, fs=rate, output='sos'), dynamic, axis=0)
+    magnitude = np.linalg.norm(slow, axis=1)
     if magnitude.max() < MOVE_CONTRAST * np.median(magnitude):
         return []
-    busy = magnitude > 0.1 * magnitude.max()
-    edges = np.flatnonzero(np.diff(busy.astype(int)))
-    starts = [0] if busy[0] else []
-    starts += [e + 1 for e in edges if not busy[e]]
+    busy = np.flatnonzero(magnitude > 0.1 * magnitude.max())
     moves = []
-    for s in starts:
-        stop = s + int(np.argmax(~busy[s:])) if np.any(~busy[s:]) else len(t) - 1
-        if t[stop] - t[s] >= MIN_MOVE:
-            moves.append((float(t[s]), float(t[stop] - t[s])))
+    first = busy[0]
+    for previous, index in zip(busy, [*busy[1:], None]):
+        if index is not None and t[index] - t[previous] < MOVE_GAP:
+            continue
+        if t[previous] - t[first] >= MIN_MOVE:
+            moves.append((float(t[first]), float(t[previous] - t[first])))
+        first = index
     return moves
 
 
+def at_rest(t: np.ndarray, acceleration: np.ndarray, moves: list) -> tuple:
+    """Return what the sensor reads at rest (3,) and the vertical (3,), in its frame.
+
+    Raises:
+        IdentificationError: A reading at rest that is neither about g nor about 0.
+    """
+    quiet = np.ones(len(t), dtype=bool)
+    for start, duration in moves:
+        quiet &= ~((t >= start) & (t <= start + duration))
+    if not moves:  # the samples near the median: away from the moves' peaks
+        distance = np.linalg.norm(acceleration - np.median(acceleration, axis=0), axis=1)
+        quiet = distance <= 3.0 * np.median(distance)
+    static = np.median(acceleration[quiet], axis=0) if quiet.any() else np.zeros(3)
+    size = float(np.linalg.norm(static))
+    if abs(size - GRAVITY) <= GRAVITY_TOLERANCE * GRAVITY:
+        return static, static / size
+    if size <= GRAVITY_TOLERANCE * GRAVITY:
+        return static, np.array([0.0, 0.0, 1.0])
+    raise IdentificationError(
+        f'the sensor reads {size:.3g} m/s^2 at rest ({", ".join(f"{v:.3g}" for v in static)}'
+        f'): neither gravity ({GRAVITY:.4g} +- {GRAVITY_TOLERANCE:.0%}) nor none, so the '
+        'vertical is unknown; give it (--vertical X Y Z, in the sensor frame)')
+
+
 def horizontal_direction(t: np.ndarray, acceleration: np.ndarray, start: float,
-                         duration: float) -> np.ndarray:
-    """Return the principal direction (3,) of the horizontal acceleration during a move."""
+                         duration: float, vertical=(0.0, 0.0, 1.0)) -> np.ndarray:
+    """Return the principal direction (3,) of the acceleration perpendicular to vertical."""
+    up = np.asarray(vertical, dtype=float)
     during = (t >= start) & (t <= start + duration)
-    horizontal = acceleration[during, :2]
-    if len(horizontal) < 3:
-        raise IdentificationError(f'the move at {start:.3f} s has {len(horizontal)} '
+    across = acceleration[during] - np.outer(acceleration[during] @ up, up)
+    if len(across) < 3:
+        raise IdentificationError(f'the move at {start:.3f} s has {len(across)} '
                                   'acceleration samples')
-    _, _, vt = np.linalg.svd(horizontal - horizontal.mean(axis=0), full_matrices=False)
-    return np.array([vt[0, 0], vt[0, 1], 0.0])
+    _, _, vt = np.linalg.svd(across - across.mean(axis=0), full_matrices=False)
+    direction = vt[0] - (vt[0] @ up) * up
+    return direction / np.linalg.norm(direction)
 
 
 def fit_decay(t: np.ndarray, y: np.ndarray, axis: str, start: float,
@@ -232,30 +281,37 @@ def fit_decay(t: np.ndarray, y: np.ndarray, axis: str, start: float,
     return ModeFit(axis, natural / (2.0 * math.pi), sigma / natural, amplitude, r2, snr, start)
 
 
-def identify(path: str, topic: Optional[str] = None) -> dict:
+def identify(path: str, topic: Optional[str] = None, vertical=None) -> dict:
     """Fit the horizontal and vertical modes from the moves in a bag.
 
     Returns:
         ``{"modes": [{"axis", "frequency", "damping", "fit_quality": {"r2", "snr"},
         "moves", "frequency_spread", "damping_spread"}], "topic", "moves", "fits"}``.
 
+    ``vertical``: the vertical (3,) in the sensor frame, if the reading at rest does not
+    give it (``at_rest``).
+
     Raises:
-        IdentificationError: No move, or no axis with enough ringing to fit (the numbers
-            are in the message).
+        IdentificationError: No move, a vertical that cannot be found, or no axis with
+            enough ringing to fit (the numbers are in the message).
     """
     data = read_bag(path, topic)
     t, acceleration = data['t'], data['acceleration']
-    moves = data['moves'] or _moves_from_signal(t, acceleration)
+    static, up = at_rest(t, acceleration, data['moves']) if vertical is None else (
+        None, _unit(vertical))
+    if static is None:  # the vertical given: what it reads at rest is still removed
+        static = np.median(acceleration, axis=0)
+    dynamic = acceleration - static
+    moves = data['moves'] or _moves_from_signal(t, dynamic)
     if not moves:
         raise IdentificationError(f'{path}: no move found (no {TRAJECTORY_TYPE} and no '
-                                  'acceleration above a tenth of its peak)')
+                                  'acceleration well above its level at rest)')
     fits, refusals = [], []
     for k, (start, duration) in enumerate(moves):
         end = start + duration
         following = moves[k + 1][0] if k + 1 < len(moves) else t[-1] + 1.0
-        direction = horizontal_direction(t, acceleration, start, duration)
-        for axis, signal in (('horizontal', acceleration @ direction),
-                             ('vertical', acceleration[:, 2])):
+        direction = horizontal_direction(t, dynamic, start, duration, up)
+        for axis, signal in (('horizontal', dynamic @ direction), ('vertical', dynamic @ up)):
             window = (t >= end) & (t < following)
             if np.count_nonzero(window) < 32:
                 refusals.append(f'{axis}: no decay recorded after the move at {start:.3f} s')
@@ -297,6 +353,15 @@ def identify(path: str, topic: Optional[str] = None) -> dict:
         raise IdentificationError(f'{path}: no mode could be fitted: ' + '; '.join(refusals))
     return {'modes': modes, 'topic': data['topic'], 'moves': len(moves),
             'refused': refusals, 'fits': [vars(f) for f in fits]}
+
+
+def _unit(vector) -> np.ndarray:
+    """Return a given direction as a unit vector (InvalidRequestError if it has none)."""
+    values = np.asarray(vector, dtype=float).reshape(-1)
+    size = float(np.linalg.norm(values)) if values.shape == (3,) else 0.0
+    if not (math.isfinite(size) and size > 0.0):
+        raise InvalidRequestError('vertical', list(values), 'three finite numbers, not all 0')
+    return values / size
 
 
 def write_robot(robot_file: str, modes: list, out: str) -> str:
