@@ -12,14 +12,14 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Arriving settled: shaped plans against the peers; regenerates the README section.
+"""Arriving settled: shaped plans against the peers; regenerates the docs/shaping.md section.
 
 Runs ``bspline_pnp.tools.settling`` on the 16 moves of the peers benchmark (the EAC and
 15 more) on the default Delta: our B-spline unshaped and shaped (ZV, ZVD, EI) for the
 robot file's modes, the Piecewise poly, the Lame curve, TOPP-RA and chained Ruckig, each
 at its own torque-feasible T, and the peers shaped alike (ZVD); then plants whose modes
 are off by -30 % to +30 %; then the planning cost of a shaped plan against an unshaped one
-in the same process. Writes the README section between the settling markers, the same
+in the same process. Writes the docs/shaping.md section between the settling markers, the same
 section in docs/peers.md, and docs/figures/settling_*.png. Usage: ``make settling`` (or
 ``python bench/bench_settling.py [--quick] [--no-write]``).
 """
@@ -235,8 +235,8 @@ def markdown(result, stamp) -> str:
     lines += ['', f'{sweep["move"]}: residual vibration u / v relative to the unshaped '
               "B-spline on the same plant, against the error of the plant's mode "
               "frequencies (the plan uses the robot file's):", ''] + table
-    lines += ['', '![frequency error](docs/figures/settling_frequency_error.png)',
-              '![time to settle](docs/figures/settling_time.png)']
+    lines += ['', '![frequency error](figures/settling_frequency_error.png)',
+              '![time to settle](figures/settling_time.png)']
     return '\n'.join(lines)
 
 
@@ -284,7 +284,7 @@ def plots(result, folder) -> None:
 
 
 def main():
-    """Run the study, print it, write the README and docs sections and the figures."""
+    """Run the study, print it, write the docs sections and the figures."""
     args = arguments(__doc__, 'three moves')
     result = run(args.quick)
     section = markdown(result, stamp(ROOT))
@@ -294,10 +294,10 @@ def main():
     folder = os.path.join(ROOT, 'docs', 'figures')
     os.makedirs(folder, exist_ok=True)
     plots(result, folder)
-    replace_between(os.path.join(ROOT, 'README.md'), section, BEGIN, END)
+    replace_between(os.path.join(ROOT, 'docs', 'shaping.md'), section, BEGIN, END)
     replace_between(os.path.join(ROOT, 'docs', 'peers.md'), '## Arriving settled\n\n' + section,
                     BEGIN, END, create=True)
-    print(f'wrote README.md, docs/peers.md and 2 figures in {folder}', file=sys.stderr)
+    print(f'wrote docs/shaping.md, docs/peers.md and 2 figures in {folder}', file=sys.stderr)
 
 
 if __name__ == '__main__':

@@ -60,7 +60,7 @@ PARAMETERS = (
                   'fraction of each torque limit kept free for the drive feedback', 0.0, 0.9),
     ParameterSpec('shaping', 'string', 'none', '',
                   "shape every move for the robot file's modes: none, zv, zvd or ei (longer by "
-                  'the shaper delay; see README)', choices=SHAPINGS),
+                  'the shaper delay; see docs/shaping.md)', choices=SHAPINGS),
     ParameterSpec('base_frame', 'string', '', '',
                   "frame of the request poses; empty: the robot's base frame"),
     ParameterSpec('v_max', 'double', 10.0, 'm/s', 'Cartesian speed limit [v]',

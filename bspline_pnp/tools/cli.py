@@ -389,6 +389,20 @@ def cmd_warm_up(args) -> dict:
                     f'{kernels.FIRST_START:.0f} s on 2 cores); later runs load the cache'}
 
 
+def cmd_docs(args) -> dict:
+    """Run `docs`: rewrite the generated parts of docs/ (or, with --check, compare them)."""
+    from bspline_pnp.common.errors import InvalidRequestError
+    from bspline_pnp.tools.docs import update
+    import os
+    if not os.path.isdir(args.folder):
+        raise InvalidRequestError('--folder', args.folder, 'the docs/ folder of a checkout')
+    stale = update(args.folder, check=args.check)
+    if args.check and stale:
+        raise InvalidRequestError('stale generated parts', stale,
+                                  'none: run bspline-pnp docs to regenerate them')
+    return {'folder': args.folder, 'updated' if not args.check else 'stale': stale}
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Build the argument parser of every subcommand."""
     parser = _Parser(prog='bspline-pnp', description=__doc__.splitlines()[0])
@@ -545,6 +559,10 @@ def build_parser() -> argparse.ArgumentParser:
             'that plans and the simulator use, so that no first start waits for them')
     p.add_argument('--robot', action='append', default=None, metavar='CONFIG',
                    help="'delta', 'scara' or a robot file (repeatable; default both)")
+    p = add('docs', cmd_docs, 'rewrite the parts of docs/ generated from the code (node '
+            'parameters, this reference); --check only compares')
+    p.add_argument('--check', action='store_true', help='fail (exit 2) if any part is stale')
+    p.add_argument('--folder', default='docs', help='the docs folder (default ./docs)')
     return parser
 
 

@@ -1,0 +1,84 @@
+# Copyright 2026 The bspline_pnp Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""README and docs/: generated parts current, links inside the repository, commands run."""
+
+import os
+import pathlib
+import re
+import subprocess
+import sys
+
+from bspline_pnp.tools.docs import update
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+PAGES = [ROOT / 'README.md', *sorted((ROOT / 'docs').glob('*.md'))]
+LINK = re.compile(r'\]\(([^)#\s]+)')
+BLOCK = re.compile(r'^```sh\n(.*?)^```', re.DOTALL | re.MULTILINE)
+
+
+def test_the_generated_parts_are_what_the_code_gives():
+    assert update(str(ROOT / 'docs'), check=True) == [], 'run: bspline-pnp docs'
+
+
+def test_the_readme_is_short():
+    assert len((ROOT / 'README.md').read_text().splitlines()) <= 200
+
+
+@pytest.mark.parametrize('page', PAGES, ids=[p.name for p in PAGES])
+def test_every_link_is_a_file_of_the_repository(page):
+    text = page.read_text()
+    for target in LINK.findall(text):
+        if re.match(r'[a-z]+://', target):
+            continue
+        path = (page.parent / target).resolve()
+        assert path.is_relative_to(ROOT) and path.exists(), f'{page.name}: {target}'
+    assert '../shared' not in text and '/work/' not in text
+
+
+def _blocks():
+    return BLOCK.findall((ROOT / 'README.md').read_text())
+
+
+def test_every_readme_command_block_runs_or_names_what_runs_it():
+    # A block is run here, or its first line names the test that runs it, or it holds
+    # make targets (which CI runs: `make test`; `make demo` by hand).
+    makefile = (ROOT / 'Makefile').read_text()
+    run = []
+    for block in _blocks():
+        first = block.splitlines()[0]
+        named = re.match(r'# tested by: (test/\w+\.py)::(\w+)', first)
+        if named:
+            source = (ROOT / named.group(1)).read_text()
+            assert f'def {named.group(2)}(' in source, first
+        elif first.startswith('# make targets'):
+            for target in re.findall(r'^make (\S+)', block, re.MULTILINE):
+                assert re.search(rf'^{re.escape(target)}:', makefile, re.MULTILINE), target
+        else:
+            run.append(block)
+    assert run, 'the quick start is run here'
+
+
+@pytest.mark.parametrize('index', range(len([b for b in _blocks() if not b.startswith('#')])))
+def test_a_readme_command_block_runs_as_written(index):
+    block = [b for b in _blocks() if not b.startswith('#')][index]
+    env = dict(os.environ, PATH=f'{pathlib.Path(sys.executable).parent}:{os.environ["PATH"]}')
+    for line in block.splitlines():
+        command = line.split('#', 1)[0].strip()
+        if not command:
+            continue
+        done = subprocess.run(command, shell=True, cwd=ROOT, env=env, capture_output=True,
+                              text=True, timeout=300)
+        assert done.returncode == 0, (command, done.stdout[-2000:], done.stderr[-2000:])
