@@ -56,15 +56,14 @@ peers: $(STAMP)
 settling: $(STAMP)
 	$(ISOLATED) $(BIN)/python bench/bench_settling.py
 
+# Each benchmark prints its ratios against peers timed in the same run; bench/record.py
+# also writes what it printed into docs/benchmarks.md (with the commit and the machine).
+BENCHES := bench/bench_plan.py bench/bench_lut.py bench/bench_robots.py \
+	bench/bench_service.py bench/bench_cycle.py bench/bench_simulator.py \
+	bench/bench_recorder.py bench/bench_identify.py
+
 bench: $(STAMP)
-	$(ISOLATED) $(BIN)/python bench/bench_plan.py
-	$(ISOLATED) $(BIN)/python bench/bench_lut.py
-	$(ISOLATED) $(BIN)/python bench/bench_robots.py
-	$(ISOLATED) $(BIN)/python bench/bench_service.py
-	$(ISOLATED) $(BIN)/python bench/bench_cycle.py
-	$(ISOLATED) $(BIN)/python bench/bench_simulator.py
-	$(ISOLATED) $(BIN)/python bench/bench_recorder.py
-	$(ISOLATED) $(BIN)/python bench/bench_identify.py
+	$(ISOLATED) $(BIN)/python bench/record.py $(BENCHES)
 
 clean:
 	rm -rf $(VENV) build install log *.egg-info demo_eac.csv demo_output

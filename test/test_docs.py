@@ -12,7 +12,11 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""README and docs/: generated parts current, links inside the repository, commands run."""
+"""README and docs/: generated parts current, links inside the repository, commands run.
+
+Every ``sh`` block of README.md and docs/*.md is run here as written, or its first line
+names the test that runs it (``# tested by: test/FILE.py::NAME``), or it holds make targets.
+"""
 
 import os
 import pathlib
@@ -48,11 +52,21 @@ def test_every_link_is_a_file_of_the_repository(page):
     assert '../shared' not in text and '/work/' not in text
 
 
+FENCE = re.compile(r'^```(\S*)', re.MULTILINE)
+
+
 def _blocks():
-    return BLOCK.findall((ROOT / 'README.md').read_text())
+    return [block for page in PAGES for block in BLOCK.findall(page.read_text())]
 
 
-def test_every_readme_command_block_runs_or_names_what_runs_it():
+@pytest.mark.parametrize('page', PAGES, ids=[p.name for p in PAGES])
+def test_every_block_says_whether_it_holds_commands(page):
+    # ```sh: commands, run here or named; ```text: output or a synopsis, not run
+    openings = FENCE.findall(page.read_text())[::2]
+    assert set(openings) <= {'sh', 'text', 'yaml'}, (page.name, openings)
+
+
+def test_every_command_block_runs_or_names_what_runs_it():
     # A block is run here, or its first line names the test that runs it, or it holds
     # make targets (which CI runs: `make test`; `make demo` by hand).
     makefile = (ROOT / 'Makefile').read_text()
@@ -72,13 +86,30 @@ def test_every_readme_command_block_runs_or_names_what_runs_it():
 
 
 @pytest.mark.parametrize('index', range(len([b for b in _blocks() if not b.startswith('#')])))
-def test_a_readme_command_block_runs_as_written(index):
+def test_a_command_block_runs_as_written(index, tmp_path):
     block = [b for b in _blocks() if not b.startswith('#')][index]
     env = dict(os.environ, PATH=f'{pathlib.Path(sys.executable).parent}:{os.environ["PATH"]}')
     for line in block.splitlines():
         command = line.split('#', 1)[0].strip()
         if not command:
             continue
-        done = subprocess.run(command, shell=True, cwd=ROOT, env=env, capture_output=True,
+        done = subprocess.run(command, shell=True, cwd=tmp_path, env=env, capture_output=True,
                               text=True, timeout=300)
         assert done.returncode == 0, (command, done.stdout[-2000:], done.stderr[-2000:])
+
+
+def test_every_benchmark_part_was_measured_with_the_script_as_it_is():
+    # docs/benchmarks.md holds what `make bench` printed (bench/record.py), each part with
+    # its script's hash: a changed benchmark whose figures were not measured again fails.
+    sys.path.insert(0, str(ROOT / 'bench'))
+    try:
+        from record import digest, PART
+    finally:
+        sys.path.pop(0)
+    makefile = (ROOT / 'Makefile').read_text()
+    benches = re.search(r'^BENCHES := (.*?)\n\n', makefile, re.MULTILINE | re.DOTALL).group(1)
+    scripts = re.findall(r'bench/(\w+)\.py', benches)
+    parts = dict(PART.findall((ROOT / 'docs' / 'benchmarks.md').read_text()))
+    assert sorted(parts) == sorted(scripts)
+    stale = [name for name in scripts if parts[name] != digest(ROOT / 'bench' / f'{name}.py')]
+    assert not stale, f'run make bench: {stale} changed since their figures were measured'
