@@ -30,6 +30,8 @@ import ruckig
 from scipy.interpolate import make_interp_spline
 
 REPEATS = 400
+#: Issue 25's target: the Cartesian plan at most half of ruckig's trajectory with sampling.
+RUCKIG_RATIO_TARGET = 0.5
 START, GOAL, HEIGHT = (0.0, 0.0, 0.0), (0.7, 0.0, 0.0), 0.025
 
 
@@ -73,6 +75,9 @@ def main():
         median, _ = timed(lambda: plan(START, GOAL, HEIGHT, PAPER_LIMITS, period=period),
                           repeats=max(10, 20_000 // count))
         print(f'{count:>10} {median * 1e3:12.3f} {median / count * 1e9:16.1f}')
+    ratio = base / rows[2][1][0]
+    print(f'\ntarget: our plan / ruckig with sampling {ratio:.2f}x (at most '
+          f'{RUCKIG_RATIO_TARGET:g}x: {"met" if ratio <= RUCKIG_RATIO_TARGET else "NOT met"})')
 
 
 if __name__ == '__main__':

@@ -18,8 +18,9 @@ Starts the planner node (default Delta, EAC at 1 kHz) and a std_srvs/Trigger ser
 processes, then times, from one client that spins ``spin_once`` until the future is done:
 the GetPlan round trip of the EAC, the Trigger round trip (the floor), each request sent
 to an idle node (30 ms apart, as requests come at a cell's cycle rate), and in this process
-the plan itself (``pick_place.plan_request``) and its message conversion. Target: round
-trip at most the floor plus twice the in-process plan time. Run it in a private network
+the plan itself (``pick_place.plan_request``) and its message conversion (the serialized
+trajectory and path the node publishes, the response's Path). Prints the round trip
+against the floor and the conversion time against their targets. Run it in a private network
 namespace (``make bench`` does). Prints; asserts nothing.
 """
 
@@ -37,6 +38,10 @@ import rclpy
 from std_srvs.srv import Trigger
 
 REPEATS = 300
+#: Issue 25's targets: round trip p50 at most twice the Trigger floor's, the message
+#: conversion of the EAC (trajectory, dense path, response) at most 0.2 ms.
+FLOOR_RATIO_TARGET = 2.0
+CONVERSION_TARGET = 0.2e-3
 #: Pause before each request [s], so that requests meet an idle node.
 GAP = 0.03
 START, GOAL = (-0.35, 0.0, -0.8), (0.35, 0.0, -0.8)
@@ -114,8 +119,13 @@ def main():
                              ('in-process message conversion', messages)):
         print(f'{name:>44} {p50 * 1e3:9.3f} {p99 * 1e3:9.3f}')
     budget = floor[0] + 2.0 * in_process[0]
-    print(f'target: round trip p50 <= floor + 2 x plan = {budget * 1e3:.3f} ms; measured '
-          f'{service[0] * 1e3:.3f} ms ({service[0] / budget:.2f} of the budget)')
+    print(f'round trip p50 against floor + 2 x plan = {budget * 1e3:.3f} ms: '
+          f'{service[0] / budget:.2f} of it')
+    ratio = service[0] / floor[0]
+    print(f'targets: round trip / Trigger floor {ratio:.2f}x (at most {FLOOR_RATIO_TARGET:g}x: '
+          f'{"met" if ratio <= FLOOR_RATIO_TARGET else "NOT met"}); message conversion '
+          f'{messages[0] * 1e3:.3f} ms (at most {CONVERSION_TARGET * 1e3:g} ms: '
+          f'{"met" if messages[0] <= CONVERSION_TARGET else "NOT met"})')
 
 
 if __name__ == '__main__':

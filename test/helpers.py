@@ -17,6 +17,7 @@
 
 import contextlib
 import io
+import os
 import subprocess
 
 import numpy as np
@@ -55,3 +56,42 @@ def continuity_gaps(curve, max_order):
             left = np.sum(c[span] * (width ** np.arange(c.shape[1]))[:, None], axis=0)
             gaps[span, order] = np.max(np.abs(left - c[span + 1][0])) / scale
     return gaps
+
+
+# (axis, offset of the joint from the previous one [m]) of a 7-axis arm; the first six
+# make a 6-axis arm with a non-spherical wrist (UR5-like proportions).
+ARM_CHAIN = [('0 0 1', '0 0 0.10'), ('0 1 0', '0 0 0.10'), ('0 1 0', '0 0 0.40'),
+             ('0 0 1', '0 0.05 0.20'), ('0 1 0', '0 0 0.20'), ('0 0 1', '0 0 0.10'),
+             ('1 0 0', '0 0 0.08')]
+
+
+def serial_arm(folder, joints: int):
+    """Return a SerialRobot of the first ``joints`` joints of ARM_CHAIN (URDF in folder).
+
+    Also used by ``bench/bench_robots.py`` for the 6-DOF arm beside the built-in robots.
+    """
+    from bspline_pnp.robots.model import JointLimit, JointLimits
+    from bspline_pnp.robots.serial import SerialRobot
+    links = ['<link name="base_link"/>']
+    parent = 'base_link'
+    for i, (axis, offset) in enumerate(ARM_CHAIN[:joints]):
+        link = f'link_{i + 1}'
+        links.append(
+            f'<joint name="joint_{i + 1}" type="revolute"><parent link="{parent}"/>'
+            f'<child link="{link}"/><origin xyz="{offset}"/><axis xyz="{axis}"/>'
+            '<limit lower="-3" upper="3" velocity="5" effort="200"/></joint>'
+            f'<link name="{link}"><inertial><origin xyz="0 0 0.05"/><mass value="1.5"/>'
+            '<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.004"/>'
+            '</inertial></link>')
+        parent = link
+    links.append(f'<joint name="tool0_joint" type="fixed"><parent link="{parent}"/>'
+                 '<child link="tool0"/><origin xyz="0 0 0.10"/></joint><link name="tool0"/>')
+    path = os.path.join(str(folder), f'arm{joints}.urdf')
+    with open(path, 'w') as handle:
+        handle.write('<?xml version="1.0"?><robot name="arm">' + ''.join(links) + '</robot>')
+    names = [f'joint_{i + 1}' for i in range(joints)]
+    limits = JointLimits(tuple(JointLimit(n, (-3.0, 3.0), 5.0, 50.0, None, 200.0)
+                               for n in names))
+    home = np.array([0.0, 0.5, 1.0, 0.0, 0.8, 0.0, 0.3][:joints])
+    return SerialRobot(f'arm{joints}', path, 'base_link', 'tool0', names, limits, 1e-4,
+                       home=home)

@@ -13,18 +13,19 @@
 # limitations under the License.
 
 
-"""Message conversions: the fast JointTrajectory builder against the generated constructors."""
+"""Message conversions: the serialized trajectory and path against rclpy's serialization."""
 
 from bspline_pnp.ros import conversions
 from bspline_pnp.ros.pick_place import plan_request, PoseRequest
 from bspline_pnp.ros.planner_settings import build_settings, load_values
 from builtin_interfaces.msg import Duration
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion
 from nav_msgs.msg import Path
 import numpy as np
 import pytest
 from rclpy._rclpy_pybind11 import RMWError
 from rclpy.serialization import deserialize_message, serialize_message
+from std_msgs.msg import Header
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 
@@ -34,51 +35,63 @@ def _outcome():
                         PoseRequest('', (0.35, 0.0, -0.8), (0, 0, 0, 1)))
 
 
+def _padding_free(data: bytes, reference: bytes) -> bool:
+    """Whether data equals rclpy's serialization but for padding and trailing capacity.
+
+    rclpy leaves alignment padding uninitialized and reserves room for the alignment of
+    empty sequences at the end; ours writes zeros and nothing more.
+    """
+    differ = [i for i in range(len(data)) if data[i] != reference[i]]
+    return len(reference) >= len(data) and all(data[i] == 0 for i in differ)
+
+
 @pytest.mark.parametrize('effort', [False, True])
-def test_trajectory_points_equal_the_constructors_and_survive_serialization(effort):
+@pytest.mark.parametrize('frame', ['base_link', 'b', 'abc', ''])
+def test_the_serialized_trajectory_is_what_rclpy_makes_of_the_message(effort, frame):
     outcome = _outcome()
-    joints = outcome.result.joints
-    message = conversions.joint_trajectory(outcome, 'base_link', 123, effort=effort)
-    assert len(message.points) == len(joints.t)
-    for k in (0, 1, len(joints.t) // 2, len(joints.t) - 1):
-        total = int(round(float(joints.t[k]) * 1e9))
-        last = k == len(joints.t) - 1
-        expected = JointTrajectoryPoint(
-            positions=joints.position[k].tolist(),
-            velocities=[0.0] * 4 if last else joints.velocity[k].tolist(),
-            accelerations=[0.0] * 4 if last else joints.acceleration[k].tolist(),
-            effort=joints.effort[k].tolist() if effort else [],
-            time_from_start=Duration(sec=total // 10 ** 9, nanosec=total % 10 ** 9))
-        assert message.points[k] == expected
-    copy = deserialize_message(serialize_message(message), JointTrajectory)
-    assert copy == message
-    assert copy.points[-1].time_from_start.nanosec == int(round(outcome.result.T * 1e9))
-    np.testing.assert_array_equal(copy.points[7].positions, joints.position[7])
+    points = conversions.trajectory_points(outcome)
+    names = list(outcome.result.joints.names)
+    nanoseconds = np.rint(points.t * 1e9).astype(np.int64)
+    expected = JointTrajectory(
+        header=Header(frame_id=frame, stamp=conversions.time_msg(123_456_789_012)),
+        joint_names=names, points=[JointTrajectoryPoint(
+            positions=q.tolist(), velocities=qd.tolist(), accelerations=qdd.tolist(),
+            effort=tau.tolist() if effort else [],
+            time_from_start=Duration(sec=int(ns // 10 ** 9), nanosec=int(ns % 10 ** 9)))
+            for q, qd, qdd, tau, ns in zip(points.position, points.velocity,
+                                           points.acceleration, points.effort, nanoseconds)])
+    data = conversions.joint_trajectory(outcome, frame, 123_456_789_012, effort=effort)
+    assert isinstance(data, bytes)
+    copy = deserialize_message(data, JointTrajectory)
+    assert copy == expected
+    assert _padding_free(data, serialize_message(expected))
     assert list(copy.points[-1].velocities) == [0.0] * 4
+    assert copy.points[-1].time_from_start.nanosec == int(round(outcome.result.T * 1e9))
+    stamp, reference = conversions.trajectory_from_cdr(data)  # the simulator's reader
+    assert stamp == 123_456_789_012
+    np.testing.assert_array_equal(reference.position, points.position)
 
 
-def test_path_poses_equal_the_constructors_and_survive_serialization():
+def test_the_serialized_path_is_what_rclpy_makes_of_the_message():
     outcome = _outcome()
     samples = outcome.result.cartesian.samples
     start_ns = 5 * 10 ** 9 + 7
-    message = conversions.dense_path(outcome, 'base_link', start_ns)
-    assert len(message.poses) == len(samples.t)
-    k = len(samples.t) // 3
-    pose = message.poses[k]
-    expected = PoseStamped()
-    expected.header.frame_id = 'base_link'
-    expected.header.stamp = conversions.time_msg(start_ns + int(round(samples.t[k] * 1e9)))
-    expected.pose.position.x, expected.pose.position.y, expected.pose.position.z = \
-        samples.position[k].tolist()
-    o = expected.pose.orientation
-    o.x, o.y, o.z, o.w = np.asarray(outcome.orientation)[k].tolist()
-    assert pose == expected
-    copy = deserialize_message(serialize_message(message), Path)
-    assert copy == message
+    stamps = start_ns + np.rint(samples.t * 1e9).astype(np.int64)
+    poses = [PoseStamped(header=Header(frame_id='base_link', stamp=conversions.time_msg(int(at))),
+                         pose=Pose(position=Point(x=p[0], y=p[1], z=p[2]),
+                                   orientation=Quaternion(x=q[0], y=q[1], z=q[2], w=q[3])))
+             for at, p, q in zip(stamps, samples.position.tolist(),
+                                 np.asarray(outcome.orientation).tolist())]
+    expected = Path(header=Header(frame_id='base_link', stamp=conversions.time_msg(start_ns)),
+                    poses=poses)
+    data = conversions.dense_path(outcome, 'base_link', start_ns)
+    assert deserialize_message(data, Path) == expected
+    assert _padding_free(data, serialize_message(expected))
     via = conversions.via_path(outcome, 'base_link', start_ns)
-    assert deserialize_message(serialize_message(via), Path) == via
+    assert via.poses[0] == expected.poses[0]  # P1 is the first sample
     np.testing.assert_allclose([[p.pose.position.x, p.pose.position.z] for p in via.poses],
                                outcome.result.cartesian.via_points[:, [0, 2]], atol=0)
+    assert deserialize_message(serialize_message(via), Path) == via
 
 
 def test_the_report_says_where_the_start_came_from():

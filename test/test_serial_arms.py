@@ -16,46 +16,12 @@
 
 from bspline_pnp.common.errors import InvalidRequestError
 from bspline_pnp.motion.timing import CartesianLimits
-from bspline_pnp.robots.model import JointLimit, JointLimits
 from bspline_pnp.robots.plan import plan_for_robot
-from bspline_pnp.robots.serial import default_task, SerialRobot
+from bspline_pnp.robots.serial import default_task
+from helpers import serial_arm as _arm
 import numpy as np
 import pinocchio as pin
 import pytest
-
-# (axis, offset of the joint from the previous one [m]) of a 7-axis arm; the first six
-# make a 6-axis arm with a non-spherical wrist.
-CHAIN = [('0 0 1', '0 0 0.10'), ('0 1 0', '0 0 0.10'), ('0 1 0', '0 0 0.40'),
-         ('0 0 1', '0 0.05 0.20'), ('0 1 0', '0 0 0.20'), ('0 0 1', '0 0 0.10'),
-         ('1 0 0', '0 0 0.08')]
-
-
-def _urdf(path, joints):
-    links = ['<link name="base_link"/>']
-    parent = 'base_link'
-    for i, (axis, offset) in enumerate(CHAIN[:joints]):
-        link = f'link_{i + 1}'
-        links.append(
-            f'<joint name="joint_{i + 1}" type="revolute"><parent link="{parent}"/>'
-            f'<child link="{link}"/><origin xyz="{offset}"/><axis xyz="{axis}"/>'
-            '<limit lower="-3" upper="3" velocity="5" effort="200"/></joint>'
-            f'<link name="{link}"><inertial><origin xyz="0 0 0.05"/><mass value="1.5"/>'
-            '<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.004"/>'
-            '</inertial></link>')
-        parent = link
-    links.append(f'<joint name="tool0_joint" type="fixed"><parent link="{parent}"/>'
-                 '<child link="tool0"/><origin xyz="0 0 0.10"/></joint><link name="tool0"/>')
-    path.write_text('<?xml version="1.0"?><robot name="arm">' + ''.join(links) + '</robot>')
-    return str(path)
-
-
-def _arm(tmp_path, joints):
-    names = [f'joint_{i + 1}' for i in range(joints)]
-    limits = JointLimits(tuple(JointLimit(n, (-3.0, 3.0), 5.0, 50.0, None, 200.0)
-                               for n in names))
-    home = np.array([0.0, 0.5, 1.0, 0.0, 0.8, 0.0, 0.3][:joints])
-    return SerialRobot(f'arm{joints}', _urdf(tmp_path / f'arm{joints}.urdf', joints),
-                       'base_link', 'tool0', names, limits, 1e-4, home=home)
 
 
 def test_the_task_rule_by_number_of_joints():

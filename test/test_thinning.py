@@ -26,7 +26,9 @@ from bspline_pnp.simulation.closed_loop import sample_reference, Simulator, summ
 from bspline_pnp.simulation.settings import build_config, load_values as simulator_values
 import numpy as np
 import pytest
+from rclpy.serialization import deserialize_message
 from ros_helpers import jtc_rejection
+from trajectory_msgs.msg import JointTrajectory
 
 
 def _controller_interpolation(t, q, qd, qdd, keep, times):
@@ -65,8 +67,9 @@ def test_a_thinned_trajectory_keeps_the_controller_rules_and_executes_alike():
     settings = build_settings(load_values(), 'test')
     outcome = plan_request(settings, PoseRequest('', (-0.35, 0.0, -0.8), (0, 0, 0, 1)),
                            PoseRequest('', (0.35, 0.0, -0.8), (0, 0, 0, 1)))
-    full = conversions.joint_trajectory(outcome, 'base_link', 0)
-    thinned = conversions.joint_trajectory(outcome, 'base_link', 0, point_tolerance=1e-5)
+    full, thinned = (deserialize_message(conversions.joint_trajectory(
+        outcome, 'base_link', 0, point_tolerance=tolerance), JointTrajectory)
+        for tolerance in (0.0, 1e-5))
     assert len(thinned.points) < len(full.points) / 10
     names = list(settings.robot.joint_names)
     assert jtc_rejection(thinned, names) is None

@@ -25,15 +25,21 @@ import time
 
 from bspline_pnp.motion import planner
 from bspline_pnp.robots import delta_kernels, joint_timing, thinning
+from bspline_pnp.robots.delta import DeltaRobot
 from bspline_pnp.robots.model import Robot
 
-#: Measured on this project's 2-core machine (``NUMBA_CACHE_DIR`` empty, then filled) [s].
-FIRST_START = 28.0
-LATER_START = 1.6
-#: What a node logs before it loads the kernels.
-LOADING = (f'loading the planning kernels (compiled on the first start after an install '
-           f'only: about {FIRST_START:.0f} s on a 2-core machine; later starts about '
-           f'{LATER_START:g} s; `bspline-pnp warm-up` does it ahead)')
+#: Measured on this project's 2-core machine (``NUMBA_CACHE_DIR`` empty, then filled) [s]:
+#: the first start of a Delta and of a serial arm (whose chain kernels come on top).
+FIRST_START = {'delta': 45.0, 'serial': 105.0}
+LATER_START = 3.0
+
+
+def loading(robot: Robot) -> str:
+    """Return the line a node logs before it loads the kernels of ``robot``."""
+    kind = 'delta' if isinstance(robot, DeltaRobot) else 'serial'
+    return (f'loading the planning kernels (compiled on the first start after an install '
+            f'only: about {FIRST_START[kind]:.0f} s for a {kind} robot on a 2-core machine; '
+            f'later starts about {LATER_START:g} s; `bspline-pnp warm-up` does it ahead)')
 
 
 def warm_up(robot: Robot) -> float:

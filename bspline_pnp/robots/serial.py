@@ -14,6 +14,11 @@
 
 r"""Serial robots from URDF through Pinocchio: numerical IK seeded along the path.
 
+Pinocchio reads the URDF and reduces the model; the kinematics, the IK iterations, the
+joint derivatives and the inverse dynamics of a path then run in compiled kernels fed by
+that model's parameters (``serial_kernels``, equal to Pinocchio's to rounding); the
+simulator's forward dynamics and the energy stay with Pinocchio.
+
 The chain runs from ``base_frame`` to ``tip_frame``; joints not named in the
 configuration are locked at zero. The task the IK solves depends on the number n of
 moving joints (the documented rule, overridable with ``task``):
@@ -49,6 +54,7 @@ from typing import Optional, Sequence
 
 from bspline_pnp.common.errors import ConfigurationError, IKConvergenceError, \
     InvalidRequestError, SingularityError
+from bspline_pnp.robots import serial_kernels
 from bspline_pnp.robots.model import CartesianTrajectory, check_branch, JointLimits, JointMotion, \
     Robot
 import numpy as np
@@ -58,9 +64,11 @@ import pinocchio as pin
 TASKS = {'position': 3, 'position_yaw': 4, 'pose': 6}
 #: Seeds spread over the joint limits that the branch search solves from.
 BRANCH_SEEDS = 32
-#: Samples of a path solved one after the other before the rest are solved together.
+#: Nodes of a path: samples solved one after the other (at least PATH_NODES of them, at
+#: most NODE_SPACING samples apart) before the rest start from their interpolation, close
+#: enough that one Newton step finishes most of them.
 PATH_NODES = 8
-LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+NODE_SPACING = 8
 
 
 @dataclass(frozen=True)
@@ -85,22 +93,6 @@ def default_task(n: int) -> str:
     if n == 3:
         return 'position'
     return 'position_yaw' if n < 6 else 'pose'
-
-
-def _hermite(nodes: np.ndarray, values: np.ndarray, slopes: np.ndarray,
-             t: np.ndarray) -> np.ndarray:
-    """Cubic Hermite interpolation of values/slopes (K, n) at nodes (K,) to times t (N,)."""
-    index = np.clip(np.searchsorted(nodes, t, side='right') - 1, 0, len(nodes) - 2)
-    width = nodes[index + 1] - nodes[index]
-    u = ((t - nodes[index]) / width)[:, None]
-    h00, h10 = 2 * u ** 3 - 3 * u ** 2 + 1, u ** 3 - 2 * u ** 2 + u
-    h01, h11 = -2 * u ** 3 + 3 * u ** 2, u ** 3 - u ** 2
-    return (h00 * values[index] + h10 * width[:, None] * slopes[index]
-            + h01 * values[index + 1] + h11 * width[:, None] * slopes[index + 1])
-
-
-def _wrap(angle: np.ndarray) -> np.ndarray:
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def _distinct(rows: np.ndarray, tolerance: float = 1e-6) -> np.ndarray:
@@ -176,11 +168,16 @@ class SerialRobot(Robot):
         q0 = pin.neutral(self.model)
         pin.framesForwardKinematics(self.model, self.data, q0)
         self._base = self.data.oMf[base].copy()
-        self._base_is_world = bool(np.allclose(self._base.homogeneous, np.eye(4), atol=0.0))
         pin.framesForwardKinematics(self.model, self.data, q0 + 0.1)
         if not np.allclose(self.data.oMf[base].homogeneous, self._base.homogeneous):
             raise ConfigurationError(urdf, 'base_frame', base_frame,
                                      'a frame fixed to the world (upstream of every joint)')
+        try:
+            self._chain = tuple(serial_kernels.chain_of(self.model, self._tip_id, self._base))
+        except ValueError as error:
+            raise ConfigurationError(source, 'joints', list(joints), str(error)) from None
+        self._task_code = serial_kernels.TASK_CODES[self.task]
+        self._row_index = np.array(self._rows, dtype=np.int64)
         self.tool_rotation = np.eye(3) if tool_rotation is None else np.asarray(tool_rotation)
         self.home = np.zeros(n) if home is None else np.asarray(home, dtype=float)
         self._revolute = np.array([
@@ -236,18 +233,12 @@ class SerialRobot(Robot):
 
     def _evaluate(self, q: np.ndarray):
         """Tip positions (N, 3), rotations (N, 3, 3) and task Jacobians (N, m, n), base frame."""
+        q = np.ascontiguousarray(q, dtype=float)
         count = len(q)
-        poses = np.empty((count, 4, 4))
+        position, rotation = np.empty((count, 3)), np.empty((count, 3, 3))
         jac = np.empty((count, 6, self.model.nv))
-        model, data, tip = self.model, self.data, self._tip_id
-        for k in range(count):
-            jac[k] = pin.computeFrameJacobian(model, data, q[k], tip, LWA)
-            poses[k] = pin.updateFramePlacement(model, data, tip).homogeneous
-        if not self._base_is_world:
-            poses = self._base.inverse().homogeneous @ poses
-            rot = self._base.rotation.T
-            jac = np.concatenate([rot @ jac[:, :3], rot @ jac[:, 3:]], axis=1)
-        return poses[:, :3, 3], poses[:, :3, :3], jac[:, self._rows]
+        serial_kernels.kinematics(self._chain, q, position, rotation, jac)
+        return position, rotation, jac[:, self._rows]
 
     def forward_kinematics(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Tip position (N, 3) [m] and orientation (N, 3, 3) in the base frame."""
@@ -258,18 +249,6 @@ class SerialRobot(Robot):
         """Task Jacobian in the base frame, shape (N, m, n) (rows x, y, z[, yaw | wx, wy, wz])."""
         return self._evaluate(np.atleast_2d(np.asarray(q, dtype=float)))[2]
 
-    def _errors(self, target_position, target_rotation, position, rotation) -> np.ndarray:
-        """Task errors (N, m): position, then yaw or the rotation vector in the base frame."""
-        parts = [target_position - position]
-        if self.task == 'position_yaw':
-            yaw = np.arctan2(target_rotation[:, 1, 0], target_rotation[:, 0, 0])
-            actual = np.arctan2(rotation[:, 1, 0], rotation[:, 0, 0])
-            parts.append(_wrap(yaw - actual)[:, None])
-        elif self.task == 'pose':
-            relative = target_rotation @ np.transpose(rotation, (0, 2, 1))
-            parts.append(np.array([pin.log3(r) for r in relative]))
-        return np.concatenate(parts, axis=1)
-
     def _newton(self, position: np.ndarray, rotation: np.ndarray, q: np.ndarray,
                 t: Optional[np.ndarray], strict: bool = True):
         """Damped least squares from the seeds q (N, n) for all samples at once.
@@ -278,32 +257,22 @@ class SerialRobot(Robot):
         off also whether each converged (N,) instead of raising IKConvergenceError.
         """
         q = np.array(q, dtype=float)
-        jac = np.empty((len(q), len(self._rows), self.model.nv))
-        todo = np.arange(len(q))
-        eye = np.eye(len(self._rows))
-        iteration = 0
-        while True:
-            actual, actual_rotation, jac[todo] = self._evaluate(q[todo])
-            error = self._errors(position[todo], rotation[todo], actual, actual_rotation)
-            residual = np.max(np.abs(error), axis=1)
-            open_ = residual > self.ik.tolerance
-            if not np.any(open_):
-                return (q, jac) if strict else (q, jac, np.ones(len(q), dtype=bool))
-            if iteration == self.ik.max_iterations and not strict:
-                converged = np.ones(len(q), dtype=bool)
-                converged[todo[open_]] = False
-                return q, jac, converged
-            if iteration == self.ik.max_iterations:
-                worst = int(np.argmax(residual))
-                raise IKConvergenceError(float(residual[worst]), self.ik.tolerance, iteration,
-                                         None if t is None else float(t[todo[worst]]),
-                                         position[todo[worst]])
-            todo, error, j = todo[open_], error[open_], jac[todo[open_]]
-            mu = self.ik.damping + np.sum(error * error, axis=1)
-            normal = j @ np.transpose(j, (0, 2, 1)) + mu[:, None, None] * eye
-            step = np.linalg.solve(normal, error[..., None])
-            q[todo] += (np.transpose(j, (0, 2, 1)) @ step)[..., 0]
-            iteration += 1
+        count = len(q)
+        jac = np.empty((count, len(self._rows), self.model.nv))
+        residual = np.empty(count)
+        converged = serial_kernels.newton(
+            self._chain, self._task_code, self._row_index,
+            np.ascontiguousarray(position, dtype=float),
+            np.ascontiguousarray(rotation, dtype=float), q, self.ik.tolerance,
+            self.ik.max_iterations, self.ik.damping, jac, residual)
+        if not strict:
+            return q, jac, converged
+        if not np.all(converged):
+            worst = int(np.argmax(np.where(converged, -np.inf, residual)))
+            raise IKConvergenceError(float(residual[worst]), self.ik.tolerance,
+                                     self.ik.max_iterations,
+                                     None if t is None else float(t[worst]), position[worst])
+        return q, jac
 
     def inverse_kinematics(self, position: np.ndarray, rotation: np.ndarray,
                            t: Optional[np.ndarray] = None,
@@ -332,8 +301,8 @@ class SerialRobot(Robot):
         self._check_singularity(jac, t)
         return q
 
-    def _path_ik(self, position: np.ndarray, rotation: np.ndarray, velocity: np.ndarray,
-                 t: np.ndarray, seed: Optional[np.ndarray] = None):
+    def _path_motion(self, position: np.ndarray, rotation: np.ndarray, velocity: np.ndarray,
+                     acceleration: np.ndarray, t: np.ndarray, seed: Optional[np.ndarray] = None):
         """IK along a path from ``seed`` (the robot's state), or from home with a branch search.
 
         A given seed is the branch the robot is on: the path starts there, whatever
@@ -341,50 +310,62 @@ class SerialRobot(Robot):
         path is kept if it stays inside the position limits; otherwise each in-limit
         solution of the start pose (nearest to home first) is followed along the path, and
         the first that stays inside is returned (the one from home if none does).
+
+        Returns:
+            q, qd, qdd, torques, gravity torques (N, n) and the singularity measure (N,)
+            of the path followed (``_follow``; +inf where clearly above the threshold).
         """
         preferred = self.home if seed is None else np.asarray(seed, dtype=float)
         first = self._newton(position[:1], rotation[:1], preferred[None], t[:1])[0][0]
         first = self.wrap_into_limits(first)
-        q, jac = self._follow(position, rotation, velocity, t, first)
-        if seed is not None or np.all(self.within_limits(q)):
-            return q, jac  # a robot's own branch (its state) is never left
+        args = (position, rotation, velocity, acceleration, t)
+        motion = self._follow(*args, first)
+        if seed is not None or np.all(self.within_limits(motion[0])):
+            return motion  # a robot's own branch (its state) is never left
         for start in self.branches(position[0], rotation[0], preferred):
             if np.max(np.abs(start - first)) <= 1e-6:
                 continue
             try:
-                other = self._follow(position, rotation, velocity, t, start)
+                other = self._follow(*args, start)
             except IKConvergenceError:
                 continue
             if np.all(self.within_limits(other[0])):
                 return other
-        return q, jac
+        return motion
 
     def _follow(self, position: np.ndarray, rotation: np.ndarray, velocity: np.ndarray,
-                t: np.ndarray, start: np.ndarray):
-        """IK along a path from the start solution: nodes solved in turn, then all samples.
+                acceleration: np.ndarray, t: np.ndarray, start: np.ndarray):
+        """IK along a path from the start solution, and the derivatives of its samples.
 
         Every few samples a node is solved from the solutions before it (linear
         extrapolation), which keeps the branch. The other samples start from the cubic
         Hermite interpolation of the nodes' positions and Jacobian velocities, so that one
-        or two Newton steps finish them.
+        or two Newton steps finish them (``serial_kernels.path_motion``).
+
+        Raises:
+            SingularityError: A sample before the first that did not converge is singular.
+            IKConvergenceError: A sample did not converge.
         """
         count = len(t)
-        nodes = np.unique(np.append(np.arange(0, count, max(1, count // PATH_NODES)), count - 1))
-        if len(nodes) == 1:
-            return self._newton(position, rotation, start[None], t)
-        solved = np.empty((len(nodes), self.model.nq))
-        jac = np.empty((len(nodes), len(self._rows), self.model.nv))
-        for i, k in enumerate(nodes):
-            if i < 2:
-                seed = start if i == 0 else solved[0]
-            else:
-                ratio = (t[k] - t[nodes[i - 1]]) / (t[nodes[i - 1]] - t[nodes[i - 2]])
-                seed = solved[i - 1] + ratio * (solved[i - 1] - solved[i - 2])
-            q, j = self._newton(position[k:k + 1], rotation[k:k + 1], seed[None], t[k:k + 1])
-            solved[i], jac[i] = q[0], j[0]
-        slope = self._pseudo_solve(jac, velocity[nodes])
-        seeds = _hermite(t[nodes], solved, slope, t)
-        return self._newton(position, rotation, seeds, t)
+        spacing = min(NODE_SPACING, max(1, count // PATH_NODES))
+        nodes = np.unique(np.append(np.arange(0, count, spacing), count - 1))
+        n = self.model.nq
+        q, qd, qdd, tau, gravity = (np.empty((count, n)) for _ in range(5))
+        measure = np.full(count, np.inf)
+        position = np.ascontiguousarray(position, dtype=float)
+        t = np.ascontiguousarray(t, dtype=float)
+        failed = serial_kernels.path_motion(
+            self._chain, self._task_code, self._row_index, position,
+            np.ascontiguousarray(rotation, dtype=float), np.ascontiguousarray(velocity),
+            np.ascontiguousarray(acceleration), t, nodes, np.asarray(start, dtype=float),
+            self.ik.tolerance, self.ik.max_iterations, self.ik.damping,
+            float(self.singularity_threshold), q, qd, qdd, tau, gravity, measure)
+        if failed >= 0:
+            residual, measure[failed:] = float(measure[failed]), np.inf
+            self._check_measure(measure, t)
+            raise IKConvergenceError(residual, self.ik.tolerance, self.ik.max_iterations,
+                                     float(t[failed]), position[failed])
+        return q, qd, qdd, tau, gravity, measure
 
     def singularity(self, q: np.ndarray) -> np.ndarray:
         """Inverse condition number of the task Jacobian, shape (N,), in [0, 1]."""
@@ -392,11 +373,16 @@ class SerialRobot(Robot):
 
     @staticmethod
     def _measure(jac: np.ndarray) -> np.ndarray:
-        singular = np.linalg.svd(jac, compute_uv=False)
-        return singular[:, -1] / singular[:, 0]
+        """Smallest over largest singular value of each task Jacobian (N, m, n)."""
+        measure = np.empty(len(jac))
+        serial_kernels.inverse_condition(np.ascontiguousarray(jac), measure)
+        return measure
 
     def _check_singularity(self, jac: np.ndarray, t: Optional[np.ndarray]) -> None:
-        measure = self._measure(jac)
+        self._check_measure(self._measure(jac), t)
+
+    def _check_measure(self, measure: np.ndarray, t: Optional[np.ndarray]) -> None:
+        """Raise SingularityError at the first sample whose measure is under the threshold."""
         bad = measure < self.singularity_threshold
         if np.any(bad):
             k = int(np.argmax(bad))
@@ -411,48 +397,44 @@ class SerialRobot(Robot):
 
     def joint_motion(self, trajectory: CartesianTrajectory) -> JointMotion:
         """Joint motion: IK along the path, then Jacobian-based derivatives for all samples."""
+        return self.motion_and_torques(trajectory)[0]
+
+    def motion_and_torques(self, trajectory: CartesianTrajectory
+                           ) -> tuple[JointMotion, np.ndarray, np.ndarray]:
+        """Joint motion, feed-forward torques and their gravity part, in compiled kernels.
+
+        IK along the path, then per sample the joint rates and accelerations from the
+        task Jacobian, the torques and the singularity measure (``_path_motion``).
+
+        Raises:
+            RobotError: Unreachable, singular, branch flip or IK failure.
+        """
         t = trajectory.t
         rows = self._rows
         xd = np.concatenate([trajectory.velocity, trajectory.angular[:, 0]], axis=1)[:, rows]
-        q, jac = self._path_ik(trajectory.position, self.task_rotations(trajectory), xd, t,
-                               trajectory.seed)
-        self._check_singularity(jac, t)
-        xdd = np.concatenate([trajectory.acceleration, trajectory.angular[:, 1]], axis=1)[:, rows]
-        qd = self._pseudo_solve(jac, xd)
-        zero = np.zeros(self.model.nv)
-        drift = np.empty((len(t), 6))
-        for k in range(len(t)):
-            pin.forwardKinematics(self.model, self.data, q[k], qd[k], zero)
-            motion = pin.getFrameClassicalAcceleration(self.model, self.data, self._tip_id, LWA)
-            drift[k] = motion.vector
-        if not self._base_is_world:
-            rot = self._base.rotation.T
-            drift = np.concatenate([drift[:, :3] @ rot.T, drift[:, 3:] @ rot.T], axis=1)
-        qdd = self._pseudo_solve(jac, xdd - drift[:, rows])
+        xdd = np.concatenate([trajectory.acceleration, trajectory.angular[:, 1]],
+                             axis=1)[:, rows]
+        q, qd, qdd, tau, gravity, measure = self._path_motion(
+            trajectory.position, self.task_rotations(trajectory), xd, xdd, t, trajectory.seed)
+        self._check_measure(measure, t)
         check_branch(self.joint_names, t, q, qd, qdd)
         jerk = (np.gradient(qdd, t, axis=0, edge_order=2) if len(t) >= 3
                 else np.zeros_like(qdd))
-        return JointMotion(t, q, qd, qdd, jerk)
-
-    @staticmethod
-    def _pseudo_solve(jac: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-        """J^+ rhs for (N, m, n) Jacobians and (N, m) right-hand sides (minimum norm)."""
-        if jac.shape[1] == jac.shape[2]:
-            return np.linalg.solve(jac, rhs[..., None])[..., 0]
-        jt = np.transpose(jac, (0, 2, 1))
-        return (jt @ np.linalg.solve(jac @ jt, rhs[..., None]))[..., 0]
+        return JointMotion(t, q, qd, qdd, jerk), tau, gravity
 
     # Dynamics ---------------------------------------------------------------------------
 
     def inverse_dynamics(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
-        """Joint torques (N, n) by Pinocchio's RNEA."""
-        q, qd, qdd = (np.atleast_2d(np.asarray(x, dtype=float)) for x in (q, qd, qdd))
-        return np.array([pin.rnea(self.model, self.data, a, b, c) for a, b, c in zip(q, qd, qdd)])
+        """Joint torques (N, n) by the compiled RNEA (Pinocchio's, see ``serial_kernels``)."""
+        q, qd, qdd = (np.ascontiguousarray(np.atleast_2d(x), dtype=float) for x in (q, qd, qdd))
+        tau = np.empty(q.shape)
+        serial_kernels.rnea(self._chain, q, qd, qdd, tau)
+        return tau
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
         """Return the holding torques (N, n)."""
-        q = np.atleast_2d(np.asarray(q, dtype=float))
-        return np.array([pin.computeGeneralizedGravity(self.model, self.data, row) for row in q])
+        zero = np.zeros(np.shape(np.atleast_2d(q)))
+        return self.inverse_dynamics(q, zero, zero)
 
     def forward_dynamics(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Joint accelerations (n,) by Pinocchio's ABA."""
@@ -460,11 +442,15 @@ class SerialRobot(Robot):
                                 np.asarray(qd, float), np.asarray(tau, float)))
 
     def tip_acceleration(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
-        """Tool-point acceleration (3,) [m/s^2] in the base frame (Pinocchio)."""
-        pin.forwardKinematics(self.model, self.data, np.asarray(q, float),
-                              np.asarray(qd, float), np.asarray(qdd, float))
-        motion = pin.getFrameClassicalAcceleration(self.model, self.data, self._tip_id, LWA)
-        return self._base.rotation.T @ motion.linear
+        """Tool-point acceleration (3,) [m/s^2] in the base frame."""
+        out = np.empty((1, 6))
+        serial_kernels.tip_motion(self._chain, *(np.array(x, dtype=float).reshape(1, -1)
+                                                 for x in (q, qd, qdd)), out)
+        return out[0, :3]
+
+    def warm_up(self) -> None:
+        """Compile, or load from the cache, the chain's kernels."""
+        serial_kernels.warm_up(self._chain)
 
     def energy(self, q: np.ndarray, qd: np.ndarray) -> float:
         """Kinetic plus potential energy [J]."""

@@ -16,7 +16,7 @@
 
 from __future__ import annotations
 
-import array
+import functools
 import importlib
 import struct
 from typing import Optional, Sequence
@@ -26,14 +26,14 @@ from bspline_pnp.ros.pick_place import PlanOutcome, PoseRequest
 from bspline_pnp.ros.schedule import Points
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import AccelStamped, Point, Pose, PoseStamped, Quaternion
+from geometry_msgs.msg import AccelStamped, PoseStamped
 from nav_msgs.msg import Path
 import numpy as np
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from trajectory_msgs.msg import JointTrajectory
 
 #: Kinds of the reports on /diagnostics, each named ``<node>: <kind>`` after the fully
 #: qualified node that sent it (two cells are told apart), with hardware_id
@@ -45,7 +45,6 @@ SIMULATOR_DIAGNOSTIC = 'simulation'
 STATUS_NAME = 'status'
 NANO = 1_000_000_000
 #: Makes a message object without its generated constructor (see ``_trajectory_point``).
-_new = object.__new__
 
 
 def pose_request(message: PoseStamped) -> PoseRequest:
@@ -83,49 +82,32 @@ def duration_msg(seconds: float) -> Duration:
     return Duration(sec=total // NANO, nanosec=total % NANO)
 
 
-def _poses(frame: str, start_ns: int, times: np.ndarray, positions: np.ndarray,
-           quaternions: np.ndarray) -> list:
-    stamps = start_ns + np.rint(np.asarray(times) * NANO).astype(np.int64)
-    seconds, rest = np.divmod(stamps, NANO)
-    rows = zip(seconds.tolist(), rest.tolist(), np.asarray(positions).tolist(),
-               np.asarray(quaternions).tolist())
-    return [_pose_stamped(frame, sec, nanosec, p, q) for sec, nanosec, p, q in rows]
-
-
-def _pose_stamped(frame: str, sec: int, nanosec: int, p: list, q: list) -> PoseStamped:
-    """Write a PoseStamped's fields directly (see ``_trajectory_point``)."""
-    stamp, header, position, orientation, pose, message = (
-        _new(t) for t in (Time, Header, Point, Quaternion, Pose, PoseStamped))
-    for part in (stamp, header, position, orientation, pose, message):
-        part._check_fields = False
-    stamp._sec, stamp._nanosec = sec, nanosec
-    header._stamp, header._frame_id = stamp, frame
-    position._x, position._y, position._z = p
-    orientation._x, orientation._y, orientation._z, orientation._w = q
-    pose._position, pose._orientation = position, orientation
-    message._header, message._pose = header, pose
-    return message
-
-
 def via_path(outcome: PlanOutcome, frame: str, start_ns: int) -> Path:
     """Build the response: P1..P5 stamped with the planned start plus their times."""
     plan = outcome.result.cartesian
-    return Path(header=Header(frame_id=frame, stamp=time_msg(start_ns)),
-                poses=_poses(frame, start_ns, plan.via_times, plan.via_points,
-                             outcome.via_orientation))
+    stamps = _stamps(start_ns, plan.via_times).tolist()
+    poses = []
+    for (sec, nanosec), p, q in zip(stamps, np.asarray(plan.via_points).tolist(),
+                                    np.asarray(outcome.via_orientation).tolist()):
+        pose = PoseStamped()  # set field by field: half the cost of nested constructors
+        pose.header.frame_id = frame
+        pose.header.stamp.sec, pose.header.stamp.nanosec = sec, nanosec
+        position, orientation = pose.pose.position, pose.pose.orientation
+        position.x, position.y, position.z = p
+        orientation.x, orientation.y, orientation.z, orientation.w = q
+        poses.append(pose)
+    return Path(header=Header(frame_id=frame, stamp=time_msg(start_ns)), poses=poses)
 
 
-def dense_path(outcome: PlanOutcome, frame: str, start_ns: int) -> Path:
-    """Build the planned Cartesian path at every sample, for RViz."""
+def dense_path(outcome: PlanOutcome, frame: str, start_ns: int) -> bytes:
+    """Serialize the planned Cartesian path at every sample (nav_msgs/Path, for RViz)."""
     samples = outcome.result.cartesian.samples
-    return Path(header=Header(frame_id=frame, stamp=time_msg(start_ns)),
-                poses=_poses(frame, start_ns, samples.t, samples.position,
-                             outcome.orientation))
+    return path_cdr(frame, start_ns, samples.t, samples.position, outcome.orientation)
 
 
 def joint_trajectory(outcome: PlanOutcome, frame: str, stamp_ns: int,
-                     effort: bool = False, point_tolerance: float = 0.0) -> JointTrajectory:
-    """Build the JointTrajectory of a plan: its samples, the last one exactly at rest.
+                     effort: bool = False, point_tolerance: float = 0.0) -> bytes:
+    """Serialize the JointTrajectory of a plan: its samples, the last one exactly at rest.
 
     Args:
         outcome: The plan.
@@ -137,8 +119,8 @@ def joint_trajectory(outcome: PlanOutcome, frame: str, stamp_ns: int,
         point_tolerance: > 0: only the samples ``robots.thinning.thin`` keeps, so that
             the controller's quintic between them reproduces every sample within it.
     """
-    return trajectory_message(outcome.result.joints.names, frame, stamp_ns,
-                              trajectory_points(outcome, point_tolerance), effort)
+    return trajectory_cdr(outcome.result.joints.names, frame, stamp_ns,
+                          trajectory_points(outcome, point_tolerance), effort)
 
 
 def trajectory_points(outcome: PlanOutcome, point_tolerance: float = 0.0) -> Points:
@@ -151,39 +133,146 @@ def trajectory_points(outcome: PlanOutcome, point_tolerance: float = 0.0) -> Poi
                   velocity[keep], acceleration[keep], np.asarray(joints.effort)[keep])
 
 
-def trajectory_message(names: Sequence[str], frame: str, stamp_ns: int, points: Points,
-                       effort: bool = False) -> JointTrajectory:
-    """Build a JointTrajectory of points (times from header.stamp; effort if asked)."""
-    nanoseconds = np.rint(np.asarray(points.t) * NANO).astype(np.int64)
-    seconds, rest = np.divmod(nanoseconds, NANO)
-    torque = points.effort.tolist() if effort else [()] * len(nanoseconds)
-    rows = zip(points.position.tolist(), points.velocity.tolist(),
-               points.acceleration.tolist(), torque, seconds.tolist(), rest.tolist())
-    return JointTrajectory(header=Header(frame_id=frame, stamp=time_msg(stamp_ns)),
-                           joint_names=list(names),
-                           points=[_trajectory_point(*row) for row in rows])
+# Serialized messages -------------------------------------------------------------------
+#
+# A publisher takes the CDR bytes of its type as well as a message (rclpy's
+# ``Publisher.publish(bytes)``), and a trajectory or path of hundreds of points costs
+# milliseconds as Python messages (built, then converted for the middleware) but tens of
+# microseconds written here with numpy: little-endian CDR after the 4-byte encapsulation
+# header, every field aligned to its size counted from the end of that header, a
+# sequence as its uint32 length then its elements, a string as its uint32 length with the
+# terminating NUL then its bytes. Tests compare every byte with rclpy's serialization.
+
+_ENCAPSULATION = b'\x00\x01\x00\x00'
 
 
-def _trajectory_point(q: list, qd: list, qdd: list, tau: list, sec: int,
-                      nanosec: int) -> JointTrajectoryPoint:
-    """Write a JointTrajectoryPoint's fields directly, with values already of their types.
+class _Writer:
+    """Append CDR fields to a bytearray, keeping the alignment (see above)."""
 
-    The generated constructor costs about 10 us a point (it makes four empty arrays and a
-    Duration, then replaces them); writing the same slots costs a quarter of that, which
-    matters because the trajectory is built before the service answers. A test checks the
-    result against the constructor's and through serialization.
-    """
-    point = _new(JointTrajectoryPoint)
-    point._check_fields = False
-    point._positions = array.array('d', q)
-    point._velocities = array.array('d', qd)
-    point._accelerations = array.array('d', qdd)
-    point._effort = array.array('d', tau)
-    duration = point._time_from_start = _new(Duration)
-    duration._check_fields = False
-    duration._sec = sec
-    duration._nanosec = nanosec
-    return point
+    def __init__(self):
+        self.data = bytearray(_ENCAPSULATION)
+
+    def align(self, size: int) -> None:
+        self.data.extend(bytes(-(len(self.data) - 4) % size))
+
+    def u32(self, value: int) -> None:
+        self.align(4)
+        self.data.extend(_U32.pack(value))
+
+    def stamp(self, nanoseconds: int) -> None:
+        self.align(4)
+        self.data.extend(_DURATION.pack(*divmod(int(nanoseconds), NANO)))
+
+    def text(self, value: str) -> None:
+        encoded = value.encode()
+        self.u32(len(encoded) + 1)
+        self.data.extend(encoded + b'\x00')
+
+    def records(self, count: int, layout, values: dict) -> None:
+        """Append ``count`` records of a sequence, their fields from arrays (count, ...).
+
+        ``layout(offset)`` gives the fields of one record that starts at ``offset`` (from
+        the end of the header) as (name, offset, dtype, shape) and where it ends. Every
+        record after the first starts at the alignment the first ends at, so they are all
+        alike: numpy fills them through one structured view.
+        """
+        start = len(self.data) - 4
+        head, first_end = layout(start)
+        tail, end = layout(first_end)
+        self.data.extend(bytes(first_end - start + (end - first_end) * (count - 1)))
+        view = memoryview(self.data)[4 + start:]
+        for fields, begin, stride, rows, taken in (
+                (head, start, first_end - start, 1, slice(0, 1)),
+                (tail, first_end, end - first_end, count - 1, slice(1, None))):
+            records = np.frombuffer(view[begin - start:], count=rows,
+                                    dtype=_record_dtype(tuple(fields), begin, stride))
+            for name, value in values.items():
+                records[name] = np.asarray(value)[taken]
+
+
+@functools.lru_cache(maxsize=64)
+def _record_dtype(fields: tuple, begin: int, stride: int) -> np.dtype:
+    """Return the structured dtype of records of fields from ``begin``, ``stride`` apart."""
+    return np.dtype({'names': [f[0] for f in fields], 'offsets': [f[1] - begin for f in fields],
+                     'formats': [(f[2], f[3]) if f[3] else f[2] for f in fields],
+                     'itemsize': stride})
+
+
+def _point_layout(n: int, effort: bool):
+    """Return the layout of one JointTrajectoryPoint of n joints (``_Writer.records``)."""
+    def layout(at):
+        fields = []
+        for name in _POINT_FIELDS:
+            at += -at % 4
+            fields.append((name + '_length', at, '<u4', None))
+            at += 4
+            if name != 'effort' or effort:
+                at += -at % 8
+                fields.append((name, at, '<f8', (n,)))
+                at += 8 * n
+        at += -at % 4
+        fields.append(('time', at, '<i4', (2,)))
+        return fields, at + 8
+    return layout
+
+
+def _pose_layout(size: int):
+    """Return the layout of one PoseStamped whose frame_id takes ``size`` bytes (NUL too)."""
+    def layout(at):
+        at += -at % 4
+        fields = [('stamp', at, '<i4', (2,)), ('frame_length', at + 8, '<u4', None),
+                  ('frame', at + 12, f'V{size}', None)]
+        at += 12 + size
+        at += -at % 8
+        fields.append(('pose', at, '<f8', (7,)))
+        return fields, at + 56
+    return layout
+
+
+def _stamps(start_ns: int, times) -> np.ndarray:
+    """(sec, nanosec) rows of start_ns plus times [s], each rounded to the nanosecond."""
+    total = start_ns + np.rint(np.asarray(times, dtype=float) * NANO).astype(np.int64)
+    return np.stack(np.divmod(total, NANO), axis=1)
+
+
+def trajectory_cdr(names: Sequence[str], frame: str, stamp_ns: int, points: Points,
+                   effort: bool = False) -> bytes:
+    """Serialize a trajectory_msgs/JointTrajectory of points (times from header.stamp)."""
+    writer = _Writer()
+    writer.stamp(stamp_ns)
+    writer.text(frame)
+    writer.u32(len(names))
+    for name in names:
+        writer.text(name)
+    count, n = len(points.t), len(names)
+    writer.u32(count)
+    if count:
+        values = {f'{f}_length': np.full(count, n) for f in _POINT_FIELDS}
+        values.update(positions=points.position, velocities=points.velocity,
+                      accelerations=points.acceleration, time=_stamps(0, points.t))
+        if effort:
+            values['effort'] = points.effort
+        else:
+            values['effort_length'] = np.zeros(count)
+        writer.records(count, _point_layout(n, effort), values)
+    return bytes(writer.data)
+
+
+def path_cdr(frame: str, start_ns: int, times, positions, quaternions) -> bytes:
+    """Serialize a nav_msgs/Path: a pose at start_ns + each time, all in frame."""
+    writer = _Writer()
+    writer.stamp(start_ns)
+    writer.text(frame)
+    count = len(times)
+    writer.u32(count)
+    if count:
+        encoded = frame.encode() + b'\x00'
+        writer.records(count, _pose_layout(len(encoded)), {
+            'stamp': _stamps(start_ns, times), 'frame_length': np.full(count, len(encoded)),
+            'frame': np.full(count, encoded, dtype=f'V{len(encoded)}'),
+            'pose': np.concatenate([np.asarray(positions, dtype=float),
+                                    np.asarray(quaternions, dtype=float)], axis=1)})
+    return bytes(writer.data)
 
 
 def is_report(status: DiagnosticStatus, kind: str, node: str = '') -> bool:

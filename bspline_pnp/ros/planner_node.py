@@ -130,7 +130,7 @@ class PlannerNode(Node):
         self.create_timer(settings.status_period, self._report_status)
         self.create_timer(FOLLOW_CHECK, self._expire_move)
         # Compiled kernels loaded (or, in a fresh install, compiled) before the first request.
-        self.get_logger().info(kernels.LOADING)
+        self.get_logger().info(kernels.loading(settings.robot))
         seconds = kernels.warm_up(settings.robot)
         self.get_logger().info(f'planning kernels ready in {seconds:.1f} s')
         self._service_name = self.resolve_service_name('plan_pick_place')
@@ -389,7 +389,7 @@ class PlannerNode(Node):
                 trajectory = None
             else:
                 start_ns = now_ns + int(round(settings.start_delay * 1e9))
-                trajectory = conversions.trajectory_message(
+                trajectory = conversions.trajectory_cdr(
                     outcome.result.joints.names, settings.base_frame,
                     start_ns if settings.stamp_policy == 'now' else 0, points,
                     settings.effort == 'feed_forward')
@@ -429,12 +429,15 @@ class PlannerNode(Node):
             settings = self._settings
             try:
                 queued = trajectory is None
+                count = len(segment.t)
                 if queued:  # the rest of what executes, from this instant, then this move
                     # stamped with that instant, so that its delivery takes nothing off it
                     at_ns = self.get_clock().now().nanoseconds
-                    trajectory = conversions.trajectory_message(
-                        outcome.result.joints.names, frame, at_ns,
-                        schedule.points_from(at_ns), settings.effort == 'feed_forward')
+                    points = schedule.points_from(at_ns)
+                    count = len(points.t)
+                    trajectory = conversions.trajectory_cdr(
+                        outcome.result.joints.names, frame, at_ns, points,
+                        settings.effort == 'feed_forward')
                 self._trajectory.publish(trajectory)
                 if (not queued and settings.stamp_policy != 'now'
                         and schedule.segments[0] is segment):
@@ -449,7 +452,7 @@ class PlannerNode(Node):
                 self._path.publish(conversions.dense_path(outcome, frame, start_ns))
                 self._diagnostics.publish(conversions.success_report(
                     outcome, robot, now_ns, start, goal, self.get_fully_qualified_name(),
-                    len(trajectory.points), segment.plan_id))
+                    count, segment.plan_id))
             except Exception:  # noqa: B902 - a callback must never raise
                 self.get_logger().error('could not publish a plan:\n' + traceback.format_exc())
 

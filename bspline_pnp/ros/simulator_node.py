@@ -110,7 +110,7 @@ class SimulatorNode(Node):
                                    'simulator.yaml')
         self._config = config
         # its dynamics kernels loaded (or compiled) before the clock starts
-        self.get_logger().info(kernels.LOADING)
+        self.get_logger().info(kernels.loading(config.robot))
         seconds = kernels.warm_up(config.robot)
         self.get_logger().info(f'planning kernels ready in {seconds:.1f} s')
         self._session = Session(config.robot, config.simulation, config.home)

@@ -386,7 +386,9 @@ def cmd_warm_up(args) -> dict:
     seconds = {name: round(kernels.warm_up(load_robot(name)), 3) for name in names}
     return {'robots': names, 'seconds': seconds,
             'note': 'the first run after an install compiles (about '
-                    f'{kernels.FIRST_START:.0f} s on 2 cores); later runs load the cache'}
+                    f'{kernels.FIRST_START["delta"]:.0f} s for the Delta, '
+                    f'{kernels.FIRST_START["serial"]:.0f} s with a serial arm, on 2 cores); '
+                    'later runs load the cache'}
 
 
 def cmd_docs(args) -> dict:

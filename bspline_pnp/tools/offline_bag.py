@@ -72,8 +72,8 @@ def write_run(path: str, robot, plan, record: MoveRecord, summary: dict,
         for topic, msgtype in TOPICS.items():
             writer.add_topic(topic, msgtype)
         outcome = PlanOutcome(plan, np.zeros((0, 4)), np.zeros((5, 4)), (), 0.0)
-        trajectory = conversions.joint_trajectory(outcome, robot.base_frame, START_NS)
-        writer.write('/joint_trajectory', START_NS, serialize_message(trajectory))
+        writer.write('/joint_trajectory', START_NS,
+                     conversions.joint_trajectory(outcome, robot.base_frame, START_NS))
         acceleration = end_effector_acceleration(record)
         if noise > 0.0:
             acceleration = acceleration + np.random.default_rng(seed).normal(
