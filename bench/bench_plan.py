@@ -22,7 +22,7 @@ rest-to-rest trajectory over the same distance and sampling it at the same rate.
 growth of the plan time from 100 to 100,000 samples. Prints ratios; asserts nothing.
 """
 
-from benchtools import timed
+from benchtools import timed, timed_together
 from bspline_pnp.motion.planner import plan
 from bspline_pnp.motion.timing import PAPER_LIMITS
 import numpy as np
@@ -61,10 +61,11 @@ def main():
         ruckig.Ruckig(3).calculate(parameters, trajectory)
         return [trajectory.at_time(float(x)) for x in np.arange(0.0, trajectory.duration, 1e-3)]
 
-    rows = [('bspline_pnp plan', timed(ours, REPEATS)), ('(a) scipy make_interp_spline k=5', timed(
-        scipy_spline, REPEATS)), ('(b) ruckig 3-DOF + sampling', timed(ruckig_3dof, REPEATS))]
+    names = ('bspline_pnp plan', '(a) scipy make_interp_spline k=5',
+             '(b) ruckig 3-DOF + sampling')
+    rows = list(zip(names, timed_together((ours, scipy_spline, ruckig_3dof), REPEATS)))
     base = rows[0][1][0]
-    print(f'EAC plan at 1 kHz ({t.size} samples), {REPEATS} runs each')
+    print(f'EAC plan at 1 kHz ({t.size} samples), {REPEATS} runs each, interleaved')
     print(f'{"method":>34} {"median [us]":>12} {"p99 [us]":>10} {"median / ours":>14}')
     for name, (median, p99) in rows:
         print(f'{name:>34} {median * 1e6:12.1f} {p99 * 1e6:10.1f} {median / base:14.2f}')

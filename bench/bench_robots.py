@@ -18,15 +18,17 @@ For each built-in robot and a 6-DOF arm (the UR5-like chain of the tests, a pose
 the Cartesian plan of its reference move sampled at 1 kHz; then IK, joint derivatives
 and inverse dynamics of those samples (``Robot.joint_samples``, limit checks included);
 then the whole robot plan with the joint-limit T (``plan_for_robot``, policy 'both').
-Serial chains are also timed at exactly 250 samples. Prints medians, p99s, ratios to the
-Cartesian plan of the same run and the targets; asserts nothing.
+Serial chains are also timed at exactly 250 samples. The plan, the joint samples and the
+robot plan are timed in turn (``timed_together``), so that a slow spell of the machine
+falls on all three. Prints medians, p99s, ratios to the Cartesian plan of the same run and
+the targets; asserts nothing.
 """
 
 import os
 import sys
 import tempfile
 
-from benchtools import timed
+from benchtools import timed, timed_together
 from bspline_pnp.motion.planner import plan
 from bspline_pnp.motion.timing import CartesianLimits, PAPER_LIMITS
 from bspline_pnp.robots.config import load_robot
@@ -74,11 +76,12 @@ def main():
             trajectory = cartesian_trajectory(cartesian.samples, *rotations)
             options = {'period': 1e-3, 'rotation_start': rotations[0],
                        'rotation_goal': rotations[1]}
-            base = timed(lambda: plan(*args, period=1e-3), REPEATS)
-            joints = timed(lambda: robot.joint_samples(trajectory, check=False), REPEATS)
-            full = timed(lambda: plan_for_robot(robot, *args, **options), REPEATS // 4)
+            base, joints, full = timed_together((
+                lambda: plan(*args, period=1e-3),
+                lambda: robot.joint_samples(trajectory, check=False),
+                lambda: plan_for_robot(robot, *args, **options)), REPEATS // 2)
             print(f'\n{robot.name}: reference move, T = {cartesian.T:.4f} s (Eq. 26), '
-                  f'{REPEATS} runs')
+                  f'{REPEATS // 2} runs of the first three interleaved')
             print(f'{"step":>40} {"samples":>8} {"median[ms]":>11} {"p99[ms]":>9} '
                   f'{"/ plan":>10}')
             count = cartesian.samples.t.size

@@ -37,6 +37,24 @@ def timed(function, repeats):
     return statistics.median(times), times[int(0.99 * (len(times) - 1))]
 
 
+def timed_together(functions, repeats):
+    """Return (median, p99) of each function, timed in turn: a, b, c, a, b, c, ...
+
+    After one warm-up call each. On a noisy machine a slow spell then falls on every
+    function alike, so that their ratios hold where back-to-back series would not.
+    """
+    for function in functions:
+        function()
+    times = [[] for _ in functions]
+    for _ in range(repeats):
+        for function, series in zip(functions, times):
+            began = time.perf_counter()
+            function()
+            series.append(time.perf_counter() - began)
+    return [(statistics.median(series), sorted(series)[int(0.99 * (len(series) - 1))])
+            for series in times]
+
+
 def replace_between(path, text, begin, end, create=False) -> None:
     """Put text between the markers begin and end of a file (appended first if create)."""
     with open(path) as handle:
