@@ -87,3 +87,21 @@ def test_a_continuation_in_a_dwell_holds_the_goal_and_one_before_the_start_waits
     later.restart(NS, _segment(1, [0.0, 0.0], [1.0, -0.5]))  # starts in 1 s
     points = later.points_from(0)
     assert points.t[0] == pytest.approx(1.0)  # the consumer reaches it from its state
+
+
+def test_a_queued_move_that_goes_out_after_its_start_starts_later_not_cut():
+    schedule = Schedule()
+    first = _segment(1, [0.0, 0.0], [1.0, -0.5])
+    schedule.restart(0, first)
+    second = _segment(2, [1.0, -0.5], [0.0, 0.0])
+    schedule.append(second, 0.0)
+    assert schedule.not_before(second, int(0.2 * NS)) == 0.0  # in time: unchanged
+    assert schedule.begin_ns(second) == int(0.3 * NS)
+    late = int(0.38 * NS)  # published 80 ms after the second move was to start
+    assert schedule.not_before(second, late) == pytest.approx(0.08)
+    assert schedule.begin_ns(second) == late
+    points = schedule.points_from(late)
+    np.testing.assert_array_equal(points.position[0], first.position[-1])  # where it waits
+    assert not points.velocity[0].any() and not points.acceleration[0].any()
+    np.testing.assert_allclose(points.position[1:], second.position[1:], atol=0)  # all of it
+    np.testing.assert_allclose(points.t[1:], second.t[1:], atol=1e-12)

@@ -433,6 +433,11 @@ class PlannerNode(Node):
                 if queued:  # the rest of what executes, from this instant, then this move
                     # stamped with that instant, so that its delivery takes nothing off it
                     at_ns = self.get_clock().now().nanoseconds
+                    late = schedule.not_before(segment, at_ns)
+                    if late > 0.0:
+                        self.get_logger().warning(
+                            f'plan {segment.plan_id} went out {late * 1e3:.1f} ms after its '
+                            'planned start: it starts that much later')
                     points = schedule.points_from(at_ns)
                     count = len(points.t)
                     trajectory = conversions.trajectory_cdr(
