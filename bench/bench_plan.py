@@ -65,7 +65,7 @@ def main():
              '(b) ruckig 3-DOF + sampling')
     rows = list(zip(names, timed_together((ours, scipy_spline, ruckig_3dof), REPEATS)))
     base = rows[0][1][0]
-    print(f'EAC plan at 1 kHz ({t.size} samples), {REPEATS} runs each, interleaved')
+    print(f'EAC plan at 1 kHz ({t.size} samples), {REPEATS} runs each, in turns of 10')
     print(f'{"method":>34} {"median [us]":>12} {"p99 [us]":>10} {"median / ours":>14}')
     for name, (median, p99) in rows:
         print(f'{name:>34} {median * 1e6:12.1f} {p99 * 1e6:10.1f} {median / base:14.2f}')

@@ -19,7 +19,7 @@ the Cartesian plan of its reference move sampled at 1 kHz; then IK, joint deriva
 and inverse dynamics of those samples (``Robot.joint_samples``, limit checks included);
 then the whole robot plan with the joint-limit T (``plan_for_robot``, policy 'both').
 Serial chains are also timed at exactly 250 samples. The plan, the joint samples and the
-robot plan are timed in turn (``timed_together``), so that a slow spell of the machine
+robot plan are timed in turns (``timed_together``), so that a slow spell of the machine
 falls on all three. Prints medians, p99s, ratios to the Cartesian plan of the same run and
 the targets; asserts nothing.
 """
@@ -81,7 +81,7 @@ def main():
                 lambda: robot.joint_samples(trajectory, check=False),
                 lambda: plan_for_robot(robot, *args, **options)), REPEATS // 2)
             print(f'\n{robot.name}: reference move, T = {cartesian.T:.4f} s (Eq. 26), '
-                  f'{REPEATS // 2} runs of the first three interleaved')
+                  f'{REPEATS // 2} runs each, in turns of 10')
             print(f'{"step":>40} {"samples":>8} {"median[ms]":>11} {"p99[ms]":>9} '
                   f'{"/ plan":>10}')
             count = cartesian.samples.t.size

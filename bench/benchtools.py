@@ -37,20 +37,24 @@ def timed(function, repeats):
     return statistics.median(times), times[int(0.99 * (len(times) - 1))]
 
 
-def timed_together(functions, repeats):
-    """Return (median, p99) of each function, timed in turn: a, b, c, a, b, c, ...
+def timed_together(functions, repeats, block=10):
+    """Return (median, p99) of each function, timed in turns of ``block`` calls each.
 
-    After one warm-up call each. On a noisy machine a slow spell then falls on every
-    function alike, so that their ratios hold where back-to-back series would not.
+    After one warm-up call each: a, a, ..., b, b, ..., c, c, ..., then a again, until each
+    ran ``repeats`` times. On a noisy machine a slow spell then falls on every function
+    alike, so that their ratios hold where back-to-back series would not, while the calls
+    within a turn keep their caches warm as a caller's loop would (one call each in turn
+    would time a small function cold after a large one).
     """
     for function in functions:
         function()
     times = [[] for _ in functions]
-    for _ in range(repeats):
+    while len(times[0]) < repeats:
         for function, series in zip(functions, times):
-            began = time.perf_counter()
-            function()
-            series.append(time.perf_counter() - began)
+            for _ in range(min(block, repeats - len(series))):
+                began = time.perf_counter()
+                function()
+                series.append(time.perf_counter() - began)
     return [(statistics.median(series), sorted(series)[int(0.99 * (len(series) - 1))])
             for series in times]
 

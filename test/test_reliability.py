@@ -1093,6 +1093,10 @@ def test_a_recorder_that_fails_does_not_stop_the_cell(ros, tmp_path):
         probe.ready()
         assert len(probe.call(_pose([*EAC_START, 0, 0, 0, 0]),
                               _pose([*EAC_GOAL, 0, 0, 0, 1])).poses) == 5
+        # The recorder fails as it starts, which on a busy machine can come after the
+        # planner served: the cell is stopped only once bring-up has seen it fail.
+        assert spin_until(probe.node, lambda: 'recorder_node exited with status 1'
+                          in read_output(cell)[0], 60.0)
         assert cell.poll() is None
     finally:
         probe.close()
