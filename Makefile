@@ -16,7 +16,8 @@ PYTEST := $(BIN)/python -m pytest -q -p no:cacheprovider
 NUMERIC := test/test_profile.py test/test_planner.py test/test_paper.py test/test_indices.py \
 	test/test_lookup.py test/test_shaping.py test/test_thinning.py test/test_baselines.py \
 	test/test_robot_kinematics.py test/test_robot_dynamics.py test/test_robot_plan.py \
-	test/test_serial_arms.py test/test_properties.py test/test_simulation.py
+	test/test_serial_arms.py test/test_serial_kernels.py test/test_properties.py \
+	test/test_simulation.py
 GENERIC := NUMBA_CPU_NAME=generic NUMBA_CACHE_DIR=$(VENV)/numba-generic
 
 .PHONY: setup test test-fast demo bench peers settling lint clean

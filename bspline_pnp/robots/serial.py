@@ -177,7 +177,7 @@ class SerialRobot(Robot):
         except ValueError as error:
             raise ConfigurationError(source, 'joints', list(joints), str(error)) from None
         self._task_code = serial_kernels.TASK_CODES[self.task]
-        self._row_index = np.array(self._rows, dtype=np.int64)
+        self._row_index = serial_kernels.frozen(self._rows, np.int64)
         self.tool_rotation = np.eye(3) if tool_rotation is None else np.asarray(tool_rotation)
         self.home = np.zeros(n) if home is None else np.asarray(home, dtype=float)
         self._revolute = np.array([
@@ -233,7 +233,7 @@ class SerialRobot(Robot):
 
     def _evaluate(self, q: np.ndarray):
         """Tip positions (N, 3), rotations (N, 3, 3) and task Jacobians (N, m, n), base frame."""
-        q = np.ascontiguousarray(q, dtype=float)
+        q = serial_kernels.frozen(q)
         count = len(q)
         position, rotation = np.empty((count, 3)), np.empty((count, 3, 3))
         jac = np.empty((count, 6, self.model.nv))
@@ -261,10 +261,9 @@ class SerialRobot(Robot):
         jac = np.empty((count, len(self._rows), self.model.nv))
         residual = np.empty(count)
         converged = serial_kernels.newton(
-            self._chain, self._task_code, self._row_index,
-            np.ascontiguousarray(position, dtype=float),
-            np.ascontiguousarray(rotation, dtype=float), q, self.ik.tolerance,
-            self.ik.max_iterations, self.ik.damping, jac, residual)
+            self._chain, self._task_code, self._row_index, serial_kernels.frozen(position),
+            serial_kernels.frozen(rotation), q, self.ik.tolerance, self.ik.max_iterations,
+            self.ik.damping, jac, residual)
         if not strict:
             return q, jac, converged
         if not np.all(converged):
@@ -352,12 +351,11 @@ class SerialRobot(Robot):
         n = self.model.nq
         q, qd, qdd, tau, gravity = (np.empty((count, n)) for _ in range(5))
         measure = np.full(count, np.inf)
-        position = np.ascontiguousarray(position, dtype=float)
-        t = np.ascontiguousarray(t, dtype=float)
+        frozen = serial_kernels.frozen
+        position, t = frozen(position), frozen(t)
         failed = serial_kernels.path_motion(
-            self._chain, self._task_code, self._row_index, position,
-            np.ascontiguousarray(rotation, dtype=float), np.ascontiguousarray(velocity),
-            np.ascontiguousarray(acceleration), t, nodes, np.asarray(start, dtype=float),
+            self._chain, self._task_code, self._row_index, position, frozen(rotation),
+            frozen(velocity), frozen(acceleration), t, frozen(nodes, np.int64), frozen(start),
             self.ik.tolerance, self.ik.max_iterations, self.ik.damping,
             float(self.singularity_threshold), q, qd, qdd, tau, gravity, measure)
         if failed >= 0:
@@ -375,7 +373,7 @@ class SerialRobot(Robot):
     def _measure(jac: np.ndarray) -> np.ndarray:
         """Smallest over largest singular value of each task Jacobian (N, m, n)."""
         measure = np.empty(len(jac))
-        serial_kernels.inverse_condition(np.ascontiguousarray(jac), measure)
+        serial_kernels.inverse_condition(serial_kernels.frozen(jac), measure)
         return measure
 
     def _check_singularity(self, jac: np.ndarray, t: Optional[np.ndarray]) -> None:
@@ -426,7 +424,7 @@ class SerialRobot(Robot):
 
     def inverse_dynamics(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
         """Joint torques (N, n) by the compiled RNEA (Pinocchio's, see ``serial_kernels``)."""
-        q, qd, qdd = (np.ascontiguousarray(np.atleast_2d(x), dtype=float) for x in (q, qd, qdd))
+        q, qd, qdd = (serial_kernels.frozen(np.atleast_2d(x)) for x in (q, qd, qdd))
         tau = np.empty(q.shape)
         serial_kernels.rnea(self._chain, q, qd, qdd, tau)
         return tau
@@ -444,7 +442,7 @@ class SerialRobot(Robot):
     def tip_acceleration(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
         """Tool-point acceleration (3,) [m/s^2] in the base frame."""
         out = np.empty((1, 6))
-        serial_kernels.tip_motion(self._chain, *(np.array(x, dtype=float).reshape(1, -1)
+        serial_kernels.tip_motion(self._chain, *(serial_kernels.frozen(x).reshape(1, -1)
                                                  for x in (q, qd, qdd)), out)
         return out[0, :3]
 

@@ -26,6 +26,9 @@ microseconds where a call into Pinocchio from Python costs several:
   expressed in the base frame;
 * ``newton``: the damped least squares of ``SerialRobot`` (the same iteration, task
   errors and tolerances) solved sample by sample;
+* ``path_motion``: the IK along a path (nodes in turn, Hermite seeds, Newton), then each
+  sample's joint rates, accelerations, torques and singularity measure, in one loop;
+* ``inverse_condition``: the singularity measure of given Jacobians;
 * ``tip_motion``: the tip's classical acceleration and angular acceleration for given
   joint accelerations, by the outward recursion of point kinematics (with zero joint
   accelerations it is the drift :math:`\dot J \dot q`);
@@ -70,6 +73,19 @@ class Chain(NamedTuple):
     tip: np.ndarray         # (4, 4) tip frame in the last body
     base: np.ndarray        # (4, 4) base frame in the world
     gravity: np.ndarray     # (3,) in the world
+
+
+def frozen(array, dtype=float) -> np.ndarray:
+    """Return a C-contiguous, read-only view (or copy) of an input of the kernels.
+
+    numba compiles a kernel once per argument type, and read-only is part of the type: a
+    plan's samples are read-only, a caller's arrays usually not. Every input goes through
+    here (outputs stay writable), so that the kernels ``warm_up`` compiles are the ones a
+    request calls, whatever the caller passed.
+    """
+    out = np.ascontiguousarray(array, dtype=dtype).view()
+    out.flags.writeable = False
+    return out
 
 
 def chain_of(model: pin.Model, tip_frame: int, base: pin.SE3) -> Chain:
@@ -760,7 +776,7 @@ def _derivatives_one(chain, rows, q, jacobian, origins, axes, tip, velocity, acc
 def path_motion(chain, task, rows, target_position, target_rotation, velocity, acceleration, t,
                 nodes, start, tolerance, max_iterations, damping, threshold, q, qd, qdd, tau,
                 gravity, measure):
-    r"""IK along a path from the start solution, then ``derivatives`` of every sample.
+    r"""IK along a path from the start solution, then each sample's ``_derivatives_one``.
 
     The samples ``nodes`` (K,) are solved in turn: the first from ``start`` (n,), the
     second from the first, the others from the linear extrapolation of the two before
@@ -826,16 +842,15 @@ def path_motion(chain, task, rows, target_position, target_rotation, velocity, a
 def warm_up(chain: tuple) -> None:
     """Compile, or load from the cache, every kernel (one compilation serves every chain)."""
     n = len(chain[0])
-    q = np.zeros((1, n))
+    q = frozen(np.zeros((1, n)))
     kinematics(chain, q, np.empty((1, 3)), np.empty((1, 3, 3)), np.empty((1, 6, n)))
-    for task in TASK_CODES.values():
-        rows = np.arange(6 if task == 2 else 4 if task == 1 else 3, dtype=np.int64)
-        newton(chain, task, rows, np.zeros((1, 3)), np.eye(3)[None], q.copy(), 1e-11, 0, 1e-10,
-               np.empty((1, len(rows), n)), np.empty(1))
-        path_motion(chain, task, rows, np.zeros((2, 3)), np.stack([np.eye(3)] * 2),
-                    np.zeros((2, len(rows))), np.zeros((2, len(rows))), np.arange(2.0),
-                    np.arange(2), np.zeros(n), 1e-11, 0, 1e-10, 0.01,
-                    *(np.empty((2, n)) for _ in range(5)), np.empty(2))
+    rows = frozen(np.arange(3), np.int64)  # the task is a value: one compilation serves all
+    newton(chain, 0, rows, frozen(np.zeros((1, 3))), frozen(np.eye(3)[None]), np.zeros((1, n)),
+           1e-11, 0, 1e-10, np.empty((1, 3, n)), np.empty(1))
+    two, three = frozen(np.zeros((2, 3))), frozen(np.stack([np.eye(3)] * 2))
+    path_motion(chain, 0, rows, two, three, two, two, frozen(np.arange(2.0)),
+                frozen(np.arange(2), np.int64), frozen(np.zeros(n)), 1e-11, 0, 1e-10, 0.01,
+                *(np.empty((2, n)) for _ in range(5)), np.empty(2))
     tip_motion(chain, q, q, q, np.empty((1, 6)))
     rnea(chain, q, q, q, np.empty((1, n)))
-    inverse_condition(np.ones((1, 3, n)), np.empty(1))
+    inverse_condition(frozen(np.ones((1, 3, n))), np.empty(1))

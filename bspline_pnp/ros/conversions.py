@@ -44,7 +44,6 @@ EXECUTION_NAME = 'execution'
 SIMULATOR_DIAGNOSTIC = 'simulation'
 STATUS_NAME = 'status'
 NANO = 1_000_000_000
-#: Makes a message object without its generated constructor (see ``_trajectory_point``).
 
 
 def pose_request(message: PoseStamped) -> PoseRequest:
@@ -141,7 +140,8 @@ def trajectory_points(outcome: PlanOutcome, point_tolerance: float = 0.0) -> Poi
 # microseconds written here with numpy: little-endian CDR after the 4-byte encapsulation
 # header, every field aligned to its size counted from the end of that header, a
 # sequence as its uint32 length then its elements, a string as its uint32 length with the
-# terminating NUL then its bytes. Tests compare every byte with rclpy's serialization.
+# terminating NUL then its bytes. Tests compare the bytes with rclpy's serialization
+# (all but the padding, which rclpy leaves uninitialized).
 
 _ENCAPSULATION = b'\x00\x01\x00\x00'
 
@@ -247,13 +247,12 @@ def trajectory_cdr(names: Sequence[str], frame: str, stamp_ns: int, points: Poin
     count, n = len(points.t), len(names)
     writer.u32(count)
     if count:
-        values = {f'{f}_length': np.full(count, n) for f in _POINT_FIELDS}
+        values = {f'{f}_length': np.full(count, n if f != 'effort' or effort else 0)
+                  for f in _POINT_FIELDS}
         values.update(positions=points.position, velocities=points.velocity,
                       accelerations=points.acceleration, time=_stamps(0, points.t))
         if effort:
             values['effort'] = points.effort
-        else:
-            values['effort_length'] = np.zeros(count)
         writer.records(count, _point_layout(n, effort), values)
     return bytes(writer.data)
 
