@@ -1089,8 +1089,13 @@ def test_a_recorder_that_fails_does_not_stop_the_cell(ros, tmp_path):
     planner.write_text('planner_node:\n  ros__parameters:\n    subscriber_timeout: 1.0\n')
     cell = _bringup('--record', str(blocker / 'bag'), '--planner-config', str(planner))
     probe = Probe('reliability_no_bag')
+    states = []
+    probe.node.create_subscription(JointState, 'joint_states', states.append, 10)
     try:
         probe.ready()
+        # planned from the robot's state: the simulator, slower to start on a busy machine
+        # than the planner's bounded wait for a first state, must be publishing it
+        assert spin_until(probe.node, lambda: len(states) >= 2, 30.0)
         assert len(probe.call(_pose([*EAC_START, 0, 0, 0, 0]),
                               _pose([*EAC_GOAL, 0, 0, 0, 1])).poses) == 5
         # The recorder fails as it starts, which on a busy machine can come after the
