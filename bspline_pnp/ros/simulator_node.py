@@ -80,10 +80,10 @@ FAST_TICK_STEPS = 100
 #: Period of the status report on /diagnostics [s].
 STATUS_PERIOD = 1.0
 #: Longest simulated time a late tick catches up [s]. A robot's time goes on while the
-#: simulator's process waits for the CPU: a busy machine stalled it for about 0.26 s with
-#: two cells and a test run on 2 cores, and the time lost made the robot lag its
-#: trajectory by ~10 ms for good (a move aborted on the path tolerance). A stall longer
-#: than this (a stopped process) is lost, not caught up.
+#: simulator's process waits for the CPU. With 0.25 s, two cells beside another test run
+#: on 2 cores had a move arrive 11 ms late and the next one abort on the path tolerance
+#: with the error of a constant lag of about that much (a stall just over 0.25 s lost, as
+#: inferred; not measured). A stall longer than this (a stopped process) is lost.
 CATCH_UP = 2.0
 #: Longest a robot at rest waits at the arrival of a trajectory being taken in [s]: a move's
 #: take-in is done well before; a larger one starts later, and joint_states go on.
