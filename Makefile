@@ -61,7 +61,7 @@ settling: $(STAMP)
 # also writes what it printed into docs/benchmarks.md (with the commit and the machine).
 BENCHES := bench/bench_plan.py bench/bench_lut.py bench/bench_robots.py \
 	bench/bench_service.py bench/bench_cycle.py bench/bench_simulator.py \
-	bench/bench_recorder.py bench/bench_identify.py
+	bench/bench_recorder.py bench/bench_identify.py bench/bench_first_start.py
 
 bench: $(STAMP)
 	$(ISOLATED) $(BIN)/python bench/record.py $(BENCHES)

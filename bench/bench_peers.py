@@ -297,7 +297,7 @@ def main():
     """Run the comparison, print it and write the comparison section, docs and figures."""
     args = arguments(__doc__, 'three moves, few repeats')
     rows = run(args.quick)
-    section, full = markdown(rows, stamp(ROOT))
+    section, full = markdown(rows, stamp(ROOT, __file__))
     print(section)
     if args.no_write or args.quick:
         return

@@ -287,7 +287,7 @@ def main():
     """Run the study, print it, write the docs sections and the figures."""
     args = arguments(__doc__, 'three moves')
     result = run(args.quick)
-    section = markdown(result, stamp(ROOT))
+    section = markdown(result, stamp(ROOT, __file__))
     print(section)
     if args.no_write or args.quick:
         return

@@ -16,7 +16,9 @@
 
 import argparse
 import datetime
+import hashlib
 import os
+import pathlib
 import platform
 import statistics
 import subprocess
@@ -81,10 +83,23 @@ def arguments(doc: str, quick: str):
     return parser.parse_args()
 
 
-def stamp(root: str) -> str:
-    """Name the commit, the date and the machine of a run, for generated documents."""
-    return (f'commit {commit(root)}, {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d}, '
+def digest(script) -> str:
+    """Return the first 12 hex digits of a script's SHA-256."""
+    return hashlib.sha256(pathlib.Path(script).read_bytes()).hexdigest()[:12]
+
+
+def stamp(root: str, script=None) -> str:
+    """Name the commit, the date and the machine of a run, for generated documents.
+
+    With ``script`` (a path), also the script and its digest: test/test_docs.py fails once
+    the script changed and what it generated was not generated again.
+    """
+    text = (f'commit {commit(root)}, {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d}, '
             f'{machine()}')
+    if script is not None:
+        name = pathlib.Path(script).relative_to(root).as_posix()
+        text += f', {name} sha256={digest(script)}'
+    return text
 
 
 def machine() -> str:

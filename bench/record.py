@@ -21,24 +21,18 @@ that a test (``test/test_docs.py``) fails once a script changed and its figures 
 measured again. A script that fails leaves its part as it was, and the exit status is 1.
 """
 
-import hashlib
 import os
 import pathlib
 import re
 import subprocess
 import sys
 
-from benchtools import stamp
+from benchtools import digest, stamp
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 PAGE = ROOT / 'docs' / 'benchmarks.md'
 PART = re.compile(r'<!-- BEGIN BENCH: (\w+) sha256=(\w+) -->\n.*?<!-- END BENCH -->',
                   re.DOTALL)
-
-
-def digest(script: pathlib.Path) -> str:
-    """Return the first 12 hex digits of a script's SHA-256."""
-    return hashlib.sha256(script.read_bytes()).hexdigest()[:12]
 
 
 def part(name: str, sha: str, output: str) -> str:

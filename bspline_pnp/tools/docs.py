@@ -24,6 +24,11 @@ code gives. Parts:
 - ``cli``: the ``--help`` of every ``bspline-pnp`` subcommand.
 - ``reproduce``, ``vibration``: what ``bspline-pnp reproduce`` and ``bspline-pnp
   vibration`` print (the paper's tables side by side with ours; deterministic).
+- ``everyday_delta``, ``everyday_scara``: the outcomes of 1,000 seeded everyday moves
+  (``bspline_pnp.tools.everyday``).
+
+A figure in the prose is quoted inline as ``<!-- value: group.key -->text<!-- /value -->``
+(``bspline_pnp.tools.doc_values``). The README beside the folder is rewritten too.
 """
 
 from __future__ import annotations
@@ -40,6 +45,7 @@ END = '<!-- END GENERATED -->'
 HELP_COLUMNS = 96
 _PART = re.compile(r'<!-- BEGIN GENERATED: ([a-z_]+) -->\n(.*?)<!-- END GENERATED -->',
                    re.DOTALL)
+_VALUE = re.compile(r'<!-- value: ([a-z_]+\.\w+) -->(.*?)<!-- /value -->')
 
 
 def _default(spec, value) -> str:
@@ -99,15 +105,25 @@ def command_output(*args: str) -> str:
 
 
 def parts() -> dict:
-    """Return every generated part by name."""
+    """Return every generated part by name: a function that gives its text."""
     from bspline_pnp.ros import planner_settings
     from bspline_pnp.simulation import settings
-    return {'planner_parameters': parameter_table(planner_settings.PARAMETERS,
-                                                  planner_settings.load_values()),
-            'simulator_parameters': parameter_table(settings.PARAMETERS,
-                                                    settings.load_values()),
-            'cli': cli_reference(), 'reproduce': command_output('reproduce'),
-            'vibration': command_output('vibration')}
+    from bspline_pnp.tools.everyday import everyday_table
+    return {'planner_parameters': lambda: parameter_table(planner_settings.PARAMETERS,
+                                                          planner_settings.load_values()),
+            'simulator_parameters': lambda: parameter_table(settings.PARAMETERS,
+                                                            settings.load_values()),
+            'cli': cli_reference, 'reproduce': lambda: command_output('reproduce'),
+            'vibration': lambda: command_output('vibration'),
+            'everyday_delta': lambda: everyday_table('delta'),
+            'everyday_scara': lambda: everyday_table('scara')}
+
+
+def pages(folder: str) -> list:
+    """Return the folder's *.md files and the README.md beside it (if there is one)."""
+    folder = pathlib.Path(folder)
+    readme = folder.resolve().parent / 'README.md'
+    return sorted(folder.glob('*.md')) + ([readme] if readme.exists() else [])
 
 
 def update(folder: str, check: bool = False) -> list:
@@ -116,20 +132,35 @@ def update(folder: str, check: bool = False) -> list:
     Returns:
         The parts that differed, as 'file: name'; an unknown part's name is reported too.
     """
-    generated = parts()
+    from bspline_pnp.tools.doc_values import Values
+    makers, made, values = parts(), {}, Values()
     stale = []
-    for path in sorted(pathlib.Path(folder).glob('*.md')):
+    for path in pages(folder):
         text = path.read_text(encoding='utf-8')
 
         def replace(match):
             name = match.group(1)
-            if name not in generated:
+            if name not in makers:
                 stale.append(f'{path}: {name} (no such part)')
                 return match.group(0)
-            if match.group(2) != generated[name]:
+            if name not in made:
+                made[name] = makers[name]()
+            if match.group(2) != made[name]:
                 stale.append(f'{path}: {name}')
-            return BEGIN.format(name) + '\n' + generated[name] + END
-        new = _PART.sub(replace, text)
+            return BEGIN.format(name) + '\n' + made[name] + END
+
+        def quote(match):
+            value = values.get(match.group(1))
+            if value is None:
+                stale.append(f'{path}: {match.group(1)} (no such value)')
+                return match.group(0)
+            if match.group(2) != value:
+                stale.append(f'{path}: {match.group(1)} ({match.group(2)!r} is now {value!r})')
+            return f'<!-- value: {match.group(1)} -->{value}<!-- /value -->'
+        new = _VALUE.sub(quote, _PART.sub(replace, text))
+        if new.count('<!-- value:') != len(_VALUE.findall(new)):
+            stale.append(f'{path}: a value quote that is not <!-- value: group.key -->'
+                         'text<!-- /value --> on one line')
         if not check and new != text:
             path.write_text(new, encoding='utf-8')
     return stale
