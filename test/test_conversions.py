@@ -15,6 +15,9 @@
 
 """Message conversions: the serialized trajectory and path against rclpy's serialization."""
 
+import subprocess
+import sys
+
 from bspline_pnp.ros import conversions
 from bspline_pnp.ros.pick_place import plan_request, PoseRequest
 from bspline_pnp.ros.planner_settings import build_settings, load_values
@@ -72,26 +75,38 @@ def test_the_serialized_trajectory_is_what_rclpy_makes_of_the_message(effort, fr
     np.testing.assert_array_equal(reference.position, points.position)
 
 
-def test_the_serialized_path_is_what_rclpy_makes_of_the_message():
+@pytest.mark.parametrize('frame', ['base_link', 'b', 'abc', '', 'bäse'])
+def test_the_serialized_path_is_what_rclpy_makes_of_the_message(frame):
     outcome = _outcome()
     samples = outcome.result.cartesian.samples
     start_ns = 5 * 10 ** 9 + 7
     stamps = start_ns + np.rint(samples.t * 1e9).astype(np.int64)
-    poses = [PoseStamped(header=Header(frame_id='base_link', stamp=conversions.time_msg(int(at))),
+    poses = [PoseStamped(header=Header(frame_id=frame, stamp=conversions.time_msg(int(at))),
                          pose=Pose(position=Point(x=p[0], y=p[1], z=p[2]),
                                    orientation=Quaternion(x=q[0], y=q[1], z=q[2], w=q[3])))
              for at, p, q in zip(stamps, samples.position.tolist(),
                                  np.asarray(outcome.orientation).tolist())]
-    expected = Path(header=Header(frame_id='base_link', stamp=conversions.time_msg(start_ns)),
+    expected = Path(header=Header(frame_id=frame, stamp=conversions.time_msg(start_ns)),
                     poses=poses)
-    data = conversions.dense_path(outcome, 'base_link', start_ns)
+    data = conversions.dense_path(outcome, frame, start_ns)
     assert deserialize_message(data, Path) == expected
     assert _padding_free(data, serialize_message(expected))
-    via = conversions.via_path(outcome, 'base_link', start_ns)
+    via = conversions.via_path(outcome, frame, start_ns)
     assert via.poses[0] == expected.poses[0]  # P1 is the first sample
     np.testing.assert_allclose([[p.pose.position.x, p.pose.position.z] for p in via.poses],
                                outcome.result.cartesian.via_points[:, [0, 2]], atol=0)
     assert deserialize_message(serialize_message(via), Path) == via
+
+
+def test_a_via_path_filled_again_is_the_one_built_anew():
+    settings = build_settings(load_values(), 'test')
+    other = plan_request(settings, PoseRequest('', (0.0, 0.1, -0.8), (0, 0, 0, 1)),
+                         PoseRequest('', (0.2, -0.1, -0.85), (0, 0, 0.5, 0.8660254037844386)))
+    reused = conversions.via_path(_outcome(), 'first', 1)
+    poses = list(reused.poses)
+    again = conversions.via_path(other, 'base_link', 7 * 10 ** 9 + 3, into=reused)
+    assert again is reused and all(a is b for a, b in zip(again.poses, poses))
+    assert again == conversions.via_path(other, 'base_link', 7 * 10 ** 9 + 3)
 
 
 def test_the_report_says_where_the_start_came_from():
@@ -194,3 +209,30 @@ def test_bytes_that_do_not_parse_go_through_rclpy():
     assert conversions._parse_trajectory(data[:40] + b'\xff' * 8) is None
     with pytest.raises(RMWError, match='failed to deserialize'):  # rclpy refuses it too
         conversions.trajectory_from_cdr(cut)
+
+
+WARM_UP_CHECK = """
+from bspline_pnp.ros import cdr_kernels, conversions
+from bspline_pnp.ros.pick_place import plan_request, PoseRequest
+from bspline_pnp.ros.planner_settings import build_settings, load_values
+conversions.warm_up()
+kernels = [getattr(cdr_kernels, name) for name in dir(cdr_kernels)
+           if hasattr(getattr(cdr_kernels, name), 'signatures')]
+before = [len(kernel.signatures) for kernel in kernels]
+outcome = plan_request(build_settings(load_values(), 'test'),
+                       PoseRequest('', (-0.3, 0.1, -0.85), (0, 0, 0, 1)),
+                       PoseRequest('', (0.3, -0.1, -0.8), (0, 0, 0.3826834, 0.9238795)))
+for effort in (False, True):
+    for tolerance in (0.0, 1e-4):
+        conversions.joint_trajectory(outcome, 'base', 0, effort, tolerance)
+conversions.dense_path(outcome, 'base', 5)
+after = [len(kernel.signatures) for kernel in kernels]
+print(sum(before), [k.__name__ for k, b, a in zip(kernels, before, after) if a != b])
+"""
+
+
+def test_the_warm_up_compiles_every_writer_a_plan_uses():
+    run = subprocess.run([sys.executable, '-c', WARM_UP_CHECK], capture_output=True, text=True,
+                         timeout=600, check=True)
+    count, missing = run.stdout.split(' ', 1)
+    assert int(count) >= 2 and missing.strip() == '[]', run.stdout

@@ -21,7 +21,9 @@ import importlib
 import struct
 from typing import Optional, Sequence
 
+from bspline_pnp.robots.serial_kernels import frozen
 from bspline_pnp.robots.thinning import thin
+from bspline_pnp.ros import cdr_kernels
 from bspline_pnp.ros.pick_place import PlanOutcome, PoseRequest
 from bspline_pnp.ros.schedule import Points
 from builtin_interfaces.msg import Duration, Time
@@ -81,21 +83,31 @@ def duration_msg(seconds: float) -> Duration:
     return Duration(sec=total // NANO, nanosec=total % NANO)
 
 
-def via_path(outcome: PlanOutcome, frame: str, start_ns: int) -> Path:
-    """Build the response: P1..P5 stamped with the planned start plus their times."""
+def via_path(outcome: PlanOutcome, frame: str, start_ns: int,
+             into: Optional[Path] = None) -> Path:
+    """Build the response: P1..P5 stamped with the planned start plus their times.
+
+    Args:
+        into: A Path this function returned before, to fill again instead of building a
+            new one (its poses are reused: a message's constructor costs several times its
+            setters). The planner fills one per response, sent before the next request's
+            callback runs.
+    """
     plan = outcome.result.cartesian
     stamps = _stamps(start_ns, plan.via_times).tolist()
-    poses = []
-    for (sec, nanosec), p, q in zip(stamps, np.asarray(plan.via_points).tolist(),
-                                    np.asarray(outcome.via_orientation).tolist()):
-        pose = PoseStamped()  # set field by field: half the cost of nested constructors
+    points = np.asarray(plan.via_points).tolist()
+    if into is None or len(into.poses) != len(points):
+        into = Path(poses=[PoseStamped() for _ in points])
+    into.header.frame_id = frame
+    into.header.stamp.sec, into.header.stamp.nanosec = divmod(int(start_ns), NANO)
+    for pose, (sec, nanosec), p, q in zip(into.poses, stamps, points,
+                                          np.asarray(outcome.via_orientation).tolist()):
         pose.header.frame_id = frame
         pose.header.stamp.sec, pose.header.stamp.nanosec = sec, nanosec
         position, orientation = pose.pose.position, pose.pose.orientation
         position.x, position.y, position.z = p
         orientation.x, orientation.y, orientation.z, orientation.w = q
-        poses.append(pose)
-    return Path(header=Header(frame_id=frame, stamp=time_msg(start_ns)), poses=poses)
+    return into
 
 
 def dense_path(outcome: PlanOutcome, frame: str, start_ns: int) -> bytes:
@@ -128,6 +140,9 @@ def trajectory_points(outcome: PlanOutcome, point_tolerance: float = 0.0) -> Poi
     velocity, acceleration = np.array(joints.velocity), np.array(joints.acceleration)
     velocity[-1] = acceleration[-1] = 0.0
     keep = thin(joints.t, joints.position, velocity, acceleration, point_tolerance)
+    if keep.size == joints.t.size:  # every sample (the plan's arrays are read-only)
+        return Points(np.asarray(joints.t), np.asarray(joints.position), velocity,
+                      acceleration, np.asarray(joints.effort))
     return Points(np.asarray(joints.t)[keep], np.asarray(joints.position)[keep],
                   velocity[keep], acceleration[keep], np.asarray(joints.effort)[keep])
 
@@ -136,12 +151,13 @@ def trajectory_points(outcome: PlanOutcome, point_tolerance: float = 0.0) -> Poi
 #
 # A publisher takes the CDR bytes of its type as well as a message (rclpy's
 # ``Publisher.publish(bytes)``), and a trajectory or path of hundreds of points costs
-# milliseconds as Python messages (built, then converted for the middleware) but tens of
-# microseconds written here with numpy: little-endian CDR after the 4-byte encapsulation
-# header, every field aligned to its size counted from the end of that header, a
-# sequence as its uint32 length then its elements, a string as its uint32 length with the
-# terminating NUL then its bytes. Tests compare the bytes with rclpy's serialization
-# (all but the padding, which rclpy leaves uninitialized).
+# milliseconds as Python messages (built, then converted for the middleware) but
+# microseconds written here: little-endian CDR after the 4-byte encapsulation header, every
+# field aligned to its size counted from the end of that header, a sequence as its uint32
+# length then its elements, a string as its uint32 length with the terminating NUL then its
+# bytes. The header fields are written here, the long sequences by the compiled writers of
+# ``cdr_kernels``. Tests compare the bytes with rclpy's serialization (all but the
+# padding, which rclpy leaves uninitialized).
 
 _ENCAPSULATION = b'\x00\x01\x00\x00'
 
@@ -168,71 +184,29 @@ class _Writer:
         self.u32(len(encoded) + 1)
         self.data.extend(encoded + b'\x00')
 
-    def records(self, count: int, layout, values: dict) -> None:
-        """Append ``count`` records of a sequence, their fields from arrays (count, ...).
+    def finish(self, bound: int, write) -> bytes:
+        """Return the message: what was written, then what ``write`` writes.
 
-        ``layout(offset)`` gives the fields of one record that starts at ``offset`` (from
-        the end of the header) as (name, offset, dtype, shape) and where it ends. Every
-        record after the first starts at the alignment the first ends at, so they are all
-        alike: numpy fills them through one structured view.
+        ``write(buffer, words, doubles, at)`` gets a zeroed buffer (the bytes so far plus
+        ``bound``, from ``cdr_kernels.LEAD`` on) with its uint32 and float64 views and the
+        offset to start at, and returns where it ended.
         """
-        start = len(self.data) - 4
-        head, first_end = layout(start)
-        tail, end = layout(first_end)
-        self.data.extend(bytes(first_end - start + (end - first_end) * (count - 1)))
-        view = memoryview(self.data)[4 + start:]
-        for fields, begin, stride, rows, taken in (
-                (head, start, first_end - start, 1, slice(0, 1)),
-                (tail, first_end, end - first_end, count - 1, slice(1, None))):
-            records = np.frombuffer(view[begin - start:], count=rows,
-                                    dtype=_record_dtype(tuple(fields), begin, stride))
-            for name, value in values.items():
-                records[name] = np.asarray(value)[taken]
-
-
-@functools.lru_cache(maxsize=64)
-def _record_dtype(fields: tuple, begin: int, stride: int) -> np.dtype:
-    """Return the structured dtype of records of fields from ``begin``, ``stride`` apart."""
-    return np.dtype({'names': [f[0] for f in fields], 'offsets': [f[1] - begin for f in fields],
-                     'formats': [(f[2], f[3]) if f[3] else f[2] for f in fields],
-                     'itemsize': stride})
-
-
-def _point_layout(n: int, effort: bool):
-    """Return the layout of one JointTrajectoryPoint of n joints (``_Writer.records``)."""
-    def layout(at):
-        fields = []
-        for name in _POINT_FIELDS:
-            at += -at % 4
-            fields.append((name + '_length', at, '<u4', None))
-            at += 4
-            if name != 'effort' or effort:
-                at += -at % 8
-                fields.append((name, at, '<f8', (n,)))
-                at += 8 * n
-        at += -at % 4
-        fields.append(('time', at, '<i4', (2,)))
-        return fields, at + 8
-    return layout
-
-
-def _pose_layout(size: int):
-    """Return the layout of one PoseStamped whose frame_id takes ``size`` bytes (NUL too)."""
-    def layout(at):
-        at += -at % 4
-        fields = [('stamp', at, '<i4', (2,)), ('frame_length', at + 8, '<u4', None),
-                  ('frame', at + 12, f'V{size}', None)]
-        at += 12 + size
-        at += -at % 8
-        fields.append(('pose', at, '<f8', (7,)))
-        return fields, at + 56
-    return layout
+        lead = cdr_kernels.LEAD
+        size = lead + len(self.data) + bound
+        buffer = np.zeros(size + -size % 8, dtype=np.uint8)
+        buffer[lead:lead + len(self.data)] = np.frombuffer(self.data, dtype=np.uint8)
+        end = write(buffer, buffer.view(np.uint32), buffer.view(np.float64), len(self.data))
+        return buffer[lead:lead + end].tobytes()
 
 
 def _stamps(start_ns: int, times) -> np.ndarray:
     """(sec, nanosec) rows of start_ns plus times [s], each rounded to the nanosecond."""
     total = start_ns + np.rint(np.asarray(times, dtype=float) * NANO).astype(np.int64)
     return np.stack(np.divmod(total, NANO), axis=1)
+
+
+def _rows(values) -> np.ndarray:
+    return frozen(values)  # one argument type whatever the caller passed: see warm_up
 
 
 def trajectory_cdr(names: Sequence[str], frame: str, stamp_ns: int, points: Points,
@@ -246,15 +220,13 @@ def trajectory_cdr(names: Sequence[str], frame: str, stamp_ns: int, points: Poin
         writer.text(name)
     count, n = len(points.t), len(names)
     writer.u32(count)
-    if count:
-        values = {f'{f}_length': np.full(count, n if f != 'effort' or effort else 0)
-                  for f in _POINT_FIELDS}
-        values.update(positions=points.position, velocities=points.velocity,
-                      accelerations=points.acceleration, time=_stamps(0, points.t))
-        if effort:
-            values['effort'] = points.effort
-        writer.records(count, _point_layout(n, effort), values)
-    return bytes(writer.data)
+    if not count:
+        return bytes(writer.data)
+    t = _rows(points.t)
+    efforts = _rows(points.effort if effort else np.empty((count, 0)))
+    return writer.finish(cdr_kernels.points_bound(count, n), lambda _, words, doubles, at: (
+        cdr_kernels.write_points(words, doubles, at, t, _rows(points.position),
+                                 _rows(points.velocity), _rows(points.acceleration), efforts)))
 
 
 def path_cdr(frame: str, start_ns: int, times, positions, quaternions) -> bytes:
@@ -264,14 +236,22 @@ def path_cdr(frame: str, start_ns: int, times, positions, quaternions) -> bytes:
     writer.text(frame)
     count = len(times)
     writer.u32(count)
-    if count:
-        encoded = frame.encode() + b'\x00'
-        writer.records(count, _pose_layout(len(encoded)), {
-            'stamp': _stamps(start_ns, times), 'frame_length': np.full(count, len(encoded)),
-            'frame': np.full(count, encoded, dtype=f'V{len(encoded)}'),
-            'pose': np.concatenate([np.asarray(positions, dtype=float),
-                                    np.asarray(quaternions, dtype=float)], axis=1)})
-    return bytes(writer.data)
+    if not count:
+        return bytes(writer.data)
+    encoded = np.frombuffer(frame.encode() + b'\x00', dtype=np.uint8)
+    t = _rows(times)
+    return writer.finish(cdr_kernels.poses_bound(count, encoded.size), (
+        lambda buffer, words, doubles, at: cdr_kernels.write_poses(
+            buffer, words, doubles, at, int(start_ns), t, _rows(positions), _rows(quaternions),
+            encoded)))
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) the writers, for the argument types in use."""
+    points = Points(np.array([0.0, 1.0]), *(np.zeros((2, 1)) for _ in range(4)))
+    for effort in (False, True):
+        trajectory_cdr(['joint'], 'base', 0, points, effort)
+    path_cdr('base', 0, np.array([0.0, 1.0]), np.zeros((2, 3)), np.zeros((2, 4)))
 
 
 def is_report(status: DiagnosticStatus, kind: str, node: str = '') -> bool:

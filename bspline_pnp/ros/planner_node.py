@@ -121,6 +121,7 @@ class PlannerNode(Node):
         self._schedule = Schedule()  # the moves published that have not ended
         self._follower = self._make_follower(settings)
         self._plan_id = 0  # of the last plan
+        self._via = None  # the response's Path, filled again for each plan
         self._counts = {'planned': 0, 'failed': 0, 'answers_lost': 0}
         self._service = None
         self._missing = []
@@ -131,8 +132,10 @@ class PlannerNode(Node):
         self.create_timer(FOLLOW_CHECK, self._expire_move)
         # Compiled kernels loaded (or, in a fresh install, compiled) before the first request.
         self.get_logger().info(kernels.loading(settings.robot))
-        seconds = kernels.warm_up(settings.robot)
-        self.get_logger().info(f'planning kernels ready in {seconds:.1f} s')
+        began = time.perf_counter()
+        kernels.warm_up(settings.robot)
+        conversions.warm_up()  # the trajectory's and the path's writers
+        self.get_logger().info(f'planning kernels ready in {time.perf_counter() - began:.1f} s')
         self._service_name = self.resolve_service_name('plan_pick_place')
         if self.count_services(self._service_name):
             raise ConfigurationError(OVERRIDES, 'plan_pick_place', self._service_name,
@@ -418,7 +421,9 @@ class PlannerNode(Node):
                              start_text, goal_text))
         self._flush.trigger()
         self._counts['planned'] += 1
-        response.plan = conversions.via_path(outcome, settings.base_frame, start_ns)
+        # One Path filled per response: sent before the next request's callback runs
+        self._via = response.plan = conversions.via_path(outcome, settings.base_frame, start_ns,
+                                                         self._via)
         return response
 
     def _publish_pending(self) -> None:

@@ -382,9 +382,13 @@ def cmd_warm_up(args) -> dict:
     """Run `warm-up`: load, or compile once and cache, the compiled kernels."""
     from bspline_pnp.robots import kernels
     from bspline_pnp.robots.config import load_robot
+    from bspline_pnp.ros import conversions
     names = args.robot or ['delta', 'scara']
     seconds = {name: round(kernels.warm_up(load_robot(name)), 3) for name in names}
+    began = time.perf_counter()
+    conversions.warm_up()  # the planner node's message writers
     return {'robots': names, 'seconds': seconds,
+            'message_writers_seconds': round(time.perf_counter() - began, 3),
             'note': 'the first run after an install compiles (about '
                     f'{kernels.FIRST_START["delta"]:.0f} s for the Delta, '
                     f'{kernels.FIRST_START["serial"]:.0f} s with a serial arm, on 2 cores); '
@@ -561,8 +565,9 @@ def build_parser() -> argparse.ArgumentParser:
             'that plans and the simulator use, so that no first start waits for them')
     p.add_argument('--robot', action='append', default=None, metavar='CONFIG',
                    help="'delta', 'scara' or a robot file (repeatable; default both)")
-    p = add('docs', cmd_docs, 'rewrite the parts of docs/ generated from the code (node '
-            'parameters, this reference); --check only compares')
+    p = add('docs', cmd_docs, 'rewrite the parts of docs/ and the README beside it that are '
+            'generated from the code (node parameters, this reference, tables and the '
+            'figures quoted in the prose); --check only compares')
     p.add_argument('--check', action='store_true', help='fail (exit 2) if any part is stale')
     p.add_argument('--folder', default='docs', help='the docs folder (default ./docs)')
     return parser

@@ -146,13 +146,16 @@ def simulate(config: SimulatorConfig, move: peers.Move,
     """Closed-loop run of a move: T, torque, clipping, residuals, time to settle.
 
     ``compliances`` are other plant modes to evaluate the same run against (the modes are
-    one-way coupled: the tool-point acceleration of the run drives each of them).
+    one-way coupled: the tool-point acceleration of the run drives each of them). The run
+    is a study's (``execute(limits=False)``): a peer's move that keeps the joint limits at
+    its samples but not quite between them (the node's simulator refuses it) runs all the
+    same; the torque is clipped at its limits and the clipped steps counted as always.
     """
     robot = config.robot
     joints = robot.joint_samples(cartesian_trajectory(move.samples()), False)
     reference = Reference.from_samples(joints)
     simulator = Simulator(robot, config.simulation, reference.position[0])
-    record = simulator.execute(reference)
+    record = simulator.execute(reference, limits=False)
     summary = summarize(record, robot.joint_names, config.simulation)
     out = {'T': move.T, 'torque': max(summary['peak_torque'].values()),
            'clipped': summary['saturated_steps'], 'residual_u': summary['residual_u'],
