@@ -17,8 +17,11 @@
 
 import contextlib
 import io
+import json
 import os
 import subprocess
+import sys
+import textwrap
 
 import numpy as np
 
@@ -37,6 +40,34 @@ def run_cli(*args):
         except SystemExit as exit_:  # argparse refusing the arguments
             code = exit_.code if isinstance(exit_.code, int) else 2
     return subprocess.CompletedProcess(list(args), code, out.getvalue(), err.getvalue())
+
+
+_COMPILED_AGAIN = """
+import importlib
+import json
+modules = [importlib.import_module(name) for name in {modules!r}]
+{warm_up}
+kernels = [k for module in modules for k in vars(module).values() if hasattr(k, 'signatures')]
+before = [len(kernel.signatures) for kernel in kernels]
+{request}
+print(json.dumps([sum(before), [k.__name__ for k, b in zip(kernels, before)
+                                 if len(k.signatures) != b]]))
+"""
+
+
+def compiled_again(modules, warm_up: str, request: str):
+    """Run ``warm_up``, then ``request`` (code), in a fresh interpreter.
+
+    Returns:
+        How many signatures the kernels (numba dispatchers) of ``modules`` had after the
+        warm-up, and the names of those that the request compiled again.
+    """
+    script = _COMPILED_AGAIN.format(modules=list(modules), warm_up=textwrap.dedent(warm_up),
+                                    request=textwrap.dedent(request))
+    run = subprocess.run([sys.executable, '-c', script], capture_output=True, text=True,
+                         timeout=600, check=True)
+    count, names = json.loads(run.stdout.strip().splitlines()[-1])
+    return count, names
 
 
 def continuity_gaps(curve, max_order):

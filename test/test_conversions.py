@@ -15,14 +15,12 @@
 
 """Message conversions: the serialized trajectory and path against rclpy's serialization."""
 
-import subprocess
-import sys
-
 from bspline_pnp.ros import conversions
 from bspline_pnp.ros.pick_place import plan_request, PoseRequest
 from bspline_pnp.ros.planner_settings import build_settings, load_values
 from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion
+from helpers import compiled_again
 from nav_msgs.msg import Path
 import numpy as np
 import pytest
@@ -211,28 +209,20 @@ def test_bytes_that_do_not_parse_go_through_rclpy():
         conversions.trajectory_from_cdr(cut)
 
 
-WARM_UP_CHECK = """
-from bspline_pnp.ros import cdr_kernels, conversions
-from bspline_pnp.ros.pick_place import plan_request, PoseRequest
-from bspline_pnp.ros.planner_settings import build_settings, load_values
-conversions.warm_up()
-kernels = [getattr(cdr_kernels, name) for name in dir(cdr_kernels)
-           if hasattr(getattr(cdr_kernels, name), 'signatures')]
-before = [len(kernel.signatures) for kernel in kernels]
-outcome = plan_request(build_settings(load_values(), 'test'),
-                       PoseRequest('', (-0.3, 0.1, -0.85), (0, 0, 0, 1)),
-                       PoseRequest('', (0.3, -0.1, -0.8), (0, 0, 0.3826834, 0.9238795)))
-for effort in (False, True):
-    for tolerance in (0.0, 1e-4):
-        conversions.joint_trajectory(outcome, 'base', 0, effort, tolerance)
-conversions.dense_path(outcome, 'base', 5)
-after = [len(kernel.signatures) for kernel in kernels]
-print(sum(before), [k.__name__ for k, b, a in zip(kernels, before, after) if a != b])
-"""
-
-
 def test_the_warm_up_compiles_every_writer_a_plan_uses():
-    run = subprocess.run([sys.executable, '-c', WARM_UP_CHECK], capture_output=True, text=True,
-                         timeout=600, check=True)
-    count, missing = run.stdout.split(' ', 1)
-    assert int(count) >= 2 and missing.strip() == '[]', run.stdout
+    count, again = compiled_again(['bspline_pnp.ros.cdr_kernels'], """
+        from bspline_pnp.ros import conversions
+        from bspline_pnp.ros.pick_place import plan_request, PoseRequest
+        from bspline_pnp.ros.planner_settings import build_settings, load_values
+        conversions.warm_up()
+        """, """
+        outcome = plan_request(
+            build_settings(load_values(), 'test'),
+            PoseRequest('', (-0.3, 0.1, -0.85), (0, 0, 0, 1)),
+            PoseRequest('', (0.3, -0.1, -0.8), (0, 0, 0.3826834, 0.9238795)))
+        for effort in (False, True):
+            for tolerance in (0.0, 1e-4):
+                conversions.joint_trajectory(outcome, 'base', 0, effort, tolerance)
+        conversions.dense_path(outcome, 'base', 5)
+        """)
+    assert count >= 2 and again == []

@@ -14,8 +14,6 @@
 
 """The robot plan facade: timing policies, joint-limit T, limit checks, configuration errors."""
 
-import subprocess
-import sys
 
 from bspline_pnp.common.errors import ConfigurationError, InvalidRequestError, JointLimitError, \
     SingularityError, UnreachableError
@@ -23,6 +21,7 @@ from bspline_pnp.motion.timing import CartesianLimits, PAPER_LIMITS
 from bspline_pnp.robots.config import load_robot
 from bspline_pnp.robots.model import cartesian_trajectory, check_limits
 from bspline_pnp.robots.plan import plan_for_robot, TORQUE_HEADROOM
+from helpers import compiled_again
 from hypothesis import assume, given, HealthCheck, settings, strategies as st
 import numpy as np
 import pytest
@@ -186,26 +185,17 @@ def test_a_chain_joint_missing_from_the_limits_is_named(tmp_path):
     assert error.value.key == 'joints' and "missing: ['joint_2']" in str(error.value)
 
 
-WARM_UP_CHECK = """
-from bspline_pnp.motion import planner, profile_kernels
-from bspline_pnp.robots import delta_kernels
-from bspline_pnp.ros.pick_place import plan_request, PoseRequest
-from bspline_pnp.ros.planner_settings import build_settings, load_values
-settings = build_settings(load_values(), 'test')
-planner.warm_up()
-settings.robot.warm_up()
-kernels = [getattr(module, name) for module in (profile_kernels, delta_kernels)
-           for name in dir(module) if hasattr(getattr(module, name), 'signatures')]
-before = [len(kernel.signatures) for kernel in kernels]
-plan_request(settings, PoseRequest('', (-0.3, 0.1, -0.85), (0, 0, 0, 1)),
-             PoseRequest('', (0.3, -0.1, -0.8), (0, 0, 0.3826834, 0.9238795)))
-after = [len(kernel.signatures) for kernel in kernels]
-print(sum(before), [k.__name__ for k, b, a in zip(kernels, before, after) if a != b])
-"""
-
-
 def test_warm_up_compiles_every_kernel_a_request_uses():
-    run = subprocess.run([sys.executable, '-c', WARM_UP_CHECK], capture_output=True, text=True,
-                         timeout=600, check=True)
-    count, missing = run.stdout.split(' ', 1)
-    assert int(count) >= 5 and missing.strip() == '[]', run.stdout
+    count, again = compiled_again(
+        ['bspline_pnp.motion.profile_kernels', 'bspline_pnp.robots.delta_kernels'], """
+        from bspline_pnp.motion import planner
+        from bspline_pnp.ros.pick_place import plan_request, PoseRequest
+        from bspline_pnp.ros.planner_settings import build_settings, load_values
+        settings = build_settings(load_values(), 'test')
+        planner.warm_up()
+        settings.robot.warm_up()
+        """, """
+        plan_request(settings, PoseRequest('', (-0.3, 0.1, -0.85), (0, 0, 0, 1)),
+                     PoseRequest('', (0.3, -0.1, -0.8), (0, 0, 0.3826834, 0.9238795)))
+        """)
+    assert count >= 5 and again == []

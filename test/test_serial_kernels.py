@@ -14,8 +14,6 @@
 
 """The compiled serial-chain kernels against Pinocchio, on the SCARA and on random chains."""
 
-import subprocess
-import sys
 
 from bspline_pnp.common.errors import ConfigurationError, SingularityError
 from bspline_pnp.motion.planner import plan
@@ -24,7 +22,7 @@ from bspline_pnp.robots import serial_kernels
 from bspline_pnp.robots.config import load_robot
 from bspline_pnp.robots.model import cartesian_trajectory, JointLimit, JointLimits
 from bspline_pnp.robots.serial import SerialRobot
-from helpers import serial_arm
+from helpers import compiled_again, serial_arm
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -233,29 +231,19 @@ def test_a_path_near_the_stretched_arm_is_refused_at_its_first_singular_sample()
     assert refused.value.measure == pytest.approx(measure[k], rel=1e-9)
 
 
-SERIAL_WARM_UP_CHECK = """
-import numba
-from bspline_pnp.motion.timing import CartesianLimits
-from bspline_pnp.robots import serial_kernels
-from bspline_pnp.robots.config import load_robot
-from bspline_pnp.robots.plan import plan_for_robot
-robot = load_robot('scara')
-robot.warm_up()
-kernels = [k for k in vars(serial_kernels).values() if hasattr(k, 'signatures')]
-before = [len(kernel.signatures) for kernel in kernels]
-move = robot.reference_move
-joints = plan_for_robot(robot, move['start'], move['goal'], move['height'],
-                        CartesianLimits(3.0, 30.0)).joints  # read-only samples
-robot.inverse_kinematics(*robot.forward_kinematics(joints.position))
-robot.inverse_dynamics(joints.position, joints.velocity, joints.acceleration)
-after = [len(kernel.signatures) for kernel in kernels]
-print(sum(before), [k.__name__ for k, b, a in zip(kernels, before, after) if a != b])
-"""
-
-
 def test_the_warm_up_compiles_every_kernel_a_serial_plan_uses():
     # read-only is part of an array's numba type: a plan's samples are read-only
-    run = subprocess.run([sys.executable, '-c', SERIAL_WARM_UP_CHECK], capture_output=True,
-                         text=True, timeout=600, check=True)
-    count, missing = run.stdout.split(' ', 1)
-    assert int(count) >= 6 and missing.strip() == '[]', run.stdout
+    count, again = compiled_again(['bspline_pnp.robots.serial_kernels'], """
+        from bspline_pnp.motion.timing import CartesianLimits
+        from bspline_pnp.robots.config import load_robot
+        from bspline_pnp.robots.plan import plan_for_robot
+        robot = load_robot('scara')
+        robot.warm_up()
+        """, """
+        move = robot.reference_move
+        joints = plan_for_robot(robot, move['start'], move['goal'], move['height'],
+                                CartesianLimits(3.0, 30.0)).joints  # read-only samples
+        robot.inverse_kinematics(*robot.forward_kinematics(joints.position))
+        robot.inverse_dynamics(joints.position, joints.velocity, joints.acceleration)
+        """)
+    assert count >= 6 and again == []

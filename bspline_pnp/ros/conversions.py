@@ -16,7 +16,6 @@
 
 from __future__ import annotations
 
-import functools
 import importlib
 import struct
 from typing import Optional, Sequence

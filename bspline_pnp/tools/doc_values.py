@@ -109,7 +109,8 @@ def _delta() -> dict:
         'home_tool': '(' + ', '.join(f'{v:.3f}'.replace('-0.000', '0') for v in position) + ') m',
         'eac_T': _seconds(both['T']), 'eac_samples': str(both['samples']),
         'thinned': ', '.join(sent).replace(' at 1e-06', ' at 1e-6 rad').replace(
-            ' points at 1e-05', ' at 1e-5').replace(' points at 0.0001', ' at 1e-4'), 'eac_binding': both['binding_limit'],
+            ' points at 1e-05', ' at 1e-5').replace(' points at 0.0001', ' at 1e-4'),
+        'eac_binding': both['binding_limit'],
         'eac_peaks': _peaks(both, joint), 'eac_T_ms': f'{1e3 * both["T"]:.0f} ms',
         'eac_T_full': _seconds(full['T']), 'eac_peaks_full': _peaks(full, joint),
         'paper_torque': f'{abs(refused.value):.2f} N m', 'paper_joint': refused.joint,
