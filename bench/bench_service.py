@@ -19,9 +19,9 @@ processes, then times, from one client that spins ``spin_once`` until the future
 the GetPlan round trip of the EAC, the Trigger round trip (the floor), each request sent
 to an idle node (30 ms apart, as requests come at a cell's cycle rate), and in this process
 the plan itself (``pick_place.plan_request``) and its message conversion (the serialized
-trajectory and path the node publishes, the response's Path). Prints the round trip
-against the floor and the conversion time against their targets. Run it in a private network
-namespace (``make bench`` does). Prints; asserts nothing.
+trajectory and path the node publishes, the response's Path as the node fills it). Prints
+the round trip against the floor and the conversion time against their targets. Run it in
+a private network namespace (``make bench`` does). Prints; asserts nothing.
 """
 
 import statistics
@@ -91,6 +91,7 @@ def main():
             trigger_client.wait_for_service(timeout_sec=30)
         request = GetPlan.Request(start=pose_message(START), goal=pose_message(GOAL))
         assert len(_round_trip(node, plan_client, request)[1].plan.poses) == 5
+        via = None  # the node fills one response Path again for each answer
         for _ in range(REPEATS):  # interleaved, so that all four see the same machine
             times['service'].append(_round_trip(node, plan_client, request)[0])
             times['floor'].append(_round_trip(node, trigger_client, Trigger.Request())[0])
@@ -100,7 +101,7 @@ def main():
             began = time.perf_counter()
             conversions.joint_trajectory(outcome, 'base_link', 0)
             conversions.dense_path(outcome, 'base_link', 0)
-            conversions.via_path(outcome, 'base_link', 0)
+            via = conversions.via_path(outcome, 'base_link', 0, via)
             times['messages'].append(time.perf_counter() - began)
     finally:
         node.destroy_node()

@@ -87,6 +87,9 @@ def via_path(outcome: PlanOutcome, frame: str, start_ns: int,
     """Build the response: P1..P5 stamped with the planned start plus their times.
 
     Args:
+        outcome: The plan.
+        frame: header.frame_id of the path and of its poses.
+        start_ns: When the move starts [ns]: P1's stamp (the others add their times).
         into: A Path this function returned before, to fill again instead of building a
             new one (its poses are reused: a message's constructor costs several times its
             setters). The planner fills one per response, sent before the next request's
