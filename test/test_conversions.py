@@ -226,3 +226,16 @@ def test_the_warm_up_compiles_every_writer_a_plan_uses():
         conversions.dense_path(outcome, 'base', 5)
         """)
     assert count >= 2 and again == []
+
+
+def test_a_trajectory_or_path_without_points_is_what_rclpy_makes_of_it():
+    points = conversions.Points(*(np.zeros((0, 4)) for _ in range(5)))
+    data = conversions.trajectory_cdr(['a', 'bc'], 'base', 3 * 10 ** 9 + 1, points)
+    expected = JointTrajectory(header=Header(frame_id='base', stamp=conversions.time_msg(
+        3 * 10 ** 9 + 1)), joint_names=['a', 'bc'])
+    assert deserialize_message(data, JointTrajectory) == expected
+    assert _padding_free(data, serialize_message(expected))
+    data = conversions.path_cdr('map', 5, np.zeros(0), np.zeros((0, 3)), np.zeros((0, 4)))
+    expected = Path(header=Header(frame_id='map', stamp=conversions.time_msg(5)))
+    assert deserialize_message(data, Path) == expected
+    assert _padding_free(data, serialize_message(expected))

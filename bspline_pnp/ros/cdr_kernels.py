@@ -14,11 +14,11 @@
 
 """Compiled writers of the CDR records of the two long sequences the planner publishes.
 
-``conversions.trajectory_cdr`` and ``conversions.path_cdr`` write a message's header
-fields, then call these for its points (JointTrajectoryPoint) or poses (PoseStamped),
-field by field in CDR order: little-endian, each field aligned to its size counted from
-the end of the 4-byte encapsulation header, a sequence as its uint32 length then its
-elements. Each returns where it ended; the padding stays zero.
+``conversions.trajectory_cdr`` and ``conversions.path_cdr`` give these the CDR of the
+message's fixed header fields (``head``, cached) and the arrays; ``trajectory_message`` and
+``path_message`` write the whole message, field by field in CDR order: little-endian, each
+field aligned to its size counted from the end of the 4-byte encapsulation header, a
+sequence as its uint32 length then its elements. The padding stays zero.
 
 The message starts 4 bytes into a zeroed, 8-byte aligned buffer (``buffer``): a field that
 CDR aligns to its size then lies at an address aligned to it, so it is stored through a
@@ -100,11 +100,47 @@ def write_poses(buffer, words, doubles, at, start_ns, t, position, quaternion, f
     return at
 
 
-def points_bound(count: int, joints: int) -> int:
-    """Return the most bytes ``write_points`` may take for count points of n joints."""
-    return count * (4 * (12 + 8 * joints) + 12)
+@numba.njit(cache=True)
+def _message(head, stamp_ns, size):
+    """Return a zeroed buffer for a message of at most size bytes, its views and its start.
+
+    The start is the encapsulation header, the stamp (header.stamp at offset 4) and the
+    bytes ``head`` that follow it; returns (buffer, words, doubles, where the head ends).
+    """
+    doubles = np.zeros((LEAD + size + 7) // 8)
+    buffer = doubles.view(np.uint8)
+    words = doubles.view(np.uint32)
+    buffer[LEAD + 1] = 1  # encapsulation: CDR, little-endian
+    at = _time(words, 4, stamp_ns)
+    buffer[LEAD + at:LEAD + at + head.size] = head
+    return buffer, words, doubles, at + head.size
 
 
-def poses_bound(count: int, frame_size: int) -> int:
-    """Return the most bytes ``write_poses`` may take for count poses."""
-    return count * (24 + frame_size + 56)
+@numba.njit(cache=True)
+def trajectory_message(head, stamp_ns, t, position, velocity, acceleration, effort):
+    """Write a whole JointTrajectory; return (buffer, end): it is ``buffer[LEAD:LEAD + end]``.
+
+    header.stamp is ``stamp_ns``, ``head`` is the CDR of its frame_id and joint_names (what
+    follows the stamp), then the points (effort (N, 0) for none).
+    """
+    count, n = position.shape
+    buffer, words, doubles, at = _message(head, stamp_ns, 16 + head.size + 4 +
+                                          count * (4 * (12 + 8 * n) + 12))
+    at = _u32(words, at, count)
+    return buffer, write_points(words, doubles, at, t, position, velocity, acceleration,
+                                effort)
+
+
+@numba.njit(cache=True)
+def path_message(head, stamp_ns, t, position, quaternion, frame):
+    """Write a whole nav_msgs/Path; return (buffer, end) as ``trajectory_message`` does.
+
+    header.stamp is ``stamp_ns``, ``head`` the CDR of its frame_id, then a pose per sample
+    (stamped stamp_ns + t, with the frame_id ``frame``, NUL included).
+    """
+    count = t.size
+    buffer, words, doubles, at = _message(head, stamp_ns, 16 + head.size + 4 +
+                                          count * (24 + frame.size + 56))
+    at = _u32(words, at, count)
+    return buffer, write_poses(buffer, words, doubles, at, stamp_ns, t, position, quaternion,
+                               frame)

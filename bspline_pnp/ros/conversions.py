@@ -16,6 +16,7 @@
 
 from __future__ import annotations
 
+import functools
 import importlib
 import struct
 from typing import Optional, Sequence
@@ -96,8 +97,9 @@ def via_path(outcome: PlanOutcome, frame: str, start_ns: int,
             callback runs.
     """
     plan = outcome.result.cartesian
-    stamps = _stamps(start_ns, plan.via_times).tolist()
-    points = np.asarray(plan.via_points).tolist()
+    # round() halves to even, as np.rint in _stamps
+    stamps = [divmod(start_ns + round(t * NANO), NANO) for t in plan.via_times.tolist()]
+    points = plan.via_points.tolist()
     if into is None or len(into.poses) != len(points):
         into = Path(poses=[PoseStamped() for _ in points])
     into.header.frame_id = frame
@@ -141,8 +143,10 @@ def trajectory_points(outcome: PlanOutcome, point_tolerance: float = 0.0) -> Poi
     joints = outcome.result.joints
     velocity, acceleration = np.array(joints.velocity), np.array(joints.acceleration)
     velocity[-1] = acceleration[-1] = 0.0
-    keep = thin(joints.t, joints.position, velocity, acceleration, point_tolerance)
-    if keep.size == joints.t.size:  # every sample (the plan's arrays are read-only)
+    keep = (None if point_tolerance <= 0.0 else
+            thin(joints.t, joints.position, velocity, acceleration, point_tolerance))
+    if keep is None or keep.size == joints.t.size:
+        # every sample (the plan's arrays are read-only: kept as they are)
         return Points(np.asarray(joints.t), np.asarray(joints.position), velocity,
                       acceleration, np.asarray(joints.effort))
     return Points(np.asarray(joints.t)[keep], np.asarray(joints.position)[keep],
@@ -186,19 +190,28 @@ class _Writer:
         self.u32(len(encoded) + 1)
         self.data.extend(encoded + b'\x00')
 
-    def finish(self, bound: int, write) -> bytes:
-        """Return the message: what was written, then what ``write`` writes.
 
-        ``write(buffer, words, doubles, at)`` gets a zeroed buffer (the bytes so far plus
-        ``bound``, from ``cdr_kernels.LEAD`` on) with its uint32 and float64 views and the
-        offset to start at, and returns where it ended.
-        """
-        lead = cdr_kernels.LEAD
-        size = lead + len(self.data) + bound
-        buffer = np.zeros(size + -size % 8, dtype=np.uint8)
-        buffer[lead:lead + len(self.data)] = np.frombuffer(self.data, dtype=np.uint8)
-        end = write(buffer, buffer.view(np.uint32), buffer.view(np.float64), len(self.data))
-        return buffer[lead:lead + end].tobytes()
+@functools.lru_cache(maxsize=16)
+def _head(frame: str, names: Optional[tuple] = None) -> np.ndarray:
+    """Return the CDR of a header's frame_id (and a JointTrajectory's joint_names) as bytes.
+
+    What follows header.stamp in the message, for ``cdr_kernels``; cached, since a node
+    publishes in one frame for one robot.
+    """
+    writer = _Writer()
+    writer.stamp(0)  # the alignment of the message
+    writer.text(frame)
+    if names is not None:
+        writer.u32(len(names))
+        for name in names:
+            writer.text(name)
+    return np.frombuffer(bytes(writer.data[4 + 8:]), dtype=np.uint8)
+
+
+@functools.lru_cache(maxsize=16)
+def _frame_text(frame: str) -> np.ndarray:
+    """Return a frame_id's bytes with their NUL, as the poses of a path carry it."""
+    return np.frombuffer(frame.encode() + b'\x00', dtype=np.uint8)
 
 
 def _stamps(start_ns: int, times) -> np.ndarray:
@@ -211,41 +224,37 @@ def _rows(values) -> np.ndarray:
     return frozen(values)  # one argument type whatever the caller passed: see warm_up
 
 
+def _empty(stamp_ns: int, head: np.ndarray) -> bytes:
+    """Return a message whose sequence after the head is empty."""
+    writer = _Writer()
+    writer.stamp(stamp_ns)
+    writer.data.extend(head.tobytes())
+    writer.u32(0)
+    return bytes(writer.data)
+
+
 def trajectory_cdr(names: Sequence[str], frame: str, stamp_ns: int, points: Points,
                    effort: bool = False) -> bytes:
     """Serialize a trajectory_msgs/JointTrajectory of points (times from header.stamp)."""
-    writer = _Writer()
-    writer.stamp(stamp_ns)
-    writer.text(frame)
-    writer.u32(len(names))
-    for name in names:
-        writer.text(name)
-    count, n = len(points.t), len(names)
-    writer.u32(count)
+    head = _head(frame, tuple(names))
+    count = len(points.t)
     if not count:
-        return bytes(writer.data)
-    t = _rows(points.t)
-    efforts = _rows(points.effort if effort else np.empty((count, 0)))
-    return writer.finish(cdr_kernels.points_bound(count, n), lambda _, words, doubles, at: (
-        cdr_kernels.write_points(words, doubles, at, t, _rows(points.position),
-                                 _rows(points.velocity), _rows(points.acceleration), efforts)))
+        return _empty(stamp_ns, head)
+    buffer, end = cdr_kernels.trajectory_message(
+        head, int(stamp_ns), _rows(points.t), _rows(points.position), _rows(points.velocity),
+        _rows(points.acceleration), _rows(points.effort if effort else np.empty((count, 0))))
+    return buffer[cdr_kernels.LEAD:cdr_kernels.LEAD + end].tobytes()
 
 
 def path_cdr(frame: str, start_ns: int, times, positions, quaternions) -> bytes:
     """Serialize a nav_msgs/Path: a pose at start_ns + each time, all in frame."""
-    writer = _Writer()
-    writer.stamp(start_ns)
-    writer.text(frame)
-    count = len(times)
-    writer.u32(count)
-    if not count:
-        return bytes(writer.data)
-    encoded = np.frombuffer(frame.encode() + b'\x00', dtype=np.uint8)
-    t = _rows(times)
-    return writer.finish(cdr_kernels.poses_bound(count, encoded.size), (
-        lambda buffer, words, doubles, at: cdr_kernels.write_poses(
-            buffer, words, doubles, at, int(start_ns), t, _rows(positions), _rows(quaternions),
-            encoded)))
+    head = _head(frame)
+    if not len(times):
+        return _empty(start_ns, head)
+    buffer, end = cdr_kernels.path_message(
+        head, int(start_ns), _rows(times), _rows(positions), _rows(quaternions),
+        _frame_text(frame))
+    return buffer[cdr_kernels.LEAD:cdr_kernels.LEAD + end].tobytes()
 
 
 def warm_up() -> None:
