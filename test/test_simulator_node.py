@@ -14,11 +14,14 @@
 
 """Planner and simulator over DDS: a plan request ends in joint_states and a move report."""
 
+import os
+import signal
 import time
 
 from bspline_pnp.robots.config import load_robot
 from bspline_pnp.ros.client import PlanClient, pose_message
 from bspline_pnp.ros.conversions import is_report, SIMULATOR_DIAGNOSTIC
+from bspline_pnp.ros.simulator_node import CATCH_UP
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import pytest
 import rclpy
@@ -80,3 +83,34 @@ def test_a_plan_request_is_executed_and_reported(tmp_path):
         for process in processes:
             code, _, err = stop_node(process)
             assert code == 0, err
+
+
+def test_a_stall_of_the_simulator_is_reported_not_hidden():
+    # A stopped process (SIGSTOP) stalls beyond CATCH_UP: the time is skipped, and said so.
+    process = start_node('bspline_pnp.ros.simulator_node')
+    rclpy.init()
+    client = PlanClient()
+    states, reports = [], []
+    client.node.create_subscription(JointState, 'joint_states', states.append, 10)
+    client.node.create_subscription(DiagnosticArray, '/diagnostics',
+                                    lambda m: reports.extend(m.status), 50)
+    try:
+        assert client.spin_until(lambda: len(states) > 3, time.monotonic() + 180)
+        os.kill(process.pid, signal.SIGSTOP)
+        time.sleep(CATCH_UP + 1.0)  # the stall itself: nothing to wait for but the clock
+        os.kill(process.pid, signal.SIGCONT)
+
+        def skipped():
+            return [s for s in reports if s.name.endswith(': status') and
+                    float({kv.key: kv.value for kv in s.values}.get('time_skipped', 0)) > 0]
+        assert client.spin_until(lambda: skipped(), time.monotonic() + 10)
+        status = skipped()[-1]
+        assert status.level == DiagnosticStatus.WARN and 'skipped' in status.message
+        lost = float({kv.key: kv.value for kv in status.values}['time_skipped'])
+        assert 0.5 < lost < 2.0, lost  # the stall less what was caught up
+    finally:
+        client.destroy()
+        rclpy.shutdown()
+        code, _, err = stop_node(process)
+        assert code == 0, err
+    assert 'the simulation stalled' in err and 's of simulated time skipped' in err

@@ -30,7 +30,8 @@ its state before a first point: a trajectory that holds the rest of the executin
 continues it seamlessly. While a trajectory that arrived at a robot at rest is taken in,
 the simulation waits at the instant it arrived (at most ``HOLD``; one to start on receipt
 that took longer starts at its beginning) and catches up once it has started; joint_states
-are stamped on the ROS clock (a stall beyond ``CATCH_UP`` is lost, not caught up). A
+are stamped on the ROS clock (a stall beyond ``CATCH_UP`` is skipped, not caught up: a
+WARN in the log and in the status, whose ``time_skipped`` adds it up). A
 trajectory with unknown or missing joints, arrays of the wrong length, non-finite values,
 times that do not increase, more than ``max_points`` points or longer than
 ``max_duration``, a point outside the robot's position or velocity limits, or a far start
@@ -137,6 +138,7 @@ class SimulatorNode(Node):
         self._tick = None
         self._start_ticking()
         self._counts = {'moves': 0, 'rejected': 0, 'faults': 0, 'superseded': 0}
+        self._lost = 0.0  # simulated time skipped after stalls beyond CATCH_UP [s]
         self._last_fault = ''
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.create_timer(STATUS_PERIOD, self._report_status)
@@ -195,11 +197,15 @@ class SimulatorNode(Node):
                   ('moves', str(self._counts['moves'])),
                   ('rejected', str(self._counts['rejected'])),
                   ('superseded_on_arrival', str(self._counts['superseded'])),
-                  ('faults', str(self._counts['faults'])), ('activity', activity)]
+                  ('faults', str(self._counts['faults'])),
+                  ('time_skipped', f'{self._lost:.6g}'), ('activity', activity)]
         level, message = DiagnosticStatus.OK, activity
         if self._counts['faults']:
             level = DiagnosticStatus.WARN
             message += f'; last integration fault: {self._last_fault}'
+        if self._lost:
+            level = DiagnosticStatus.WARN
+            message += f'; {self._lost:.3f} s of simulated time skipped after stalls'
         self._diagnostics.publish(conversions.status_report(
             self.get_fully_qualified_name(), level, message, self._config.robot.name,
             self._stamp(), values))
@@ -344,6 +350,11 @@ class SimulatorNode(Node):
         most = max(self._steps, int(CATCH_UP / dt))
         if due > most:
             self._set_origin(self._session.time + most * dt)
+            self._lost += (due - most) * dt
+            self.get_logger().warning(
+                f'the simulation stalled: {(due - most) * dt:.3f} s of simulated time skipped '
+                f'(more than CATCH_UP = {CATCH_UP:g} s behind the clock; '
+                f'{self._lost:.3f} s so far)')
             return most
         return due
 
