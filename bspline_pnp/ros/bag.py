@@ -40,12 +40,14 @@ from rosbags.typesys import get_typestore, Stores
 
 #: rosbag2 metadata version written (read by ROS 2 Jazzy).
 BAG_VERSION = 8
+#: Longest a written message waits in the open chunk before it is on disk [s].
+CHUNK_PERIOD = 0.5
 
 
 class BagWriter:
     """A rosbag2 bag being written (MCAP storage)."""
 
-    def __init__(self, path: str, chunk_period: float = 0.5):
+    def __init__(self, path: str, chunk_period: float = CHUNK_PERIOD):
         """Create the bag folder ``path`` (it must not exist) and open its MCAP file."""
         self.path = pathlib.Path(path)
         if self.path.exists():

@@ -44,7 +44,7 @@ import sys
 import time
 from typing import NamedTuple, Optional, Sequence
 
-from bspline_pnp.ros.bag import BagWriter
+from bspline_pnp.ros.bag import BagWriter, CHUNK_PERIOD
 from bspline_pnp.ros.conversions import message_class, status_report
 from bspline_pnp.ros.node_parameters import run_node
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -78,7 +78,7 @@ class RecorderNode(Node):
     """Records the configured topics into one bag until shutdown."""
 
     def __init__(self, out: str, topics: Sequence[str] = DEFAULT_TOPICS,
-                 chunk_period: float = 0.5):
+                 chunk_period: float = CHUNK_PERIOD):
         """Open the bag and start watching the graph for the topics."""
         super().__init__('recorder_node')
         self.bag = BagWriter(out, chunk_period)

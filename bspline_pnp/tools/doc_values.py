@@ -26,6 +26,8 @@ quotes it:
 - ``lut``: the default look-up table's domain, its nodes and its file's own check.
 - ``examples``: lambda and T of the moves that docs/method.md shows.
 - ``simulate``: the simulated EAC on the default Delta (``bspline-pnp simulate``).
+- ``const``: constants of the code (``CONSTANTS``: the simulator's catch-up, the
+  planner's and recorder's deadlines).
 - ``workspace``: where the everyday moves of ``bspline_pnp.tools.everyday`` are drawn.
 
 Only figures that do not depend on the machine are quoted this way; timings are measured
@@ -217,10 +219,37 @@ def _simulate() -> dict:
     return out
 
 
+#: Code constants the docs quote: key -> (module, name, scale, unit).
+CONSTANTS = {
+    'catch_up': ('bspline_pnp.ros.simulator_node', 'CATCH_UP', 1.0, 's'),
+    'hold': ('bspline_pnp.ros.simulator_node', 'HOLD', 1.0, 's'),
+    'delivery': ('bspline_pnp.simulation.closed_loop', 'DELIVERY', 1e3, 'ms'),
+    'hard_stop': ('bspline_pnp.simulation.closed_loop', 'HARD_STOP_MARGIN', 1e2, '%'),
+    'answer_deadline': ('bspline_pnp.ros.answers', 'ANSWER_DEADLINE', 1.0, 's'),
+    'bringup_stop': ('bspline_pnp.ros.bringup', 'STOP_TIMEOUT', 1.0, 's'),
+    'stop_deadline': ('bspline_pnp.ros.node_parameters', 'STOP_DEADLINE', 1.0, 's'),
+    'last_plan_ack': ('bspline_pnp.ros.planner_node', 'LAST_PLAN_ACK', 1.0, 's'),
+    'stamp_age': ('bspline_pnp.ros.planner_node', 'STAMP_AGE', 1.0, 's'),
+    'settling': ('bspline_pnp.ros.planner_node', 'SETTLING', 1.0, 's'),
+    'drain': ('bspline_pnp.ros.recorder_node', 'DRAIN_DEADLINE', 1.0, 's'),
+    'chunk_period': ('bspline_pnp.ros.bag', 'CHUNK_PERIOD', 1.0, 's'),
+    'max_samples': ('bspline_pnp.motion.planner', 'MAX_SAMPLES', 1.0, ''),
+}
+
+
+def _constants() -> dict:
+    import importlib
+    out = {}
+    for key, (module, name, scale, unit) in CONSTANTS.items():
+        value = getattr(importlib.import_module(module), name) * scale
+        out[key] = f'{value:,g} {unit}'.strip() if unit != '%' else f'{value:g} %'
+    return out
+
+
 GROUPS = {'planner': lambda: _parameters('planner'),
           'simulator': lambda: _parameters('simulator'),
           'delta': _delta, 'scara': _scara, 'eac': _eac, 'lut': _lut, 'examples': _examples,
-          'workspace': _workspace, 'simulate': _simulate}
+          'workspace': _workspace, 'simulate': _simulate, 'const': _constants}
 
 
 class Values:
