@@ -1030,6 +1030,13 @@ def test_second_campaign_our_tools_read_a_killed_recording(ros, tmp_path):
         assert 'a bag with a readable message' in run.stderr
 
 
+def _catches(pid, signum):
+    """Whether the process has a handler for signum (its SigCgt mask in /proc)."""
+    with open(f'/proc/{pid}/status') as status:
+        mask = next(int(line.split()[1], 16) for line in status if line.startswith('SigCgt:'))
+    return bool(mask >> (signum - 1) & 1)
+
+
 def _bringup(*args):
     return start_process([sys.executable, '-m', 'bspline_pnp.tools.cli', 'bringup', *args])
 
@@ -1117,7 +1124,14 @@ def test_a_recorder_that_fails_does_not_stop_the_cell(ros, tmp_path):
 def test_second_campaign_bringup_signalled_while_it_starts_stops_cleanly(ros, signum, delay):
     # Campaign 2, item 9: a signal in bring-up's first 1.5 s (while the command line
     # imported the planner to build its parser) gave a traceback and exit -2 or -15.
+    # Bring-up notes the signals from its first line on; before that (the interpreter
+    # starting: 0.08 s here, more than 0.2 s on a busy machine) a SIGTERM ends any process.
+    # So the delay counts from the moment the process catches SIGTERM.
     cell = _bringup()
+    deadline = time.monotonic() + 60
+    while not _catches(cell.pid, signal.SIGTERM):
+        assert cell.poll() is None and time.monotonic() < deadline
+        time.sleep(0.005)
     time.sleep(delay)  # the stimulus: a signal at a chosen moment of the start-up
     cell.send_signal(signum)
     code = cell.wait(timeout=60)
