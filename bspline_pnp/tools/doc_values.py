@@ -90,35 +90,32 @@ def _parameters(node: str) -> dict:
 
 
 def _delta() -> dict:
+    from bspline_pnp.motion.timing import PAPER_LIMITS
     from bspline_pnp.robots.config import load_robot
+    from bspline_pnp.robots.plan import plan_for_robot
+    from bspline_pnp.robots.thinning import thin
     robot = load_robot('delta')
     position = np.ravel(robot.forward_kinematics(robot.home)[0])[:3]
     both = _plan('--robot', 'delta', *EAC)
     full = _plan('--robot', 'delta', *EAC, '--torque-headroom', '0')
+    zvd = _plan('--robot', 'delta', *EAC, '--shaping', 'zvd')
     refused = _refusal('--robot', 'delta', *EAC, '--policy', 'paper', '--torque-headroom', '0')
     joint = both['binding_limit'].split('.')[0]
-    zvd = _plan('--robot', 'delta', *EAC, '--shaping', 'zvd')
-    from bspline_pnp.motion.timing import CartesianLimits
-    from bspline_pnp.robots.plan import plan_for_robot
-    from bspline_pnp.robots.thinning import thin
     move = robot.reference_move
     joints = plan_for_robot(robot, move['start'], move['goal'], move['height'],
-                            CartesianLimits(10.0, 160.0)).joints
-    sent = [f'{thin(joints.t, joints.position, joints.velocity, joints.acceleration, tol).size}'
-            f' points at {tol:g}' for tol in (1e-6, 1e-5, 1e-4)]
+                            PAPER_LIMITS).joints
+    sent = [thin(joints.t, joints.position, joints.velocity, joints.acceleration, tolerance).size
+            for tolerance in (1e-6, 1e-5, 1e-4)]
     return {
         'home_arms': f'{robot.home[0]:.3f} rad ({np.degrees(robot.home[0]):.0f} deg)',
         'home_tool': '(' + ', '.join(f'{v:.3f}'.replace('-0.000', '0') for v in position) + ') m',
-        'eac_T': _seconds(both['T']), 'eac_samples': str(both['samples']),
-        'thinned': ', '.join(sent).replace(' at 1e-06', ' at 1e-6 rad').replace(
-            ' points at 1e-05', ' at 1e-5').replace(' points at 0.0001', ' at 1e-4'),
-        'eac_binding': both['binding_limit'],
-        'eac_peaks': _peaks(both, joint), 'eac_T_ms': f'{1e3 * both["T"]:.0f} ms',
+        'eac_T': _seconds(both['T']), 'eac_binding': both['binding_limit'],
+        'eac_samples': str(both['samples']), 'eac_peaks': _peaks(both, joint),
         'eac_T_full': _seconds(full['T']), 'eac_peaks_full': _peaks(full, joint),
+        'thinned': '{} points at 1e-6 rad, {} at 1e-5, {} at 1e-4'.format(*sent),
         'paper_torque': f'{abs(refused.value):.2f} N m', 'paper_joint': refused.joint,
         'paper_at': f'{refused.t:.3f} s', 'paper_limit': f'{float(refused.limit):g} N m',
         'paper_count': str(refused.count),
-        'overshoot': f'{1e3 * both["u_overshoot"]:.2f} mm',
         'zvd_deviation': f'{1e3 * zvd["path_deviation"]:.1f} mm', 'zvd_T': _seconds(zvd['T'])}
 
 
@@ -130,34 +127,31 @@ def _scara() -> dict:
     paper = _plan(*ends)  # Eq. 26 alone: the Cartesian plan
     both = _plan('--robot', 'scara', *ends)
     return {'limits': '[v] = 3 m/s, [a] = 30 m/s^2', 'paper_T': _seconds(paper['T']),
-            'paper_binding': paper['binding_limit'], 'joint_T': _seconds(both['T']),
-            'joint_binding': both['binding_limit']}
+            'joint_T': _seconds(both['T']), 'joint_binding': both['binding_limit']}
 
 
 def _eac() -> dict:
     from bspline_pnp.motion.planner import plan
     from bspline_pnp.motion.timing import PAPER_LIMITS
     table = _plan(*EAC)
-    paper = _plan(*EAC, '--k', '0.31', '0.12')
     fine = plan((-0.35, 0.0, 0.0), (0.35, 0.0, 0.0), 0.025, PAPER_LIMITS, period=1e-5)
     u, z = fine.samples.position[:, 0] + 0.35, fine.samples.position[:, 2]
     back = int(np.argmin(u))
     return {'table_k': f'k = ({table["k1"]:.3f}, {table["k2"]:.3f})',
-            'table_T': _seconds(table['T']), 'paper_T': _seconds(paper['T']),
+            'table_T': _seconds(table['T']),
             'overshoot': f'{-1e3 * u[back]:.2f} mm', 'back_height': f'{1e3 * z[back]:.1f} mm'}
 
 
 def _lut() -> dict:
-    from bspline_pnp.motion.lookup import default_table
-    table = default_table()
-    check = table.data['check']
-    from bspline_pnp.motion.lookup import paper_table
+    from bspline_pnp.motion.lookup import default_table, paper_table
     from bspline_pnp.motion.optimizer import optimize
+    table, paper = default_table(), paper_table()
+    check = table.data['check']
     start = table(0.0)
     near = optimize(0.01)
-    g2 = paper_table().g2
-    roots = np.roots(g2[::-1])
-    negative = min(r.real for r in roots if abs(r.imag) < 1e-12 and r.real > table_paper_end())
+    # where k2 of the paper's cubic (Eq. 23) turns negative, beyond the paper's domain
+    roots = np.roots(paper.g2[::-1])
+    negative = min(r.real for r in roots if abs(r.imag) < 1e-12 and r.real > paper.lambda_max)
     return {'nodes': str(len(table.k1)), 'lambda_max': f'{table.lambda_max:g}',
             'k_at_0': f'k1* = {start[0]:.4f}, k2* = {start[1]:.4f}',
             'check_points': str(check['points']), 'per_interval': str(check['per_interval']),
@@ -168,32 +162,25 @@ def _lut() -> dict:
             'paper_k2_negative': f'{negative:.0f}'}
 
 
-def table_paper_end() -> float:
-    """Return the upper end of the paper's table's domain (config/lut_paper.yaml)."""
-    from bspline_pnp.motion.lookup import paper_table
-    return paper_table().lambda_max
-
-
 #: The moves docs/method.md shows: a name, then the ``plan`` arguments.
 EXAMPLES = {'short': ('--start', '0', '0', '0', '--goal', '0.1', '0', '0', '--height', '0.025'),
             'vertical': ('--start', '0', '0', '0', '--goal', '0', '0', '0.05',
                          '--height', '0.025'),
             'long': ('--start', '0', '0', '0', '--goal', '1.5', '0', '0', '--height', '0.025'),
             'delta_short': ('--robot', 'delta', '--start', '-0.05', '0', '-0.8',
-                            '--goal', '0.05', '0', '-0.8', '--height', '0.025'),
-            'uneven': ('--start', '0', '0', '0', '--goal', '0.4', '0', '0.02',
-                       '--height', '0.03')}
+                            '--goal', '0.05', '0', '-0.8', '--height', '0.025')}
 
 
 def _examples() -> dict:
+    from bspline_pnp.motion.planner import plan
+    from bspline_pnp.motion.timing import PAPER_LIMITS
     out = {}
     for name, argv in EXAMPLES.items():
         report = _plan(*argv)
         out[f'{name}_lambda'] = f'{report["lambda"]:.3g}'
         out[f'{name}_T'] = _seconds(report['T'])
         out[f'{name}_binding'] = report['binding_limit']
-    from bspline_pnp.motion.planner import plan
-    from bspline_pnp.motion.timing import PAPER_LIMITS
+    # method.md's uneven move: 0.4 m, dz = 20 mm, h = 30 mm, so v3 = 50 mm
     fine = plan((0.0, 0.0, 0.0), (0.4, 0.0, 0.02), 0.03, PAPER_LIMITS, period=1e-5)
     out['uneven_above'] = f'{1e3 * (fine.samples.position[:, 2].max() - 0.05):.2f} mm'
     return out
@@ -204,8 +191,7 @@ def _workspace() -> dict:
     delta, scara = WORKSPACES['delta'], WORKSPACES['scara']
     return {'delta_diameter': f'{delta["diameter"]:g} m',
             'delta_z': f'{sum(delta["z"]) / 2:g} m',
-            'scara_diameter': f'{scara["diameter"]:g} m',
-            'scara_radii': '{:g}-{:g} m'.format(*scara['radii'])}
+            'scara_diameter': f'{scara["diameter"]:g} m'}
 
 
 def _simulate() -> dict:
