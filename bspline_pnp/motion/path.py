@@ -91,11 +91,9 @@ class LocalFrame:
     def via_points(self) -> np.ndarray:
         """P1..P5 in the base frame [m], shape (5, 3)."""
         bx, by = self.b * math.cos(self.gamma), self.b * math.sin(self.gamma)
-        out = np.empty((5, 3))
-        out[:, :2] = np.multiply.outer(U_VIA, (bx, by))
-        out[:, 2] = self.v_via
-        out += self.origin  # the same operations, in the same order, as x + bx u, z + v
-        return out
+        x, y, z = self.origin.tolist()
+        return np.array([[x + bx * u, y + by * u, z + v]
+                         for u, v in zip(U_VIA.tolist(), self.v_via.tolist())])
 
     def to_base(self, local: np.ndarray, derivative: bool = False) -> np.ndarray:
         """Map local (s_u, v) to base-frame (x, y, z) by Eq. 1.

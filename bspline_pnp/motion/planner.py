@@ -193,9 +193,9 @@ def _pose(name: str, value: Sequence[float]) -> tuple[np.ndarray, float]:
         raise InvalidRequestError(name, value, 'x y z [yaw] as finite numbers') from None
     if len(values) not in (3, 4):
         raise InvalidRequestError(f'{name} size', len(values), '3 (x y z) or 4 (x y z yaw)')
-    if not all(map(math.isfinite, values)):  # name the first that is not
-        for label, number in zip(('x', 'y', 'z', 'yaw'), values):
-            require_finite(f'{name}.{label}', number)
+    labels = ('x', 'y', 'z', 'yaw')
+    for label, number in zip(labels, values):
+        require_finite(f'{name}.{label}', number)
     return np.array(values[:3]), (values[3] if len(values) == 4 else 0.0)
 
 
@@ -502,8 +502,7 @@ def _sample(profile: MotionProfile, frame: LocalFrame, duration: float, t: np.nd
     """Sample at times t; copy=False takes t over (a fresh float array of the caller's)."""
     t = np.array(t, dtype=float) if copy else t
     if isinstance(profile, PolynomialMotion):
-        b, gamma = frame.b, frame.gamma
-        axes = np.array(((b * math.cos(gamma), b * math.sin(gamma), 0.0), (0.0, 0.0, 1.0)))
+        axes = np.array([frame.b * frame.u_axis, (0.0, 0.0, 1.0)])
         cartesian, yaw = np.empty((4, t.size, 3)), np.empty((4, t.size))
         phase = np.empty((t.size, 4))
         kernels.sample_move(profile.curve.breaks, profile.curve.coeffs, t, duration, axes,

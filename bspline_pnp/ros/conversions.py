@@ -97,7 +97,7 @@ def via_path(outcome: PlanOutcome, frame: str, start_ns: int,
             callback runs.
     """
     plan = outcome.result.cartesian
-    # round() halves to even, as np.rint in _stamps
+    # round() halves to even, as np.rint in the writers of cdr_kernels
     stamps = [divmod(start_ns + round(t * NANO), NANO) for t in plan.via_times.tolist()]
     points = plan.via_points.tolist()
     if into is None or len(into.poses) != len(points):
@@ -212,12 +212,6 @@ def _head(frame: str, names: Optional[tuple] = None) -> np.ndarray:
 def _frame_text(frame: str) -> np.ndarray:
     """Return a frame_id's bytes with their NUL, as the poses of a path carry it."""
     return np.frombuffer(frame.encode() + b'\x00', dtype=np.uint8)
-
-
-def _stamps(start_ns: int, times) -> np.ndarray:
-    """(sec, nanosec) rows of start_ns plus times [s], each rounded to the nanosecond."""
-    total = start_ns + np.rint(np.asarray(times, dtype=float) * NANO).astype(np.int64)
-    return np.stack(np.divmod(total, NANO), axis=1)
 
 
 def _rows(values) -> np.ndarray:

@@ -37,7 +37,6 @@ by ``make bench`` and shown in docs/benchmarks.md, where a test checks they are 
 from __future__ import annotations
 
 import contextlib
-import functools
 import io
 
 import numpy as np
@@ -45,12 +44,16 @@ import numpy as np
 EAC = ('--start', '-0.35', '0', '-0.8', '--goal', '0.35', '0', '-0.8', '--height', '0.025')
 
 
-def _plan(*argv: str) -> dict:
-    """Return what ``bspline-pnp plan ARGV --json`` reports (or the error it raises)."""
+def _run(command: str, *argv: str) -> dict:
+    """Return what ``bspline-pnp COMMAND ARGV --json`` reports (or the error it raises)."""
     from bspline_pnp.tools.cli import build_parser
-    args = build_parser().parse_args(['plan', *argv])
+    args = build_parser().parse_args([command, *argv])
     with contextlib.redirect_stdout(io.StringIO()):
         return args.function(args)
+
+
+def _plan(*argv: str) -> dict:
+    return _run('plan', *argv)
 
 
 def _refusal(*argv: str):
@@ -195,14 +198,8 @@ def _workspace() -> dict:
 
 
 def _simulate() -> dict:
-    from bspline_pnp.tools.cli import build_parser
-    out = {}
-    for name, headroom in (('full', '0'), ('default', None)):
-        argv = ['simulate'] + (['--torque-headroom', headroom] if headroom else [])
-        args = build_parser().parse_args(argv)
-        with contextlib.redirect_stdout(io.StringIO()):
-            out[f'saturated_{name}'] = str(args.function(args)['saturated_steps'])
-    return out
+    return {'saturated_full': str(_run('simulate', '--torque-headroom', '0')['saturated_steps']),
+            'saturated_default': str(_run('simulate')['saturated_steps'])}
 
 
 #: Code constants the docs quote: key -> (module, name, scale, unit).
@@ -228,7 +225,7 @@ def _constants() -> dict:
     out = {}
     for key, (module, name, scale, unit) in CONSTANTS.items():
         value = getattr(importlib.import_module(module), name) * scale
-        out[key] = f'{value:,g} {unit}'.strip() if unit != '%' else f'{value:g} %'
+        out[key] = f'{value:,g} {unit}'.strip()
     return out
 
 
@@ -241,10 +238,15 @@ GROUPS = {'planner': lambda: _parameters('planner'),
 class Values:
     """The quoted figures by 'group.key', each group computed when first asked for."""
 
-    @functools.lru_cache(maxsize=None)
+    def __init__(self):
+        """Start with no group computed."""
+        self._groups = {}
+
     def group(self, name: str) -> dict:
         """Return a group's figures (KeyError: no such group)."""
-        return GROUPS[name]()
+        if name not in self._groups:
+            self._groups[name] = GROUPS[name]()
+        return self._groups[name]
 
     def get(self, key: str):
         """Return the figure's text, or None when there is no such figure."""
