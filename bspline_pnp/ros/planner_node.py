@@ -31,8 +31,9 @@ with the instant it continues from (``ros.schedule``): moves back to back. Every
 callback group on a single-threaded executor); up to ``service_queue_depth`` pipelined
 requests wait their turn; the callback never raises. With ``wait_for_subscribers`` the
 service is offered only once that many subscriptions (the simulator, a drive bridge, a
-recorder) are matched on ``joint_trajectory``. A request answered before a stop signal
-has its trajectory published before the node goes. Another server of the same service
+recorder) are matched on ``joint_trajectory``, and the ``planned_path`` reader of each node
+among them that reads it too (a recorder) is matched as well. A request answered before a
+stop signal has its trajectory published before the node goes. Another server of the same service
 name stops the planner at start-up (or, if it appears later, is reported as an ERROR every
 ``status_period``). An override (``-p``) of a parameter the node does not have is refused
 at start-up.
@@ -197,12 +198,23 @@ class PlannerNode(Node):
         return ', '.join(out) or 'a node the graph does not name yet'
 
     def _not_matched(self) -> list:
-        """List what the node still waits for: the trajectory's subscribers, if too few."""
+        """List what the node still waits for: the trajectory's subscribers, if too few.
+
+        Also the path readers of the nodes that read the trajectory (a recorder): a
+        subscription is matched writer by writer, and a plan published before the path's
+        reader is matched would be missing from the recording.
+        """
         wanted = self._settings.wait_for_subscribers
         count = self._trajectory.get_subscription_count()
-        if count >= wanted:
-            return []
-        return [f'{self._trajectory.topic_name} subscribers ({count} of {wanted})']
+        if count < wanted:
+            return [f'{self._trajectory.topic_name} subscribers ({count} of {wanted})']
+        readers = {(info.node_namespace, info.node_name) for info in
+                   self.get_subscriptions_info_by_topic(self._trajectory.topic_name)}
+        path = self._path.topic_name
+        needed = sum((info.node_namespace, info.node_name) in readers
+                     for info in self.get_subscriptions_info_by_topic(path))
+        matched = self._path.get_subscription_count()
+        return [] if matched >= needed else [f'{path} subscribers ({matched} of {needed})']
 
     def _check_matched(self) -> None:
         missing = self._not_matched() if self._settings.wait_for_subscribers else []

@@ -95,7 +95,10 @@ class RecorderNode(Node):
         self._qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
         # Its own status reports go to /diagnostics too, and are recorded with the rest.
         self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        for topic in self._wanted:
+        # The trajectory last: its reader is what the planner waits for, and discovery
+        # announces a node's readers in the order they were made, so the planner knows the
+        # others by then (and waits for the path's to match too).
+        for topic in sorted(self._wanted, key=lambda t: t.endswith('/joint_trajectory')):
             msgtype = KNOWN_TYPES.get(topic.rsplit('/', 1)[-1])
             if msgtype is not None:
                 self._subscribe(topic, msgtype)
