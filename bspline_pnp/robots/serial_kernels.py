@@ -33,7 +33,8 @@ microseconds where a call into Pinocchio from Python costs several:
   joint accelerations, by the outward recursion of point kinematics (with zero joint
   accelerations it is the drift :math:`\dot J \dot q`);
 * ``rnea``: inverse dynamics by the recursive Newton-Euler algorithm in body frames, as
-  Pinocchio's ``rnea`` (armature included).
+  Pinocchio's ``rnea`` (armature included); ``path_motion`` gets the gravity torques in
+  the same pass.
 
 Tests compare every kernel with Pinocchio to 1e-10 on the shipped robots and on random
 chains.
@@ -55,7 +56,9 @@ TASK_CODES = {'position': 0, 'position_yaw': 1, 'pose': 2}
 #: A singular Jacobian gives inf or nan (then refused by the caller's singularity check),
 #: never an exception inside a kernel.
 _jit = numba.njit(cache=True, error_model='numpy')
-#: Helpers inlined into the kernels that call them (no per-call reference counting).
+#: Helpers inlined into the kernels that call them: those of a sample's solve, derivatives
+#: and torques, which take the chain and scratch tuples (a call passes every array in them,
+#: a sixth of a SCARA sample's time when called; inlining more costs compile time for little).
 _inline = numba.njit(cache=True, error_model='numpy', inline='always')
 
 
@@ -206,7 +209,7 @@ def _bodies(chain, q, rotations, origins, axes, scratch):
     _mm(rotations[kind.shape[0] - 1], tip[:3, :3], scratch[4])
 
 
-@_jit
+@_inline
 def _pose_and_jacobian(chain, q, rotations, origins, axes, position, rotation, jacobian,
                        scratch):
     """Tip pose and LOCAL_WORLD_ALIGNED Jacobian (6, n) of one sample, in the base frame."""
@@ -357,7 +360,7 @@ def _workspace(n, m):
             np.empty((5, 3, 3)), np.empty((3, 3)), np.empty(n))
 
 
-@_jit
+@_inline
 def _solve_one(chain, task, rows, target_position, target_rotation, q, tolerance,
                max_iterations, damping, jacobian, work):
     """Damped least squares of one sample from q (n,), in place; (converged, residual)."""
@@ -409,7 +412,7 @@ def newton(chain, task, rows, target_position, target_rotation, q, tolerance, ma
     return converged
 
 
-@_jit
+@_inline
 def _tip_motion_one(kind, origins, axes, tip, qd, qdd, vectors, out):
     """Tip acceleration (6,) of one sample from its bodies (``_bodies``); see ``tip_motion``."""
     n = kind.shape[0]
@@ -488,14 +491,20 @@ def _inertia_times(mass, cx, cy, cz, inertia, lx, ly, lz, ax, ay, az):
             inertia[2, 0] * ax + inertia[2, 1] * ay + inertia[2, 2] * az + (cx * hy - cy * hx))
 
 
-@_jit
-def _rnea_one(chain, q, qd, qdd, tau, rotations, offsets, f):
-    """Joint torques (n,) of one sample; see ``rnea``."""
+@_inline
+def _rnea_one(chain, q, qd, qdd, tau, rotations, offsets, f, gravity_tau, with_gravity):
+    """Joint torques (n,) of one sample; see ``rnea``.
+
+    With ``with_gravity``, also the torques of gravity alone (zero rates and
+    accelerations) into ``gravity_tau`` (n,), in the same pass: at rest the body
+    accelerations are the rotated gravity and the wrenches its weights (``f[:, 6:]``).
+    """
     kind, axis, placement, shift = chain[0], chain[1], chain[2], chain[3]
     mass, com, inertia, armature, gravity = chain[4], chain[5], chain[6], chain[7], chain[10]
     n = kind.shape[0]
     vx = vy = vz = wx = wy = wz = 0.0           # the world's velocity
     ax, ay, az = -gravity[0], -gravity[1], -gravity[2]
+    ux, uy, uz = ax, ay, az                     # the same at rest
     bx = by = bz = 0.0                          # and angular acceleration
     for i in range(n):
         m, sx, sy, sz = placement[i], axis[i, 0], axis[i, 1], axis[i, 2]
@@ -520,6 +529,16 @@ def _rnea_one(chain, q, qd, qdd, tau, rotations, offsets, f):
             py += (m[1, 0] * sx + m[1, 1] * sy + m[1, 2] * sz) * qi
             pz += (m[2, 0] * sx + m[2, 1] * sy + m[2, 2] * sz) * qi
         offsets[i, 0], offsets[i, 1], offsets[i, 2] = px, py, pz
+        if with_gravity:  # at rest: no angular acceleration, a = R^T a_parent
+            gx, gy, gz = (r[0, 0] * ux + r[1, 0] * uy + r[2, 0] * uz,
+                          r[0, 1] * ux + r[1, 1] * uy + r[2, 1] * uz,
+                          r[0, 2] * ux + r[1, 2] * uy + r[2, 2] * uz)
+            ux, uy, uz = gx, gy, gz
+            weight, cx, cy, cz = mass[i], com[i, 0], com[i, 1], com[i, 2]
+            f[i, 6], f[i, 7], f[i, 8] = weight * gx, weight * gy, weight * gz
+            f[i, 9] = cy * f[i, 8] - cz * f[i, 7]
+            f[i, 10] = cz * f[i, 6] - cx * f[i, 8]
+            f[i, 11] = cx * f[i, 7] - cy * f[i, 6]
         vx, vy, vz, wx, wy, wz = _motion_in_child(r, px, py, pz, vx, vy, vz, wx, wy, wz)
         ax, ay, az, bx, by, bz = _motion_in_child(r, px, py, pz, ax, ay, az, bx, by, bz)
         if kind[i] == REVOLUTE:
@@ -549,26 +568,31 @@ def _rnea_one(chain, q, qd, qdd, tau, rotations, offsets, f):
         f[i, 4] = ny + (wz * gx - wx * gz) + (vz * hx - vx * hz)
         f[i, 5] = nz + (wx * gy - wy * gx) + (vx * hy - vy * hx)
     for i in range(n - 1, -1, -1):
-        fi, sx, sy, sz = f[i], axis[i, 0], axis[i, 1], axis[i, 2]
-        if kind[i] == REVOLUTE:
-            torque = sx * fi[3] + sy * fi[4] + sz * fi[5]
-        else:
-            torque = sx * fi[0] + sy * fi[1] + sz * fi[2]
-        tau[i] = torque + armature[i] * qdd[i]
-        if i > 0:  # X f = (R f_lin, R f_ang + p x R f_lin)
-            r, p = rotations[i], offsets[i]
-            lx = r[0, 0] * fi[0] + r[0, 1] * fi[1] + r[0, 2] * fi[2]
-            ly = r[1, 0] * fi[0] + r[1, 1] * fi[1] + r[1, 2] * fi[2]
-            lz = r[2, 0] * fi[0] + r[2, 1] * fi[1] + r[2, 2] * fi[2]
-            f[i - 1, 0] += lx
-            f[i - 1, 1] += ly
-            f[i - 1, 2] += lz
-            f[i - 1, 3] += (r[0, 0] * fi[3] + r[0, 1] * fi[4] + r[0, 2] * fi[5]
-                            + p[1] * lz - p[2] * ly)
-            f[i - 1, 4] += (r[1, 0] * fi[3] + r[1, 1] * fi[4] + r[1, 2] * fi[5]
-                            + p[2] * lx - p[0] * lz)
-            f[i - 1, 5] += (r[2, 0] * fi[3] + r[2, 1] * fi[4] + r[2, 2] * fi[5]
-                            + p[0] * ly - p[1] * lx)
+        sx, sy, sz = axis[i, 0], axis[i, 1], axis[i, 2]
+        for part in range(2 if with_gravity else 1):
+            fi = f[i, 6 * part:6 * part + 6]
+            if kind[i] == REVOLUTE:
+                torque = sx * fi[3] + sy * fi[4] + sz * fi[5]
+            else:
+                torque = sx * fi[0] + sy * fi[1] + sz * fi[2]
+            if part == 0:
+                tau[i] = torque + armature[i] * qdd[i]
+            else:
+                gravity_tau[i] = torque
+            if i > 0:  # X f = (R f_lin, R f_ang + p x R f_lin)
+                r, p, parent = rotations[i], offsets[i], f[i - 1, 6 * part:6 * part + 6]
+                lx = r[0, 0] * fi[0] + r[0, 1] * fi[1] + r[0, 2] * fi[2]
+                ly = r[1, 0] * fi[0] + r[1, 1] * fi[1] + r[1, 2] * fi[2]
+                lz = r[2, 0] * fi[0] + r[2, 1] * fi[1] + r[2, 2] * fi[2]
+                parent[0] += lx
+                parent[1] += ly
+                parent[2] += lz
+                parent[3] += (r[0, 0] * fi[3] + r[0, 1] * fi[4] + r[0, 2] * fi[5]
+                              + p[1] * lz - p[2] * ly)
+                parent[4] += (r[1, 0] * fi[3] + r[1, 1] * fi[4] + r[1, 2] * fi[5]
+                              + p[2] * lx - p[0] * lz)
+                parent[5] += (r[2, 0] * fi[3] + r[2, 1] * fi[4] + r[2, 2] * fi[5]
+                              + p[0] * ly - p[1] * lx)
 
 
 @_jit
@@ -587,7 +611,7 @@ def rnea(chain, q, qd, qdd, tau):
     offsets = np.empty((n, 3))
     f = np.empty((n, 6))
     for k in range(q.shape[0]):
-        _rnea_one(chain, q[k], qd[k], qdd[k], tau[k], rotations, offsets, f)
+        _rnea_one(chain, q[k], qd[k], qdd[k], tau[k], rotations, offsets, f, tau[k], False)
 
 
 @_jit
@@ -674,7 +698,7 @@ def _measure_one(jacobian, normal, values, scratch):
     return math.sqrt(max(low, 0.0) / high) if high > 0.0 else 0.0
 
 
-@_jit
+@_inline
 def _clearly_regular(jacobian, normal, threshold):
     """Whether J's inverse condition number is above ``threshold``, shown cheaply, or False.
 
@@ -745,11 +769,11 @@ def _solve_task(jacobian, rhs, out, normal, work):
 def _derivative_workspace(n, m):
     """Scratch arrays of ``_derivatives_one``."""
     return (np.empty((m, m)), np.empty(m), np.empty(m), np.empty(m), np.empty(6), np.zeros(n),
-            np.empty((8, 3)), np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 6)),
+            np.empty((8, 3)), np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 12)),
             np.empty((3, m)))
 
 
-@_jit
+@_inline
 def _derivatives_one(chain, rows, q, jacobian, origins, axes, tip, velocity, acceleration, qd,
                      qdd, tau, gravity, threshold, work):
     """Rates, accelerations, torques of one sample from its bodies; returns its measure.
@@ -767,8 +791,7 @@ def _derivatives_one(chain, rows, q, jacobian, origins, axes, tip, velocity, acc
     for i in range(m):
         rhs[i] = acceleration[i] - drift[rows[i]]
     _solve_task(jacobian, rhs, qdd, normal, scratch)
-    _rnea_one(chain, q, qd, qdd, tau, links, offsets, forces)
-    _rnea_one(chain, q, zero, zero, gravity, links, offsets, forces)
+    _rnea_one(chain, q, qd, qdd, tau, links, offsets, forces, gravity, True)
     return measure
 
 
