@@ -187,12 +187,15 @@ def test_a_chain_joint_missing_from_the_limits_is_named(tmp_path):
 
 def test_warm_up_compiles_every_kernel_a_request_uses():
     count, again = compiled_again(
-        ['bspline_pnp.motion.profile_kernels', 'bspline_pnp.robots.delta_kernels'], """
+        ['bspline_pnp.motion.profile_kernels', 'bspline_pnp.robots.delta_kernels',
+         'bspline_pnp.robots.sample_kernels'], """
         from bspline_pnp.motion import planner
+        from bspline_pnp.robots import sample_kernels
         from bspline_pnp.ros.pick_place import plan_request, PoseRequest
         from bspline_pnp.ros.planner_settings import build_settings, load_values
         settings = build_settings(load_values(), 'test')
         planner.warm_up()
+        sample_kernels.warm_up()
         settings.robot.warm_up()
         """, """
         plan_request(settings, PoseRequest('', (-0.3, 0.1, -0.85), (0, 0, 0, 1)),

@@ -432,9 +432,9 @@ class DeltaRobot(Robot):
         yaw, n = trajectory.yaw, len(trajectory.t)
         parts = [q, qd, qdd, qddd]
         if self.yaw_axis:
-            parts = [np.column_stack([p, yaw[:, r]]) for r, p in enumerate(parts)]
-            tau = np.column_stack([tau, self.inertia.tool_inertia * yaw[:, 2]])
-            gravity = np.column_stack([gravity, np.zeros(n)])
+            parts = [np.concatenate((p, yaw[:, r, None]), axis=1) for r, p in enumerate(parts)]
+            tau = np.concatenate((tau, self.inertia.tool_inertia * yaw[:, 2, None]), axis=1)
+            gravity = np.concatenate((gravity, np.zeros((n, 1))), axis=1)
         check_branch(self.joint_names, trajectory.t, *parts[:3])
         return JointMotion(trajectory.t, *parts), tau, gravity
 

@@ -24,7 +24,7 @@ from __future__ import annotations
 import time
 
 from bspline_pnp.motion import planner
-from bspline_pnp.robots import delta_kernels, joint_timing, thinning
+from bspline_pnp.robots import delta_kernels, joint_timing, sample_kernels, thinning
 from bspline_pnp.robots.delta import DeltaRobot
 from bspline_pnp.robots.model import Robot
 
@@ -51,6 +51,7 @@ def warm_up(robot: Robot) -> float:
     began = time.perf_counter()
     planner.warm_up()
     joint_timing.warm_up()
+    sample_kernels.warm_up()
     thinning.warm_up()
     delta_kernels.warm_up()
     robot.warm_up()

@@ -25,11 +25,13 @@ from __future__ import annotations
 
 import abc
 from dataclasses import dataclass, replace
+import functools
 import math
 from typing import Optional, Sequence
 
 from bspline_pnp.common.errors import BranchFlipError, InvalidRequestError, JointLimitError
 from bspline_pnp.motion.ppoly import readonly
+from bspline_pnp.robots import sample_kernels
 import numpy as np
 import pinocchio as pin
 
@@ -75,10 +77,18 @@ class JointLimits:
         """Joint names."""
         return tuple(j.name for j in self.joints)
 
+    @functools.cached_property
+    def _derived(self) -> dict:
+        """Arrays of ``array`` and limits of ``with_torque_headroom``, made once each."""
+        return {}
+
     def with_torque_headroom(self, headroom: float) -> 'JointLimits':
         """Return the same limits with each torque limit reduced by the fraction ``headroom``."""
-        return JointLimits(tuple(replace(j, torque=j.torque * (1.0 - headroom))
-                                 for j in self.joints))
+        key = ('headroom', headroom)
+        if key not in self._derived:
+            self._derived[key] = JointLimits(tuple(replace(j, torque=j.torque * (1.0 - headroom))
+                                                   for j in self.joints))
+        return self._derived[key]
 
     def outside(self, q: Sequence[float], slack: float = 0.0) -> Optional[tuple]:
         """Return (joint, value) of the first position beyond its limits by more than slack."""
@@ -98,11 +108,31 @@ class JointLimits:
         return f'{joint.name} within its limits [{low:g}, {high:g}] (it is {value:g})'
 
     def array(self, quantity: str) -> np.ndarray:
-        """Limits of one quantity for every joint, shape (n,) (position: (n, 2); no jerk: inf)."""
-        if quantity == 'position':
-            return np.array([j.position for j in self.joints], dtype=float)
-        values = [getattr(j, quantity) for j in self.joints]
-        return np.array([math.inf if v is None else v for v in values], dtype=float)
+        """Limits of one quantity for every joint, shape (n,) (position: (n, 2); no jerk: inf).
+
+        Read-only, made once per quantity.
+        """
+        if quantity not in self._derived:
+            if quantity == 'position':
+                values = np.array([j.position for j in self.joints], dtype=float)
+            else:
+                values = np.array([math.inf if v is None else v for v in (
+                    getattr(j, quantity) for j in self.joints)], dtype=float)
+            self._derived[quantity] = readonly(values)
+        return self._derived[quantity]
+
+    def checked_bounds(self, quantity: str, slack: float) -> tuple[np.ndarray, ...]:
+        """Bounds of ``check_limits``, made once: (low, high) for positions, else (bound,)."""
+        key = ('checked', quantity, slack)
+        if key not in self._derived:
+            bounds = self.array(quantity)
+            if quantity == 'position':
+                out = (bounds[:, 0] - slack * np.abs(bounds[:, 0]),
+                       bounds[:, 1] + slack * np.abs(bounds[:, 1]))
+            else:
+                out = (bounds * (1.0 + slack),)
+            self._derived[key] = tuple(sample_kernels.frozen(b) for b in out)
+        return self._derived[key]
 
 
 @dataclass(frozen=True)
@@ -400,8 +430,13 @@ def check_branch(names: Sequence[str], t: np.ndarray, q: np.ndarray, qd: np.ndar
     apart than ``BRANCH_MAX_STEP`` are not compared (that error term grows with dt^5):
     ``plan_for_robot`` checks such a plan on a grid of 1 ms as well.
     """
-    if len(t) < 2 or float(np.max(np.diff(t))) > BRANCH_MAX_STEP:
+    if len(t) < 2:
         return
+    frozen = sample_kernels.frozen
+    if sample_kernels.first_flip(frozen(t), frozen(q), frozen(qd), frozen(qdd),
+                                 BRANCH_TOLERANCE, BRANCH_RELATIVE, BRANCH_MAX_STEP,
+                                 np.empty(2)) < 0:
+        return  # the compiled pass found nothing; the NumPy form below names a flip
     dt = np.diff(t)[:, None]
     step = dt * 0.5 * (qd[1:] + qd[:-1]) + dt * dt / 12.0 * (qdd[:-1] - qdd[1:])
     unexplained = np.abs(np.diff(q, axis=0) - step)
@@ -427,11 +462,12 @@ def check_limits(samples: JointSamples, limits: JointLimits,
         quantities: Which quantities to check.
         slack: Relative rounding allowance on the bounds.
     """
+    if not _any_beyond(samples, limits, quantities, slack):
+        return
     for quantity in quantities:
         if quantity == 'position':
             bounds = limits.array('position')
-            lo = bounds[:, 0] - slack * np.abs(bounds[:, 0])
-            hi = bounds[:, 1] + slack * np.abs(bounds[:, 1])
+            lo, hi = limits.checked_bounds('position', slack)
             values = samples.position
             span = np.maximum(bounds[:, 1] - bounds[:, 0], 1e-12)
             excess = np.maximum(lo - values, values - hi) / span
@@ -439,10 +475,25 @@ def check_limits(samples: JointSamples, limits: JointLimits,
         else:
             values = getattr(samples, 'effort' if quantity == 'torque' else quantity)
             bound = limits.array(quantity)
-            excess = np.abs(values) / (bound * (1.0 + slack)) - 1.0
+            excess = np.abs(values) / limits.checked_bounds(quantity, slack)[0] - 1.0
             text = [f'{b:.6g}' for b in bound]
         bad = excess > 0.0
         if np.any(bad):
             k, j = np.unravel_index(int(np.argmax(np.where(bad, excess, -np.inf))), bad.shape)
             raise JointLimitError(samples.names[j], quantity, float(values[k, j]), text[j],
                                   float(samples.t[k]), int(np.sum(bad[:, j])))
+
+
+def _any_beyond(samples: JointSamples, limits: JointLimits, quantities: Sequence[str],
+                slack: float) -> bool:
+    """Whether any sample exceeds a limit of ``check_limits`` (compiled, same arithmetic)."""
+    frozen = sample_kernels.frozen
+    for quantity in quantities:
+        bounds = limits.checked_bounds(quantity, slack)
+        if quantity == 'position':
+            if sample_kernels.outside(frozen(samples.position), *bounds):
+                return True
+        elif sample_kernels.beyond(frozen(getattr(
+                samples, 'effort' if quantity == 'torque' else quantity)), bounds[0]):
+            return True
+    return False

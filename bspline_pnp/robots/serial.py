@@ -54,7 +54,7 @@ from typing import Optional, Sequence
 
 from bspline_pnp.common.errors import ConfigurationError, IKConvergenceError, \
     InvalidRequestError, SingularityError
-from bspline_pnp.robots import serial_kernels
+from bspline_pnp.robots import sample_kernels, serial_kernels
 from bspline_pnp.robots.model import CartesianTrajectory, check_branch, JointLimits, JointMotion, \
     Robot
 import numpy as np
@@ -416,8 +416,9 @@ class SerialRobot(Robot):
             trajectory.position, self.task_rotations(trajectory), xd, xdd, t, trajectory.seed)
         self._check_measure(measure, t)
         check_branch(self.joint_names, t, q, qd, qdd)
-        jerk = (np.gradient(qdd, t, axis=0, edge_order=2) if len(t) >= 3
-                else np.zeros_like(qdd))
+        jerk = np.zeros_like(qdd)
+        if len(t) >= 3:
+            sample_kernels.derivative(sample_kernels.frozen(t), sample_kernels.frozen(qdd), jerk)
         return JointMotion(t, q, qd, qdd, jerk), tau, gravity
 
     # Dynamics ---------------------------------------------------------------------------
