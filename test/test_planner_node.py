@@ -20,7 +20,7 @@ import time
 from bspline_pnp.robots.config import load_robot
 from bspline_pnp.ros.client import pose_message
 from bspline_pnp.ros.conversions import DIAGNOSTIC_NAME, is_report
-from bspline_pnp.ros.pick_place import plan_request, PoseRequest
+from bspline_pnp.ros.pick_place import NO_STATE, plan_request, PoseRequest
 from bspline_pnp.ros.planner_settings import build_settings, load_values
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Path
@@ -153,6 +153,10 @@ def planner():
         rclpy.shutdown()
         code, _, err = stop_node(process)
         assert code == 0, err
+    # Every plan of this module came without a joint state: that standing warning is
+    # logged once (rclpy's logger is not called for it again), each plan's own warnings
+    # as they come.
+    assert err.count(NO_STATE) == 1 and err.count('normalized') >= 1, err[-2000:]
 
 
 def _pose(xyz, quaternion=(0.0, 0.0, 0.0, 1.0), frame=''):

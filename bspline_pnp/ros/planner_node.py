@@ -123,6 +123,10 @@ class PlannerNode(Node):
         self._follower = self._make_follower(settings)
         self._plan_id = 0  # of the last plan
         self._via = None  # the response's Path, filled again for each plan
+        # Whether the standing "no joint state" warning was logged: rclpy's logger costs
+        # about 0.4 ms a call (it reads the caller's source line) even when its ``once``
+        # filter drops the message, so a plan does not call it again.
+        self._told_no_state = False
         self._counts = {'planned': 0, 'failed': 0, 'answers_lost': 0}
         self._service = None
         self._missing = []
@@ -417,7 +421,9 @@ class PlannerNode(Node):
             return response
         for warning in outcome.warnings:
             if warning.startswith(NO_STATE):  # a standing condition: logged once, not per plan
-                self.get_logger().warning(warning, once=True)
+                if not self._told_no_state:
+                    self._told_no_state = True
+                    self.get_logger().warning(warning)
             else:
                 self.get_logger().warning(warning)
         self._plan_id += 1
