@@ -226,8 +226,8 @@ def plan_request(settings: PlannerSettings, start: Optional[PoseRequest], goal: 
         else:
             _check_start_distance(settings, p0, r0, state, queued)
     p1, r1 = check_pose('goal', goal, settings, warnings)
-    for position, rotation in ((p0, r0), (p1, r1)):  # both ends reachable before planning
-        settings.robot.inverse_kinematics(position[None], rotation[None], seed=state)
+    # both ends reachable before planning (one call; the start is named if both are not)
+    settings.robot.inverse_kinematics(np.stack([p0, p1]), np.stack([r0, r1]), seed=state)
     options = {'eta': settings.eta, 'period': settings.period, 'table': settings.table,
                'seed': state,
                'out_of_domain': settings.out_of_domain,
