@@ -18,9 +18,10 @@
 import math
 
 from bspline_pnp.common.errors import BsplinePnpError, DomainError, InvalidRequestError
+from bspline_pnp.motion.indices import compute_indices
 from bspline_pnp.motion.lookup import default_table, paper_table
-from bspline_pnp.motion.planner import plan
-from bspline_pnp.motion.timing import CartesianLimits, PAPER_LIMITS
+from bspline_pnp.motion.planner import plan, sample_times
+from bspline_pnp.motion.timing import CartesianLimits, cycle_time, PAPER_LIMITS
 import numpy as np
 import pytest
 
@@ -195,3 +196,51 @@ def test_non_positive_limits_are_rejected(limits):
 def test_errors_share_one_base_class():
     assert issubclass(DomainError, BsplinePnpError)
     assert issubclass(InvalidRequestError, ValueError)
+
+
+LIMIT_SETS = (PAPER_LIMITS, CartesianLimits(3.0, 30.0, 500.0),
+              CartesianLimits(2.0, 20.0, None, 3.0, 40.0),
+              CartesianLimits(2.0, 20.0, 300.0, None, 5.0))
+
+
+def test_the_one_call_plan_equals_its_parts_bit_for_bit():
+    # An unshaped B-spline plan under Cartesian limits is timed and sampled in one compiled
+    # call (profile_kernels.timed_move); every figure must be what the parts give.
+    rng = np.random.default_rng(5)
+    checked = 0
+    for trial in range(120):
+        start = rng.uniform(-0.4, 0.4, 3)
+        goal = start + rng.uniform(-0.5, 0.5, 3)
+        if trial % 11 == 0:
+            goal[:2] = start[:2]  # vertical only
+        yaw = rng.uniform(-3.0, 3.0, 2) if trial % 3 else (0.0, 0.0)
+        limits = LIMIT_SETS[trial % 4]
+        period = (1e-3, 4e-3, 0.0123)[trial % 3]
+        height = rng.uniform(0.005, 0.1)
+        result = plan((*start, yaw[0]), (*goal, yaw[1]), height, limits, period=period)
+        profile, frame = result.profile, result.frame
+        peaks, rms = profile.stats((frame.b, 1.0), (1, 2, 3))
+        yaw_peaks = (0.0, 0.0)
+        if result.yaw_change != 0.0 and (limits.yaw_rate_max or limits.yaw_acc_max):
+            yaw_peaks = tuple(abs(result.yaw_change) * profile.peaks((1.0, 0.0), (1, 2)))
+        timing = cycle_time(tuple(peaks), yaw_peaks, limits)
+        assert (timing.T, timing.binding_limit, timing.bounds) == (
+            result.T, result.binding_limit, result.timing.bounds)
+        t = sample_times(result.T, period)
+        assert np.array_equal(t, result.samples.t)
+        again = result.evaluate(t)  # the general sampling
+        for name in again.__dataclass_fields__:
+            assert np.array_equal(getattr(again, name), getattr(result.samples, name)), name
+        assert np.array_equal(frame.via_points(), result.via_points)
+        assert np.array_equal(profile.via_times * result.T, result.via_times)
+        length = frame.b if frame.b > 0.0 else frame.mean_rise
+        assert compute_indices(profile, frame.b, length) == result.indices
+        assert result.peaks == tuple(float(p / result.T ** r) for r, p in zip((1, 2, 3), peaks))
+        given = plan((*start, yaw[0]), (*goal, yaw[1]), height, limits, period=period,
+                     T=1.3 * result.T)
+        assert given.binding_limit == 'given' and given.timing.bounds == result.timing.bounds
+        with pytest.raises(InvalidRequestError, match=f'the {result.binding_limit} limit'):
+            plan((*start, yaw[0]), (*goal, yaw[1]), height, limits, period=period,
+                 T=0.9 * result.T)
+        checked += 1
+    assert checked == 120

@@ -38,8 +38,8 @@ from bspline_pnp.motion.lookup import covers, default_table, LookupTable, NodeTa
 from bspline_pnp.motion.path import checked_frame, LocalFrame, shortest_yaw_change, U_VIA
 from bspline_pnp.motion.ppoly import readonly
 from bspline_pnp.motion.shaping import Mode, shape_profile, ShapedProfile, shaper
-from bspline_pnp.motion.timing import CartesianLimits, cycle_time, CycleTime, need_slope, \
-    PAPER_LIMITS, shortest_feasible
+from bspline_pnp.motion.timing import BOUND_NAMES, CartesianLimits, cycle_time, CycleTime, \
+    MARGIN, need_slope, PAPER_LIMITS, shortest_feasible
 import numpy as np
 
 
@@ -193,9 +193,9 @@ def _pose(name: str, value: Sequence[float]) -> tuple[np.ndarray, float]:
         raise InvalidRequestError(name, value, 'x y z [yaw] as finite numbers') from None
     if len(values) not in (3, 4):
         raise InvalidRequestError(f'{name} size', len(values), '3 (x y z) or 4 (x y z yaw)')
-    labels = ('x', 'y', 'z', 'yaw')
-    for label, number in zip(labels, values):
-        require_finite(f'{name}.{label}', number)
+    if not all(map(math.isfinite, values)):  # name the first that is not
+        for label, number in zip(('x', 'y', 'z', 'yaw'), values):
+            require_finite(f'{name}.{label}', number)
     return np.array(values[:3]), (values[3] if len(values) == 4 else 0.0)
 
 
@@ -318,6 +318,11 @@ def plan(start: Sequence[float], goal: Sequence[float], height: float,
         k1, k2, k_source = math.nan, math.nan, 'none'
     profile = _build_profile(method, frame, k1, k2)
     shaped = shapers is not None and max(s.delay for s in shapers) > 0.0
+    if not shaped and limits is not None and type(profile) is BSplineProfile:
+        timed = _timed(frame, k1, k2, k_source, profile, limits, T, period, yaw_start,
+                       yaw_change)
+        if timed is not None:
+            return timed
     if shaped and T is not None:
         timing = peaks_tau = rms_tau = None  # the shaped move's own follow
     else:
@@ -358,6 +363,43 @@ def _assemble(method: str, frame: LocalFrame, k1: float, k2: float, k_source: st
                 yaw_start, yaw_change, readonly(profile.via_times * duration),
                 readonly(_via_points(profile, frame)), samples, profile,
                 shaping, getattr(profile, 'delay', 0.0))
+
+
+def _timed(frame: LocalFrame, k1: float, k2: float, k_source: str, profile: BSplineProfile,
+           limits: CartesianLimits, T: Optional[float], period: float,  # noqa: N803
+           yaw_start: float, yaw_change: float) -> Optional[Plan]:
+    """Plan the usual move (an unshaped B-spline under Cartesian limits) in one compiled call.
+
+    ``profile_kernels.timed_move`` does what ``cycle_time``, ``sample_times``, ``_sample``
+    and ``_via_points`` do for the other plans, in their arithmetic (the tests compare
+    them); None for no motion, which the general path handles.
+    """
+    stats, bounds, via_points, via_times = (np.empty((3, 3)), np.empty(5), np.empty((5, 3)),
+                                            np.empty(5))
+    curve = profile.curve
+    status, duration, binding, t, cartesian, yaw, phase = kernels.timed_move(
+        curve.breaks, curve.coeffs, frame.b, frame.gamma, frame.origin, U_VIA, frame.v_via,
+        profile.via_times, limits.values, math.nan if T is None else T, period, MAX_SAMPLES,
+        yaw_start, yaw_change, MARGIN, stats, bounds, via_points, via_times)
+    if status == 3:
+        return None
+    if status == 1:
+        raise InvalidRequestError('T', T, f'[{duration:.6g}, inf) s',
+                                  f'the {BOUND_NAMES[binding]} limit needs at least that')
+    if status == 2:
+        raise InvalidRequestError('samples (T / period)', int(duration), f'[1, {MAX_SAMPLES}]',
+                                  'increase the period')
+    values = bounds.tolist()
+    timing = CycleTime(duration, 'given' if binding < 0 else BOUND_NAMES[binding],
+                       {name: values[i] for i, name in limits.bounded})
+    for array in (t, cartesian, yaw, phase, via_points, via_times):
+        array.setflags(write=False)  # the views below inherit it
+    (v, a, j), rms = stats[0].tolist(), stats[2].tolist()
+    length = frame.b if frame.b > 0.0 else frame.mean_rise
+    return Plan('bspline', frame, frame.lam, frame.eta, k1, k2, k_source, timing,
+                Indices.from_stats((v, a, j), rms, length),
+                (v / duration, a / duration ** 2, j / duration ** 3), yaw_start, yaw_change,
+                via_times, via_points, Samples(t, *cartesian, *yaw, phase), profile)
 
 
 def retime(result: Plan, T: float, limits: Optional[CartesianLimits],  # noqa: N803

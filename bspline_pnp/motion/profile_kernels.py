@@ -28,7 +28,10 @@ part of a plan costs tens of microseconds:
   integrates the squared norm in closed form for the RMS;
 - :func:`sample` evaluates derivatives of any order by Horner's rule, all orders and axes
   together, and :func:`sample_move` does so for orders 0..3 straight into the base frame
-  (Eq. 1) with the yaw along the u profile.
+  (Eq. 1) with the yaw along the u profile;
+- :func:`timed_move` times and samples the usual plan (unshaped, under Cartesian limits)
+  in one call: the peaks, the bound of each limit and T (Eq. 26), the sample times, the
+  samples and the via points.
 
 ``bspline_pnp.motion.planner.warm_up`` compiles them (or loads them from numba's cache) once,
 at installation.
@@ -464,6 +467,96 @@ def sample_move(breaks, coeffs, t, duration, axes, origin, yaw_start, yaw_change
         for c in range(3):
             cartesian[0, k, c] += origin[c]
         yaw[0, k] += yaw_start
+
+
+@numba.njit(cache=True, error_model='numpy')
+def timed_move(breaks, coeffs, b, gamma, origin, u_via, v_via, via_tau, limits, given, period,
+               max_samples, yaw_start, yaw_change, margin, stats, bounds, via_points,
+               via_times):
+    """Time and sample an unshaped two-axis move in one call (``planner.plan``'s usual case).
+
+    The peaks and RMS of the path derivatives (:func:`norm_stats`, scale (b, 1)), each
+    limit's bound on T and the binding one (``timing.cycle_time``, same arithmetic), the
+    sample times (``planner.sample_times``), the samples (:func:`sample_move`), and the via
+    points and times.
+
+    Args:
+        breaks, coeffs: The (s_u, v) curve.
+        b, gamma, origin, u_via, v_via: The local frame: width, heading, pick point (3,) and
+            the normalized u and the v coordinates of the via points (5,) each.
+        via_tau: Normalized via times (5,).
+        limits: [v], [a], [j], [yaw rate], [yaw acceleration] (5,); nan where not given.
+        given: T to use [s], or nan for the limits' shortest.
+        period: Sample period [s].
+        max_samples: Most samples allowed.
+        yaw_start, yaw_change: [rad].
+        margin: Relative stretch of T over its binding bound.
+        stats: Output (3, 3): peaks, where and RMS of orders 1, 2, 3 (normalized time).
+        bounds: Output (5,): each limit's bound on T [s], nan where not given.
+        via_points: Output (5, 3): P1..P5 in the base frame [m].
+        via_times: Output (5,): their times [s].
+
+    Returns:
+        (status, T, binding, t, cartesian, yaw, phase): status 0, or
+        1 for a given T below the limits' need (T is then that need), 2 for too many
+        samples (T is the count), 3 for no motion (the caller takes the general path);
+        binding is the index of the bound that set T, or -1 for a given T.
+    """
+    orders = np.arange(1, 4)
+    norm_stats(breaks, coeffs, np.array([b, 1.0]), orders, stats[0], stats[1], stats[2])
+    yaw_peaks = np.zeros(2)
+    if yaw_change != 0.0 and (not math.isnan(limits[3]) or not math.isnan(limits[4])):
+        spare = np.empty((2, 2))
+        norm_stats(breaks, coeffs, np.array([1.0, 0.0]), orders[:2], yaw_peaks, spare[0],
+                   spare[1])
+        for r in range(2):
+            yaw_peaks[r] = abs(yaw_change) * yaw_peaks[r]
+    bounds[:] = np.nan
+    bounds[0] = stats[0, 0] / limits[0]
+    bounds[1] = math.sqrt(stats[0, 1] / limits[1])
+    if not math.isnan(limits[2]):
+        bounds[2] = (stats[0, 2] / limits[2]) ** (1.0 / 3.0)
+    if not math.isnan(limits[3]):
+        bounds[3] = yaw_peaks[0] / limits[3]
+    if not math.isnan(limits[4]):
+        bounds[4] = math.sqrt(yaw_peaks[1] / limits[4])
+    binding = 0
+    for i in range(1, 5):
+        if bounds[i] > bounds[binding]:  # nan never wins; the first of equal ones does
+            binding = i
+    none = np.empty(0)
+    if not bounds[binding] > 0.0:
+        return 3, 0.0, binding, none, np.empty((4, 0, 3)), np.empty((4, 0)), np.empty((0, 4))
+    duration = bounds[binding] * (1.0 + margin)
+    if not math.isnan(given):
+        if given < duration / (1.0 + 1e-9):
+            return 1, duration, binding, none, np.empty((4, 0, 3)), np.empty((4, 0)), \
+                np.empty((0, 4))
+        duration, binding = given, -1
+    count = int(math.floor(duration / period + 1e-9)) + 1
+    if count + 1 > max_samples:
+        return 2, float(count + 1), binding, none, np.empty((4, 0, 3)), np.empty((4, 0)), \
+            np.empty((0, 4))
+    extra = 1 if duration - (count - 1) * period > 1e-9 * max(period, duration) else 0
+    t = np.empty(count + extra)
+    for k in range(count + extra):
+        t[k] = float(k) * period
+    t[-1] = duration
+    cosine, sine = math.cos(gamma), math.sin(gamma)
+    axes = np.zeros((2, 3))
+    axes[0, 0], axes[0, 1], axes[0, 2] = b * cosine, b * sine, b * 0.0
+    axes[1, 2] = 1.0
+    cartesian, yaw = np.empty((4, t.size, 3)), np.empty((4, t.size))
+    phase = np.empty((t.size, 4))
+    sample_move(breaks, coeffs, t, duration, axes, origin, yaw_start, yaw_change, cartesian,
+                yaw, phase)
+    bx, by = b * cosine, b * sine
+    for i in range(5):
+        via_points[i, 0] = origin[0] + bx * u_via[i]
+        via_points[i, 1] = origin[1] + by * u_via[i]
+        via_points[i, 2] = origin[2] + v_via[i]
+        via_times[i] = via_tau[i] * duration
+    return 0, duration, binding, t, cartesian, yaw, phase
 
 
 @numba.njit(cache=True, error_model='numpy')

@@ -29,15 +29,22 @@ in the same way. The largest bound sets T and is reported by name.
 from __future__ import annotations
 
 from dataclasses import dataclass
+import functools
 import math
 from typing import Optional
 
 from bspline_pnp.common.errors import require_positive
+import numpy as np
 
 
 #: T is stretched by this relative margin so that rounding never puts a peak
 #: above its limit.
 MARGIN = 1e-9
+
+
+#: The fields of ``CartesianLimits`` and the names of their bounds on T (``cycle_time``).
+LIMIT_FIELDS = ('v_max', 'a_max', 'j_max', 'yaw_rate_max', 'yaw_acc_max')
+BOUND_NAMES = ('velocity', 'acceleration', 'jerk', 'yaw_rate', 'yaw_acceleration')
 
 
 @dataclass(frozen=True)
@@ -60,10 +67,24 @@ class CartesianLimits:
 
     def __post_init__(self):
         """Validate every limit: finite and strictly positive where given."""
-        for name in ('v_max', 'a_max', 'j_max', 'yaw_rate_max', 'yaw_acc_max'):
+        for name in LIMIT_FIELDS:
             value = getattr(self, name)
             if value is not None or name in ('v_max', 'a_max'):
                 object.__setattr__(self, name, require_positive(f'limits.{name}', value))
+
+    @functools.cached_property
+    def values(self) -> np.ndarray:
+        """The limits in ``LIMIT_FIELDS`` order, nan where not given (read-only, made once)."""
+        out = np.array([math.nan if getattr(self, name) is None else getattr(self, name)
+                        for name in LIMIT_FIELDS])
+        out.setflags(write=False)
+        return out
+
+    @functools.cached_property
+    def bounded(self) -> tuple[tuple[int, str], ...]:
+        """(index, bound name) of each limit given, in ``LIMIT_FIELDS`` order (made once)."""
+        return tuple((i, BOUND_NAMES[i]) for i, name in enumerate(LIMIT_FIELDS)
+                     if getattr(self, name) is not None)
 
 
 #: The paper's EAC limits, Section 4: [v] = 10 m/s, [a] = 160 m/s^2.
