@@ -197,6 +197,7 @@ def joint_motion(p, tool_offset, threshold, position, velocity, acceleration, je
     inverse = np.empty((3, 3))
     s1 = np.empty(3)
     s2 = np.empty(3)
+    cosine = np.empty(3)
     for k in range(position.shape[0]):
         x, y, z = position[k, 0], position[k, 1], position[k, 2] + tool_offset
         for i in range(3):
@@ -208,9 +209,12 @@ def joint_motion(p, tool_offset, threshold, position, velocity, acceleration, je
             rho = math.hypot(big_a, big_b)
             if not (rho > 0.0 and abs(big_c) <= rho):
                 return k
-            theta = math.atan2(big_b, big_a) + math.acos(big_c / rho)
-            q[k, i] = theta
-            ct, st = math.cos(theta), math.sin(theta)
+            c = big_c / rho
+            q[k, i] = math.atan2(big_b, big_a) + math.acos(c)
+            # cos and sin of that sum from the parts (the sine of acos c is sqrt(1 - c^2))
+            sn = math.sqrt((1.0 - c) * (1.0 + c))
+            ct, st = (big_a * c - big_b * sn) / rho, (big_b * c + big_a * sn) / rho
+            cosine[i] = ct
             ex, ey, ez = length * ct * cp, length * ct * sp, -length * st
             s[i, 0], s[i, 1], s[i, 2] = x - gap * cp - ex, y - gap * sp - ey, z - ez
             d1[i, 0], d1[i, 1], d1[i, 2] = -length * st * cp, -length * st * sp, -length * ct
@@ -244,7 +248,7 @@ def joint_motion(p, tool_offset, threshold, position, velocity, acceleration, je
             moving = mass * (inverse[0, i] * a[0] + inverse[1, i] * a[1]
                              + inverse[2, i] * (a[2] + g))
             lifted = mass * inverse[2, i] * g
-            holding = -moment * math.cos(q[k, i])
+            holding = -moment * cosine[i]
             tau[k, i] = inertia * second + holding + diagonal * moving
             gravity[k, i] = holding + diagonal * lifted
     return -1
