@@ -314,7 +314,7 @@ class DeltaRobot(Robot):
         """Arm angles (N, 3) by the compiled kernel, or None if a pose is not fine."""
         zeros = np.zeros_like(position)
         out = self._compiled_motion(position, zeros, zeros, zeros)
-        return None if out is None else out[0]
+        return None if out is None else out[0][:, :3]
 
     def _compiled_motion(self, *motion: np.ndarray) -> Optional[tuple[np.ndarray, ...]]:
         """Arm q, qd, qdd, qddd, torque and holding torque by the compiled kernel.
@@ -323,11 +323,12 @@ class DeltaRobot(Robot):
             *motion: Tool position, velocity, acceleration and jerk, (N, 3) each.
 
         Returns:
-            Six (N, 3) arrays, or None if a sample is unreachable or too close to a
-            singularity.
+            Six (N, n) arrays whose first three columns are the arms' (the kernel writes
+            them; a tool axis's column is left to the caller), or None if a sample is
+            unreachable or too close to a singularity.
         """
         from bspline_pnp.robots import delta_kernels as kernels  # numba: only where needed
-        out = tuple(np.empty((len(motion[0]), 3)) for _ in range(6))
+        out = tuple(np.empty((len(motion[0]), 4 if self.yaw_axis else 3)) for _ in range(6))
         bad = kernels.joint_motion(self.kernel_parameters, self.geometry.tool_offset,
                                    self.singularity_threshold,
                                    *(np.ascontiguousarray(a, dtype=float) for a in motion), *out)
@@ -428,13 +429,12 @@ class DeltaRobot(Robot):
                                     trajectory.acceleration, trajectory.jerk)
         if out is None:
             return super().motion_and_torques(trajectory)
-        q, qd, qdd, qddd, tau, gravity = out
-        yaw, n = trajectory.yaw, len(trajectory.t)
-        parts = [q, qd, qdd, qddd]
-        if self.yaw_axis:
-            parts = [np.concatenate((p, yaw[:, r, None]), axis=1) for r, p in enumerate(parts)]
-            tau = np.concatenate((tau, self.inertia.tool_inertia * yaw[:, 2, None]), axis=1)
-            gravity = np.concatenate((gravity, np.zeros((n, 1))), axis=1)
+        *parts, tau, gravity = out
+        if self.yaw_axis:  # the tool axis follows the yaw
+            for r, part in enumerate(parts):
+                part[:, 3] = trajectory.yaw[:, r]
+            np.multiply(trajectory.yaw[:, 2], self.inertia.tool_inertia, out=tau[:, 3])
+            gravity[:, 3] = 0.0
         check_branch(self.joint_names, trajectory.t, *parts[:3])
         return JointMotion(trajectory.t, *parts), tau, gravity
 

@@ -181,9 +181,10 @@ def joint_motion(p, tool_offset, threshold, position, velocity, acceleration, je
         tool_offset: Tool point below the platform centre [m].
         threshold: Smallest allowed singularity measure.
         position: Tool positions (N, 3); velocity, acceleration, jerk likewise.
-        q: Output arm angles (N, 3); qd, qdd, qddd likewise.
-        tau: Output feed-forward torques of the arms (N, 3).
-        gravity: Output holding torques of the arms (N, 3).
+        q: Output arm angles in the first three columns of (N, 3) or (N, 4) (a tool
+            axis's column is the caller's); qd, qdd, qddd likewise.
+        tau: Output feed-forward torques of the arms, likewise.
+        gravity: Output holding torques of the arms, likewise.
 
     Returns:
         -1 when every sample is fine, else the first sample that is unreachable or too

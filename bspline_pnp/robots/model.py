@@ -72,7 +72,7 @@ class JointLimits:
 
     joints: tuple[JointLimit, ...]
 
-    @property
+    @functools.cached_property
     def names(self) -> tuple[str, ...]:
         """Joint names."""
         return tuple(j.name for j in self.joints)
