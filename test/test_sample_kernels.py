@@ -123,3 +123,19 @@ def test_a_sample_on_its_limit_passes():
     with pytest.raises(JointLimitError):
         check_limits(samples, JointLimits((JointLimit('a', (-1.0, 1.0), 2.0, 3.0, 4.0,
                                                       5.0 * (1.0 - 1e-6)),)))
+
+
+def test_unwrap_is_numpys():
+    rng = np.random.default_rng(11)
+    steps = np.array([np.pi, -np.pi, 2.0 * np.pi, -2.0 * np.pi, 0.1, 3.2, -3.2])
+    for trial in range(600):
+        count = int(rng.integers(1, 30))
+        if trial % 3 == 0:  # steps of exactly pi and 2 pi, either way
+            angles = np.cumsum(rng.choice(steps, count))
+        elif trial % 3 == 1:  # atan2 outputs, as the Delta's yaw
+            angles = np.arctan2(rng.uniform(-1.0, 1.0, count), rng.uniform(-1.0, 1.0, count))
+        else:
+            angles = rng.uniform(-10.0, 10.0, count)
+        out = np.empty(count)
+        sample_kernels.unwrap(frozen(angles), out)
+        assert np.array_equal(out, np.unwrap(angles)), angles

@@ -56,6 +56,7 @@ import math
 from typing import Optional
 
 from bspline_pnp.common.errors import InvalidRequestError, SingularityError, UnreachableError
+from bspline_pnp.robots import sample_kernels
 from bspline_pnp.robots.model import cartesian_trajectory, CartesianTrajectory, check_branch, \
     JointLimits, JointMotion, Robot, rotation_z
 import numpy as np
@@ -290,7 +291,9 @@ class DeltaRobot(Robot):
         if not self.yaw_axis:
             return theta
         rotation = np.asarray(rotation, dtype=float).reshape(-1, 3, 3)
-        yaw = np.unwrap(np.arctan2(rotation[:, 1, 0], rotation[:, 0, 0]))
+        yaw = np.empty(len(rotation))
+        sample_kernels.unwrap(sample_kernels.frozen(np.arctan2(rotation[:, 1, 0],
+                                                               rotation[:, 0, 0])), yaw)
         reference = self.home[3] if seed is None and hasattr(self, 'home') else (
             0.0 if seed is None else float(seed[3]))
         yaw = yaw + 2.0 * math.pi * round((reference - yaw[0]) / (2.0 * math.pi))

@@ -18,10 +18,13 @@
 NumPy each costs tens of microseconds of array operations. ``first_flip``, ``outside``
 and ``beyond`` answer whether a sample fails, in the same floating-point operations as
 the NumPy forms, so that those run only to name a failure (the error is unchanged).
-``derivative`` is NumPy's second-order ``gradient`` along the samples, bit for bit.
+``derivative`` is NumPy's second-order ``gradient`` along the samples and ``unwrap``
+NumPy's ``unwrap``, bit for bit.
 """
 
 from __future__ import annotations
+
+import math
 
 import numba
 import numpy as np
@@ -126,11 +129,31 @@ def derivative(t, y, out):
                              + last[2] * y[count - 1, j])
 
 
+@_jit
+def unwrap(angles, out):
+    """Set out (N,) to the angles (N,) [rad] unwrapped along the samples, as ``np.unwrap``.
+
+    A step of more than pi is taken the short way round (by a multiple of 2 pi; a step of
+    exactly pi keeps its sign), in NumPy's arithmetic.
+    """
+    total = 0.0
+    out[0] = angles[0]
+    for k in range(1, angles.shape[0]):
+        step = angles[k] - angles[k - 1]
+        wrapped = (step + math.pi) % (2.0 * math.pi) - math.pi
+        if wrapped == -math.pi and step > 0.0:
+            wrapped = math.pi
+        if not abs(step) < math.pi:
+            total += wrapped - step
+        out[k] = angles[k] + total
+
+
 def warm_up() -> None:
     """Compile (or load from numba's cache) the checks for the types they are called with."""
     rows, bound = frozen(np.zeros((2, 1))), frozen(np.ones(1))
     first_flip(frozen(np.arange(2.0)), rows, rows, rows, 1e-3, 0.1, 0.005, np.empty(2))
     outside(rows, -bound, bound)
     beyond(rows, bound)
+    unwrap(frozen(np.zeros(2)), np.empty(2))
     three = frozen(np.zeros((3, 1)))
     derivative(frozen(np.arange(3.0)), three, np.empty((3, 1)))
