@@ -179,10 +179,10 @@ class BSplineProfile(PolynomialMotion):
         rhs[:N_VIA] = self.via
         return readonly(_refined_solve(collocation_matrix(self.knots, basis), rhs))
 
-    @property
+    @functools.cached_property
     def via_times(self) -> np.ndarray:
-        """Normalized times of the five via points, shape (5,)."""
-        return np.array([0.0, 0.5 * self.k1, 0.5, 1.0 - 0.5 * self.k1, 1.0])
+        """Normalized times of the five via points, shape (5,) (read-only, made once)."""
+        return readonly(np.array([0.0, 0.5 * self.k1, 0.5, 1.0 - 0.5 * self.k1, 1.0]))
 
     def evaluate(self, tau: np.ndarray, order: int = 0) -> np.ndarray:
         """Evaluate the derivative of the given order (0 to 5), shape tau.shape + (d,)."""

@@ -199,7 +199,6 @@ def _pose(name: str, value: Sequence[float]) -> tuple[np.ndarray, float]:
     return np.array(values[:3]), (values[3] if len(values) == 4 else 0.0)
 
 
-@functools.lru_cache(maxsize=64)
 @functools.lru_cache(maxsize=256)
 def _polynomial_profile(method: str, k1: float, k2: float, v_via: tuple) -> MotionProfile:
     """Build the B-spline or Piecewise-poly profile of the v via values (kept and shared).
@@ -309,8 +308,10 @@ def plan(start: Sequence[float], goal: Sequence[float], height: float,
                           require_open_unit('eta', eta))
     yaw_change = shortest_yaw_change(yaw_start, yaw_goal)
     table = default_table() if table is None else table
-    if (max(abs(g - s) for g, s in zip(goal_xyz.tolist(), start_xyz.tolist()))
-            <= SAME_POSE_TOLERANCE and abs(yaw_change) <= SAME_POSE_TOLERANCE):
+    if (frame.b <= 2.0 * SAME_POSE_TOLERANCE and abs(frame.dz) <= SAME_POSE_TOLERANCE
+            and abs(yaw_change) <= SAME_POSE_TOLERANCE  # (b > 2 tol: a coordinate > tol)
+            and max(abs(g - s) for g, s in zip(goal_xyz.tolist(), start_xyz.tolist()))
+            <= SAME_POSE_TOLERANCE):
         return _no_motion(frame, yaw_start)
     if method == 'bspline':
         k1, k2, k_source = _factors(frame, table, k, out_of_domain, w_a)
