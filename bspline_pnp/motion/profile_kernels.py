@@ -45,7 +45,7 @@ import numpy as np
 DEGREE = 5
 SPANS = 6
 SIZE = SPANS * (DEGREE + 1)
-GRID = 64
+GRID = 64  # a multiple of 4 (norm_stats keeps four running maxima)
 MAX_ITERATIONS = 60  # safeguarded Newton, per bracket
 #: Grid values this far (relative) below the best so far are not polished. This assumes
 #: the maximum within one grid step of a grid point exceeds it by less, which holds by
@@ -363,9 +363,11 @@ def norm_stats(breaks, coeffs, scale, orders, peaks, where, rms):
                 coefficient = q[k]
                 for g in range(GRID):
                     values[g] = values[g] * nodes[g] + coefficient
-            span_max = values[0]
-            for g in range(1, GRID):
-                span_max = max(span_max, values[g])
+            m0, m1, m2, m3 = values[0], values[1], values[2], values[3]
+            for g in range(4, GRID, 4):  # four running maxima: not one chain of GRID steps
+                m0, m1 = max(m0, values[g]), max(m1, values[g + 1])
+                m2, m3 = max(m2, values[g + 2]), max(m3, values[g + 3])
+            span_max = max(max(m0, m1), max(m2, m3))
             if span_max < best * (1.0 - SCREEN):
                 continue
             threshold = max(best, span_max) * (1.0 - SCREEN)
