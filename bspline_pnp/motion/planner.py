@@ -382,12 +382,12 @@ def _timed(frame: LocalFrame, k1: float, k2: float, k_source: str, profile: BSpl
         curve.breaks, curve.coeffs, frame.b, frame.gamma, frame.origin, U_VIA, frame.v_via,
         profile.via_times, limits.values, math.nan if T is None else T, period, MAX_SAMPLES,
         yaw_start, yaw_change, MARGIN, stats, bounds, via_points, via_times)
-    if status == 3:
+    if status == kernels.NO_MOTION:
         return None
-    if status == 1:
+    if status == kernels.SHORT_T:
         raise InvalidRequestError('T', T, f'[{duration:.6g}, inf) s',
                                   f'the {BOUND_NAMES[binding]} limit needs at least that')
-    if status == 2:
+    if status == kernels.TOO_MANY_SAMPLES:
         raise InvalidRequestError('samples (T / period)', int(duration), f'[1, {MAX_SAMPLES}]',
                                   'increase the period')
     values = bounds.tolist()

@@ -52,6 +52,9 @@ MAX_ITERATIONS = 60  # safeguarded Newton, per bracket
 #: orders of magnitude for the motion profiles (tests against companion-matrix roots).
 SCREEN = 1e-2
 _SPLIT = 134217729.0  # 2^27 + 1, Dekker's splitting constant
+#: Outcomes of ``timed_move``: done, a given T below the limits' need, too many samples,
+#: no motion (left to the general path).
+TIMED, SHORT_T, TOO_MANY_SAMPLES, NO_MOTION = 0, 1, 2, 3
 
 
 @numba.njit(cache=True, inline='always')
@@ -477,6 +480,13 @@ def sample_move(breaks, coeffs, t, duration, axes, origin, yaw_start, yaw_change
         yaw[0, k] = yaw_change * u0 + yaw_start
 
 
+@numba.njit(cache=True, inline='always')
+def _unsampled(status, value, binding):
+    """Return an outcome of ``timed_move`` without samples (empty arrays in their places)."""
+    return status, value, binding, np.empty(0), np.empty((4, 0, 3)), np.empty((4, 0)), \
+        np.empty((0, 4))
+
+
 @numba.njit(cache=True, error_model='numpy')
 def timed_move(breaks, coeffs, b, gamma, origin, u_via, v_via, via_tau, limits, given, period,
                max_samples, yaw_start, yaw_change, margin, stats, bounds, via_points,
@@ -505,10 +515,10 @@ def timed_move(breaks, coeffs, b, gamma, origin, u_via, v_via, via_tau, limits, 
         via_times: Output (5,): their times [s].
 
     Returns:
-        (status, T, binding, t, cartesian, yaw, phase): status 0, or
-        1 for a given T below the limits' need (T is then that need), 2 for too many
-        samples (T is the count), 3 for no motion (the caller takes the general path);
-        binding is the index of the bound that set T, or -1 for a given T.
+        (status, T, binding, t, cartesian, yaw, phase): status TIMED, or SHORT_T for a
+        given T below the limits' need (T is then that need), TOO_MANY_SAMPLES (T is the
+        count), NO_MOTION (the caller takes the general path); binding is the index of
+        the bound that set T, or -1 for a given T.
     """
     orders = np.arange(1, 4)
     norm_stats(breaks, coeffs, np.array([b, 1.0]), orders, stats[0], stats[1], stats[2])
@@ -532,19 +542,16 @@ def timed_move(breaks, coeffs, b, gamma, origin, u_via, v_via, via_tau, limits, 
     for i in range(1, 5):
         if bounds[i] > bounds[binding]:  # nan never wins; the first of equal ones does
             binding = i
-    none = np.empty(0)
     if not bounds[binding] > 0.0:
-        return 3, 0.0, binding, none, np.empty((4, 0, 3)), np.empty((4, 0)), np.empty((0, 4))
+        return _unsampled(NO_MOTION, 0.0, binding)
     duration = bounds[binding] * (1.0 + margin)
     if not math.isnan(given):
         if given < duration / (1.0 + 1e-9):
-            return 1, duration, binding, none, np.empty((4, 0, 3)), np.empty((4, 0)), \
-                np.empty((0, 4))
+            return _unsampled(SHORT_T, duration, binding)
         duration, binding = given, -1
     count = int(math.floor(duration / period + 1e-9)) + 1
     if count + 1 > max_samples:
-        return 2, float(count + 1), binding, none, np.empty((4, 0, 3)), np.empty((4, 0)), \
-            np.empty((0, 4))
+        return _unsampled(TOO_MANY_SAMPLES, float(count + 1), binding)
     extra = 1 if duration - (count - 1) * period > 1e-9 * max(period, duration) else 0
     t = np.empty(count + extra)
     for k in range(count + extra):
@@ -564,7 +571,7 @@ def timed_move(breaks, coeffs, b, gamma, origin, u_via, v_via, via_tau, limits, 
         via_points[i, 1] = origin[1] + by * u_via[i]
         via_points[i, 2] = origin[2] + v_via[i]
         via_times[i] = via_tau[i] * duration
-    return 0, duration, binding, t, cartesian, yaw, phase
+    return TIMED, duration, binding, t, cartesian, yaw, phase
 
 
 @numba.njit(cache=True, error_model='numpy')
