@@ -56,9 +56,11 @@ TASK_CODES = {'position': 0, 'position_yaw': 1, 'pose': 2}
 #: A singular Jacobian gives inf or nan (then refused by the caller's singularity check),
 #: never an exception inside a kernel.
 _jit = numba.njit(cache=True, error_model='numpy')
-#: Helpers inlined into the kernels that call them: those of a sample's solve, derivatives
-#: and torques, which take the chain and scratch tuples (a call passes every array in them,
-#: a sixth of a SCARA sample's time when called; inlining more costs compile time for little).
+#: Helpers inlined into the kernels that call them: every one on a sample's path. A call
+#: passes each array of the chain and scratch tuples; the SCARA's follow loop took 3.5 us a
+#: sample with none inlined, 2.55 with those that take the tuples, 2.15 with all (for about
+#: 17 s more compilation of path_motion). The eigenvalue measure and the rotation log, off
+#: the usual path, stay calls.
 _inline = numba.njit(cache=True, error_model='numpy', inline='always')
 
 
@@ -271,7 +273,7 @@ def _log3(r, out):
             out[i] = sign * angle * column[i] / norm
 
 
-@_jit
+@_inline
 def _task_error(task, target_position, target_rotation, position, rotation, error, relative):
     """Task error (m,) of one sample: position, then yaw or the rotation vector."""
     for i in range(3):
@@ -285,7 +287,7 @@ def _task_error(task, target_position, target_rotation, position, rotation, erro
         _log3(relative, error[3:])
 
 
-@_jit
+@_inline
 def _normal(jacobian, normal):
     """Set normal = J J^T (m, m) and return its trace."""
     m, n = jacobian.shape
@@ -300,7 +302,7 @@ def _normal(jacobian, normal):
     return trace
 
 
-@_jit
+@_inline
 def _cholesky(a):
     """Factor a symmetric a (m, m) as L L^T in its lower triangle; False if not positive."""
     m = a.shape[0]
@@ -319,7 +321,7 @@ def _cholesky(a):
     return True
 
 
-@_jit
+@_inline
 def _solve_spd(a, b):
     """Solve a x = b in place of b for a symmetric positive definite a (m, m) (Cholesky)."""
     m = a.shape[0]
@@ -336,7 +338,7 @@ def _solve_spd(a, b):
         b[i] = s / a[i, i]
 
 
-@_jit
+@_inline
 def _minimum_norm(jacobian, rhs, damping, out, normal, work):
     """Set out (n,) = J^T (J J^T + damping I)^{-1} rhs; normal (m, m), work (m,) scratch."""
     m, n = jacobian.shape
@@ -352,7 +354,7 @@ def _minimum_norm(jacobian, rhs, damping, out, normal, work):
         out[c] = s
 
 
-@_jit
+@_inline
 def _workspace(n, m):
     """Scratch arrays of one Newton solve: bodies, pose, Jacobian, error, normal matrix."""
     return (np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty(3),
@@ -469,7 +471,7 @@ def tip_motion(chain, q, qd, qdd, out):
         _tip_motion_one(kind, origins, axes, scratch[3, 0], qd[k], qdd[k], vectors, out[k])
 
 
-@_jit
+@_inline
 def _motion_in_child(r, px, py, pz, lx, ly, lz, ax, ay, az):
     """X^{-1} m = (R^T (m_lin - p x m_ang), R^T m_ang) of a spatial motion (linear, angular)."""
     ux, uy, uz = lx - (py * az - pz * ay), ly - (pz * ax - px * az), lz - (px * ay - py * ax)
@@ -479,7 +481,7 @@ def _motion_in_child(r, px, py, pz, lx, ly, lz, ax, ay, az):
             + r[2, 1] * az, r[0, 2] * ax + r[1, 2] * ay + r[2, 2] * az)
 
 
-@_jit
+@_inline
 def _inertia_times(mass, cx, cy, cz, inertia, lx, ly, lz, ax, ay, az):
     """I m = (M (m_lin - c x m_ang), I_c m_ang + c x h_lin) of a body about its origin."""
     hx = mass * (lx - (cy * az - cz * ay))
@@ -729,7 +731,7 @@ def inverse_condition(jacobian, out):
         out[k] = _measure_one(jacobian[k], normal, values, scratch)
 
 
-@_jit
+@_inline
 def _solve_task(jacobian, rhs, out, normal, work):
     """Minimum-norm solution (n,) of J x = rhs for a full-rank task Jacobian J (m, n).
 
@@ -765,7 +767,7 @@ def _solve_task(jacobian, rhs, out, normal, work):
     _minimum_norm(jacobian, rhs, 0.0, out, normal, work)
 
 
-@_jit
+@_inline
 def _derivative_workspace(n, m):
     """Scratch arrays of ``_derivatives_one``."""
     return (np.empty((m, m)), np.empty(m), np.empty(m), np.empty(m), np.empty(6), np.zeros(n),
