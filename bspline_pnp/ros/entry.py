@@ -15,12 +15,15 @@
 """Entry points of the nodes (console scripts and ``python -m bspline_pnp.ros.entry NODE``).
 
 Importing a node module takes a second or more (rclpy, NumPy, SciPy, Pinocchio, the
-compiled kernels); a SIGINT in that time (``ros2 launch`` or ``bringup`` stopped at once)
-ends the process with status 0 instead of a KeyboardInterrupt traceback. ``bringup``
-starts the nodes with SIGINT and SIGTERM blocked (a signal while the interpreter itself
-was starting killed it with status 1), and ``run`` unblocks them. Once the node's
-``main`` runs, its own handlers take the signals. ``faulthandler`` is on, so a crash in
-native code leaves the Python stacks on stderr.
+compiled kernels). A stop in that time (``ros2 launch`` or ``bringup`` stopped at once)
+must still stop the node, with status 0. ``bringup`` starts the nodes with SIGINT and
+SIGTERM blocked (a signal while the interpreter itself was starting killed it with status
+1), ``run`` blocks them too when started otherwise, and they stay blocked through the
+imports: ``run_node`` unblocks them once the node's handlers are installed, which then take
+a signal that came meanwhile. (Unblocked, a SIGINT in the imports was a KeyboardInterrupt
+that could be raised inside an import lock's weakref callback, where Python drops it: the
+stop was lost and the node started.) ``faulthandler`` is on, so a crash in native code
+leaves the Python stacks on stderr.
 """
 
 import faulthandler
@@ -35,14 +38,13 @@ NODES = {'planner_node': 'bspline_pnp.ros.planner_node',
 
 
 def run(name: str, argv=None) -> int:
-    """Import the node's module and run its main; a SIGINT before its handlers is a stop."""
+    """Import the node's module and run its main; a stop signal meanwhile is a stop."""
     faulthandler.enable()
+    # blocked until the node's handlers are installed (run_node unblocks them)
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
     try:
-        # bring-up starts a node with the stop signals blocked: one that came meanwhile
-        # arrives now, as a KeyboardInterrupt (SIGINT) or the default end (SIGTERM)
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
         return importlib.import_module(NODES[name]).main(argv)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt:  # a SIGINT while main runs without run_node's handlers
         return 0
 
 

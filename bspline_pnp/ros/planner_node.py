@@ -485,10 +485,15 @@ class PlannerNode(Node):
                 self.get_logger().error('could not publish a plan:\n' + traceback.format_exc())
 
     def on_stop(self, executor) -> None:
-        """Publish what was answered before the stop signal, and see it acknowledged."""
-        if not self._outbox:
+        """Publish what was answered before the stop signal, and see it acknowledged.
+
+        Also a plan published just before the stop: the middleware drops what its writer
+        has not delivered when the node is destroyed.
+        """
+        if self._outbox:
+            self._publish_pending()
+        if not self._counts['planned']:
             return
-        self._publish_pending()
         deadline = time.monotonic() + LAST_PLAN_ACK  # for both topics together
         for publisher in (self._trajectory, self._path):
             left = max(0.0, deadline - time.monotonic())
