@@ -86,8 +86,9 @@ class PlanClient:
         self.client = self.node.create_client(GetPlan, service)
         self._reports: list = []
         self.state = None  # the last JointState of the robot
-        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_report,
-                                      QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE))
+        self._diagnostics = self.node.create_subscription(
+            DiagnosticArray, '/diagnostics', self._on_report,
+            QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE))
         self.node.create_subscription(JointState, 'joint_states', self._on_state, QoSProfile(
             depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
 
@@ -153,6 +154,12 @@ class PlanClient:
         if not self.client.wait_for_service(timeout_sec=timeout):
             return [{'status': 'timeout', 'reason': 'the service is not available'}
                     for _ in requests]
+        # Each answer's report comes on /diagnostics, which is volatile: one published before
+        # our reader is matched with the planner's writer is lost, and so is the plan id that
+        # follows the move. The writer was announced before the service it answers on, so
+        # once the service is there it is known: wait until every known writer is matched.
+        self.spin_until(lambda: self._diagnostics.get_publisher_count() >= max(
+            1, self.node.count_publishers('/diagnostics')), deadline)
         began = time.perf_counter()
         # the reports of these requests come after those heard so far
         taken = set(range(len(self._reports)))
