@@ -32,9 +32,15 @@ import numpy as np
 _jit = numba.njit(cache=True, error_model='numpy')
 
 
-def frozen(array: np.ndarray) -> np.ndarray:
-    """Return a C-contiguous, read-only float view (or copy): one compiled type for all."""
-    out = np.ascontiguousarray(array, dtype=float).view()
+def frozen(array: np.ndarray, dtype=float) -> np.ndarray:
+    """Return a C-contiguous, read-only view (or copy) of an input of the kernels.
+
+    numba compiles a kernel once per argument type, and read-only is part of the type: a
+    plan's samples are read-only, a caller's arrays usually not. Every input goes through
+    here (outputs stay writable), so that the kernels ``warm_up`` compiles are the ones a
+    request calls, whatever the caller passed.
+    """
+    out = np.ascontiguousarray(array, dtype=dtype).view()
     out.flags.writeable = False
     return out
 

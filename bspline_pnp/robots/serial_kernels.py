@@ -45,6 +45,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
+from bspline_pnp.robots.sample_kernels import frozen
 import numba
 import numpy as np
 import pinocchio as pin
@@ -78,19 +79,6 @@ class Chain(NamedTuple):
     tip: np.ndarray         # (4, 4) tip frame in the last body
     base: np.ndarray        # (4, 4) base frame in the world
     gravity: np.ndarray     # (3,) in the world
-
-
-def frozen(array, dtype=float) -> np.ndarray:
-    """Return a C-contiguous, read-only view (or copy) of an input of the kernels.
-
-    numba compiles a kernel once per argument type, and read-only is part of the type: a
-    plan's samples are read-only, a caller's arrays usually not. Every input goes through
-    here (outputs stay writable), so that the kernels ``warm_up`` compiles are the ones a
-    request calls, whatever the caller passed.
-    """
-    out = np.ascontiguousarray(array, dtype=dtype).view()
-    out.flags.writeable = False
-    return out
 
 
 def chain_of(model: pin.Model, tip_frame: int, base: pin.SE3) -> Chain:
