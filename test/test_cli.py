@@ -169,7 +169,9 @@ def test_plan_robot_failures_exit_1_with_one_line():
     assert out.stderr.count('\n') == 1 and 'arm_1 torque' in out.stderr
     out = run('plan', '--start', '0', '0', '0', '--goal', '0.7', '0', '0', '--height', '0.025',
               '--robot', 'scara')
-    assert out.returncode == 1 and 'did not converge for the target' in out.stderr
+    # The base is reached only folded (elbow at pi): singular there, before the IK fails.
+    assert out.returncode == 1 and out.stderr.count('\n') == 1
+    assert 't = 0 s: task Jacobian singularity: measure 0 is below' in out.stderr
 
 
 @pytest.mark.parametrize('args, code, error', [

@@ -64,11 +64,6 @@ import pinocchio as pin
 TASKS = {'position': 3, 'position_yaw': 4, 'pose': 6}
 #: Seeds spread over the joint limits that the branch search solves from.
 BRANCH_SEEDS = 32
-#: Nodes of a path: samples solved one after the other (at least PATH_NODES of them, at
-#: most NODE_SPACING samples apart) before the rest start from their interpolation, close
-#: enough that one Newton step finishes most of them.
-PATH_NODES = 8
-NODE_SPACING = 8
 
 
 @dataclass(frozen=True)
@@ -188,6 +183,9 @@ class SerialRobot(Robot):
         rng = np.random.default_rng(0)
         self._branch_seeds = finite[:, 0] + rng.random((BRANCH_SEEDS, n)) * (
             finite[:, 1] - finite[:, 0])
+        # The bounds path_motion wraps revolute angles into (prismatic joints never move).
+        self._wrap_bounds = tuple(serial_kernels.frozen(np.where(self._revolute, b, fill))
+                                  for b, fill in zip(bounds.T, (-np.inf, np.inf)))
 
     # Branches ---------------------------------------------------------------------------
 
@@ -212,10 +210,12 @@ class SerialRobot(Robot):
 
     def within_limits(self, q: np.ndarray) -> np.ndarray:
         """Whether each row (N, n) lies inside every position limit, shape (N,)."""
-        bounds = self.limits.array('position')
-        slack = 1e-9 * np.abs(bounds)
-        return np.all((q >= bounds[:, 0] - slack[:, 0]) & (q <= bounds[:, 1] + slack[:, 1]),
-                      axis=-1)
+        low, high = self.limits.checked_bounds('position', 1e-9)
+        return np.all((q >= low) & (q <= high), axis=-1)
+
+    def _all_within_limits(self, q: np.ndarray) -> bool:
+        """Whether every row (N, n) lies inside every position limit (``within_limits``)."""
+        return not sample_kernels.outside(q, *self.limits.checked_bounds('position', 1e-9))
 
     def branches(self, position: np.ndarray, rotation: np.ndarray,
                  preferred: np.ndarray) -> np.ndarray:
@@ -300,9 +300,8 @@ class SerialRobot(Robot):
         self._check_singularity(jac, t)
         return q
 
-    def _path_motion(self, position: np.ndarray, rotation: np.ndarray, velocity: np.ndarray,
-                     acceleration: np.ndarray, t: np.ndarray, seed: Optional[np.ndarray] = None):
-        """IK along a path from ``seed`` (the robot's state), or from home with a branch search.
+    def _path_motion(self, trajectory: CartesianTrajectory, rotation: np.ndarray):
+        """IK along a path from its seed (the robot's state), or from home with a branch search.
 
         A given seed is the branch the robot is on: the path starts there, whatever
         follows (the limit check names a sample that leaves the limits). From home, the
@@ -314,49 +313,48 @@ class SerialRobot(Robot):
             q, qd, qdd, torques, gravity torques (N, n) and the singularity measure (N,)
             of the path followed (``_follow``; +inf where clearly above the threshold).
         """
+        seed = trajectory.seed
         preferred = self.home if seed is None else np.asarray(seed, dtype=float)
-        first = self._newton(position[:1], rotation[:1], preferred[None], t[:1])[0][0]
-        first = self.wrap_into_limits(first)
-        args = (position, rotation, velocity, acceleration, t)
-        motion = self._follow(*args, first)
-        if seed is not None or np.all(self.within_limits(motion[0])):
+        motion = self._follow(trajectory, rotation, preferred, solve_start=True)
+        if seed is not None or self._all_within_limits(motion[0]):
             return motion  # a robot's own branch (its state) is never left
-        for start in self.branches(position[0], rotation[0], preferred):
+        first = motion[0][0]
+        for start in self.branches(trajectory.position[0], rotation[0], preferred):
             if np.max(np.abs(start - first)) <= 1e-6:
                 continue
             try:
-                other = self._follow(*args, start)
+                other = self._follow(trajectory, rotation, start, solve_start=False)
             except IKConvergenceError:
                 continue
-            if np.all(self.within_limits(other[0])):
+            if self._all_within_limits(other[0]):
                 return other
         return motion
 
-    def _follow(self, position: np.ndarray, rotation: np.ndarray, velocity: np.ndarray,
-                acceleration: np.ndarray, t: np.ndarray, start: np.ndarray):
+    def _follow(self, trajectory: CartesianTrajectory, rotation: np.ndarray, start: np.ndarray,
+                solve_start: bool):
         """IK along a path from the start solution, and the derivatives of its samples.
 
-        Every few samples a node is solved from the solutions before it (linear
-        extrapolation), which keeps the branch. The other samples start from the cubic
-        Hermite interpolation of the nodes' positions and Jacobian velocities, so that one
-        or two Newton steps finish them (``serial_kernels.path_motion``).
+        With ``solve_start``, ``start`` is a seed: the first sample is solved from it and
+        its angles wrapped into the limits (``wrap_into_limits``) before the path is
+        followed. Each later sample starts from the Taylor step of the one before, which
+        keeps the branch (``serial_kernels.path_motion``).
 
         Raises:
             SingularityError: A sample before the first that did not converge is singular.
             IKConvergenceError: A sample did not converge.
         """
+        t = trajectory.t
         count = len(t)
-        spacing = min(NODE_SPACING, max(1, count // PATH_NODES))
-        nodes = np.unique(np.append(np.arange(0, count, spacing), count - 1))
         n = self.model.nq
         q, qd, qdd, tau, gravity = (np.empty((count, n)) for _ in range(5))
         measure = np.full(count, np.inf)
         frozen = serial_kernels.frozen
-        position, t = frozen(position), frozen(t)
+        position = frozen(trajectory.position)
         failed = serial_kernels.path_motion(
             self._chain, self._task_code, self._row_index, position, frozen(rotation),
-            frozen(velocity), frozen(acceleration), t, frozen(nodes, np.int64), frozen(start),
-            self.ik.tolerance, self.ik.max_iterations, self.ik.damping,
+            frozen(trajectory.velocity), frozen(trajectory.acceleration),
+            frozen(trajectory.angular), frozen(t), frozen(start), solve_start,
+            *self._wrap_bounds, self.ik.tolerance, self.ik.max_iterations, self.ik.damping,
             float(self.singularity_threshold), q, qd, qdd, tau, gravity, measure)
         if failed >= 0:
             residual, measure[failed:] = float(measure[failed]), np.inf
@@ -408,12 +406,8 @@ class SerialRobot(Robot):
             RobotError: Unreachable, singular, branch flip or IK failure.
         """
         t = trajectory.t
-        rows = self._rows
-        xd = np.concatenate([trajectory.velocity, trajectory.angular[:, 0]], axis=1)[:, rows]
-        xdd = np.concatenate([trajectory.acceleration, trajectory.angular[:, 1]],
-                             axis=1)[:, rows]
         q, qd, qdd, tau, gravity, measure = self._path_motion(
-            trajectory.position, self.task_rotations(trajectory), xd, xdd, t, trajectory.seed)
+            trajectory, self.task_rotations(trajectory))
         self._check_measure(measure, t)
         check_branch(self.joint_names, t, q, qd, qdd)
         jerk = np.zeros_like(qdd)

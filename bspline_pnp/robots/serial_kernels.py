@@ -26,8 +26,9 @@ microseconds where a call into Pinocchio from Python costs several:
   expressed in the base frame;
 * ``newton``: the damped least squares of ``SerialRobot`` (the same iteration, task
   errors and tolerances) solved sample by sample;
-* ``path_motion``: the IK along a path (nodes in turn, Hermite seeds, Newton), then each
-  sample's joint rates, accelerations, torques and singularity measure, in one loop;
+* ``path_motion``: the IK along a path (each sample from the Taylor step of the one
+  before, Newton) with each sample's joint rates, accelerations, torques and singularity
+  measure, in one loop;
 * ``inverse_condition``: the singularity measure of given Jacobians;
 * ``tip_motion``: the tip's classical acceleration and angular acceleration for given
   joint accelerations, by the outward recursion of point kinematics (with zero joint
@@ -136,11 +137,12 @@ def _cross(a, b, out):
 
 
 @_inline
-def _bodies(chain, q, rotations, origins, axes, scratch):
+def _bodies(chain, q, rotations, origins, axes, scratch, trig):
     """Rotations (n, 3, 3), origins (n, 3) and joint axes (n, 3) of the bodies, base frame.
 
     Also the tip: ``scratch[3, 0]`` holds its origin and ``scratch[4]`` its rotation
-    (``scratch`` is (5, 3, 3)). Scalar arithmetic, so that nothing is allocated.
+    (``scratch`` is (5, 3, 3)); ``trig`` (n, 2) the cosine and sine of each revolute
+    joint's angle, which ``_rnea_one`` reads. Scalar arithmetic: nothing is allocated.
     """
     kind, axis, placement, shift, tip, base = (chain[0], chain[1], chain[2], chain[3],
                                                chain[8], chain[9])
@@ -173,6 +175,7 @@ def _bodies(chain, q, rotations, origins, axes, scratch):
         if kind[j] == REVOLUTE:
             # T Rot(a, q) = c T + s T [a]x + (1 - c) (T a) a^T
             c, sn = math.cos(q[j]), math.sin(q[j])
+            trig[j, 0], trig[j, 1] = c, sn
             v = 1.0 - c
             r00 = c * t00 + sn * (t01 * z - t02 * y) + v * zx * x
             r01 = c * t01 + sn * (t02 * x - t00 * z) + v * zx * y
@@ -201,13 +204,15 @@ def _bodies(chain, q, rotations, origins, axes, scratch):
 
 @_inline
 def _pose_and_jacobian(chain, q, rotations, origins, axes, position, rotation, jacobian,
-                       scratch):
+                       scratch, trig):
     """Tip pose and LOCAL_WORLD_ALIGNED Jacobian (6, n) of one sample, in the base frame."""
     kind = chain[0]
-    _bodies(chain, q, rotations, origins, axes, scratch)
+    _bodies(chain, q, rotations, origins, axes, scratch, trig)
     tip = scratch[3, 0]
-    position[:] = tip
-    rotation[:, :] = scratch[4]
+    for a in range(3):  # element by element: a slice assignment costs tens of ns in numba
+        position[a] = tip[a]
+        for b in range(3):
+            rotation[a, b] = scratch[4, a, b]
     for j in range(kind.shape[0]):
         z = axes[j]
         if kind[j] == REVOLUTE:
@@ -229,9 +234,10 @@ def kinematics(chain, q, position, rotation, jacobian):
     origins = np.empty((n, 3))
     axes = np.empty((n, 3))
     scratch = np.empty((5, 3, 3))
+    trig = np.empty((n, 2))
     for k in range(q.shape[0]):
         _pose_and_jacobian(chain, q[k], rotations, origins, axes, position[k], rotation[k],
-                           jacobian[k], scratch)
+                           jacobian[k], scratch, trig)
 
 
 @_jit
@@ -266,10 +272,10 @@ def _task_error(task, target_position, target_rotation, position, rotation, erro
     """Task error (m,) of one sample: position, then yaw or the rotation vector."""
     for i in range(3):
         error[i] = target_position[i] - position[i]
-    if task == 1:
-        yaw = math.atan2(target_rotation[1, 0], target_rotation[0, 0]) - math.atan2(
-            rotation[1, 0], rotation[0, 0])
-        error[3] = (yaw + math.pi) % (2.0 * math.pi) - math.pi
+    if task == 1:  # the angle from the tip's heading to the target's, in (-pi, pi]
+        tx, ty, cx, cy = target_rotation[0, 0], target_rotation[1, 0], rotation[0, 0], \
+            rotation[1, 0]
+        error[3] = math.atan2(ty * cx - tx * cy, tx * cx + ty * cy)
     elif task == 2:
         _mm(target_rotation, rotation.T, relative)
         _log3(relative, error[3:])
@@ -347,7 +353,7 @@ def _workspace(n, m):
     """Scratch arrays of one Newton solve: bodies, pose, Jacobian, error, normal matrix."""
     return (np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty(3),
             np.empty((3, 3)), np.empty((6, n)), np.empty(6), np.empty((m, m)), np.empty(m),
-            np.empty((5, 3, 3)), np.empty((3, 3)), np.empty(n))
+            np.empty((5, 3, 3)), np.empty((3, 3)), np.empty(n), np.empty((n, 2)))
 
 
 @_inline
@@ -355,13 +361,13 @@ def _solve_one(chain, task, rows, target_position, target_rotation, q, tolerance
                max_iterations, damping, jacobian, work):
     """Damped least squares of one sample from q (n,), in place; (converged, residual)."""
     rotations, origins, axes, position, rotation, full, error, normal, step, scratch, \
-        relative, delta = work
+        relative, delta, trig = work
     n = q.shape[0]
     m = rows.shape[0]
     iteration = 0
     while True:
         _pose_and_jacobian(chain, q, rotations, origins, axes, position, rotation, full,
-                           scratch)
+                           scratch, trig)
         for i in range(m):
             for c in range(n):
                 jacobian[i, c] = full[rows[i], c]
@@ -408,8 +414,9 @@ def _tip_motion_one(kind, origins, axes, tip, qd, qdd, vectors, out):
     n = kind.shape[0]
     omega, alpha, accel, previous, d, t1, t2 = (vectors[0], vectors[1], vectors[2],
                                                 vectors[3], vectors[4], vectors[5], vectors[6])
-    vectors[:3] = 0.0
-    previous[:] = origins[0]
+    for a in range(3):
+        omega[a] = alpha[a] = accel[a] = 0.0
+        previous[a] = origins[0, a]
     for j in range(n + 1):
         point = tip if j == n else origins[j]
         for a in range(3):
@@ -432,9 +439,10 @@ def _tip_motion_one(kind, origins, axes, tip, qd, qdd, vectors, out):
         else:
             for a in range(3):
                 accel[a] += 2.0 * qd[j] * t1[a] + z[a] * qdd[j]
-        previous[:] = point
-    out[:3] = accel
-    out[3:] = alpha
+        for a in range(3):
+            previous[a] = point[a]
+    for a in range(3):
+        out[a], out[3 + a] = accel[a], alpha[a]
 
 
 @_jit
@@ -453,9 +461,10 @@ def tip_motion(chain, q, qd, qdd, out):
     origins = np.empty((n, 3))
     axes = np.empty((n, 3))
     scratch = np.empty((5, 3, 3))
+    trig = np.empty((n, 2))
     vectors = np.empty((8, 3))
     for k in range(q.shape[0]):
-        _bodies(chain, q[k], rotations, origins, axes, scratch)
+        _bodies(chain, q[k], rotations, origins, axes, scratch, trig)
         _tip_motion_one(kind, origins, axes, scratch[3, 0], qd[k], qdd[k], vectors, out[k])
 
 
@@ -482,8 +491,8 @@ def _inertia_times(mass, cx, cy, cz, inertia, lx, ly, lz, ax, ay, az):
 
 
 @_inline
-def _rnea_one(chain, q, qd, qdd, tau, rotations, offsets, f, gravity_tau, with_gravity):
-    """Joint torques (n,) of one sample; see ``rnea``.
+def _rnea_one(chain, q, qd, qdd, tau, rotations, offsets, f, gravity_tau, with_gravity, trig):
+    """Joint torques (n,) of one sample; see ``rnea``. ``trig`` holds cos q, sin q (n, 2).
 
     With ``with_gravity``, also the torques of gravity alone (zero rates and
     accelerations) into ``gravity_tau`` (n,), in the same pass: at rest the body
@@ -502,7 +511,7 @@ def _rnea_one(chain, q, qd, qdd, tau, rotations, offsets, f, gravity_tau, with_g
         r = rotations[i]
         px, py, pz = shift[i, 0], shift[i, 1], shift[i, 2]
         if kind[i] == REVOLUTE:
-            c, sn = math.cos(qi), math.sin(qi)
+            c, sn = trig[i, 0], trig[i, 1]
             u = 1.0 - c
             zx = m[0, 0] * sx + m[0, 1] * sy + m[0, 2] * sz
             zy = m[1, 0] * sx + m[1, 1] * sy + m[1, 2] * sz
@@ -514,7 +523,9 @@ def _rnea_one(chain, q, qd, qdd, tau, rotations, offsets, f, gravity_tau, with_g
                 r[row, 1] = c * t1 + sn * (t2 * sx - t0 * sz) + u * za * sy
                 r[row, 2] = c * t2 + sn * (t0 * sy - t1 * sx) + u * za * sz
         else:
-            r[:, :] = m
+            for row in range(3):
+                for col in range(3):
+                    r[row, col] = m[row, col]
             px += (m[0, 0] * sx + m[0, 1] * sy + m[0, 2] * sz) * qi
             py += (m[1, 0] * sx + m[1, 1] * sy + m[1, 2] * sz) * qi
             pz += (m[2, 0] * sx + m[2, 1] * sy + m[2, 2] * sz) * qi
@@ -600,8 +611,12 @@ def rnea(chain, q, qd, qdd, tau):
     rotations = np.empty((n, 3, 3))   # each body in its parent
     offsets = np.empty((n, 3))
     f = np.empty((n, 6))
+    trig = np.empty((n, 2))
     for k in range(q.shape[0]):
-        _rnea_one(chain, q[k], qd[k], qdd[k], tau[k], rotations, offsets, f, tau[k], False)
+        for i in range(n):
+            trig[i, 0], trig[i, 1] = math.cos(q[k, i]), math.sin(q[k, i])
+        _rnea_one(chain, q[k], qd[k], qdd[k], tau[k], rotations, offsets, f, tau[k], False,
+                  trig)
 
 
 @_jit
@@ -720,39 +735,74 @@ def inverse_condition(jacobian, out):
 
 
 @_inline
-def _solve_task(jacobian, rhs, out, normal, work):
-    """Minimum-norm solution (n,) of J x = rhs for a full-rank task Jacobian J (m, n).
+def _factor_task(jacobian, factor, pivots):
+    """Factor a full-rank task Jacobian J (m, n) for ``_solve_factored``.
 
-    Square J: Gaussian elimination with partial pivoting; m < n: :math:`J^T (J J^T)^{-1}
-    rhs` (Cholesky). ``normal`` (m, m) and ``work`` (m,) are scratch.
+    Square J: LU with partial pivoting into ``factor`` (m, m) (the multipliers below the
+    diagonal) and ``pivots`` (m,); m < n: the Cholesky factor of J J^T.
     """
     m, n = jacobian.shape
-    if m == n:
-        for i in range(m):
-            for c in range(m):
-                normal[i, c] = jacobian[i, c]
-            work[i] = rhs[i]
+    if m < n:
+        _normal(jacobian, factor)
+        _cholesky(factor)
+        return
+    for i in range(m):
         for c in range(m):
-            pivot = c
-            for i in range(c + 1, m):
-                if abs(normal[i, c]) > abs(normal[pivot, c]):
-                    pivot = i
-            if pivot != c:
-                for j in range(m):
-                    normal[c, j], normal[pivot, j] = normal[pivot, j], normal[c, j]
-                work[c], work[pivot] = work[pivot], work[c]
-            for i in range(c + 1, m):
-                factor = normal[i, c] / normal[c, c]
-                for j in range(c, m):
-                    normal[i, j] -= factor * normal[c, j]
-                work[i] -= factor * work[c]
+            factor[i, c] = jacobian[i, c]
+    for c in range(m):
+        pivot = c
+        for i in range(c + 1, m):
+            if abs(factor[i, c]) > abs(factor[pivot, c]):
+                pivot = i
+        pivots[c] = pivot
+        if pivot != c:
+            for j in range(c, m):
+                factor[c, j], factor[pivot, j] = factor[pivot, j], factor[c, j]
+        for i in range(c + 1, m):
+            multiplier = factor[i, c] / factor[c, c]
+            for j in range(c + 1, m):
+                factor[i, j] -= multiplier * factor[c, j]
+            factor[i, c] = multiplier
+
+
+@_inline
+def _solve_factored(jacobian, factor, pivots, rhs, out, work):
+    """Minimum-norm solution (n,) of J x = rhs from ``_factor_task``; work (m,) is scratch.
+
+    Square J: the pivoted forward and back substitutions; m < n: :math:`J^T (J J^T)^{-1}
+    rhs`.
+    """
+    m, n = jacobian.shape
+    for i in range(m):
+        work[i] = rhs[i]
+    if m < n:
+        for i in range(m):
+            s = work[i]
+            for k in range(i):
+                s -= factor[i, k] * work[k]
+            work[i] = s / factor[i, i]
         for i in range(m - 1, -1, -1):
             s = work[i]
-            for j in range(i + 1, m):
-                s -= normal[i, j] * out[j]
-            out[i] = s / normal[i, i]
+            for k in range(i + 1, m):
+                s -= factor[k, i] * work[k]
+            work[i] = s / factor[i, i]
+        for c in range(n):
+            s = 0.0
+            for a in range(m):
+                s += jacobian[a, c] * work[a]
+            out[c] = s
         return
-    _minimum_norm(jacobian, rhs, 0.0, out, normal, work)
+    for c in range(m):
+        pivot = pivots[c]
+        if pivot != c:
+            work[c], work[pivot] = work[pivot], work[c]
+        for i in range(c + 1, m):
+            work[i] -= factor[i, c] * work[c]
+    for i in range(m - 1, -1, -1):
+        s = work[i]
+        for j in range(i + 1, m):
+            s -= factor[i, j] * out[j]
+        out[i] = s / factor[i, i]
 
 
 @_inline
@@ -760,44 +810,72 @@ def _derivative_workspace(n, m):
     """Scratch arrays of ``_derivatives_one``."""
     return (np.empty((m, m)), np.empty(m), np.empty(m), np.empty(m), np.empty(6), np.zeros(n),
             np.empty((8, 3)), np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 12)),
-            np.empty((3, m)))
+            np.empty((3, m)), np.empty((m, m)), np.empty(m, dtype=np.int64))
 
 
 @_inline
-def _derivatives_one(chain, rows, q, jacobian, origins, axes, tip, velocity, acceleration, qd,
-                     qdd, tau, gravity, threshold, work):
+def _derivatives_one(chain, rows, q, jacobian, origins, axes, tip, trig, velocity, acceleration,
+                     qd, qdd, tau, gravity, threshold, work):
     """Rates, accelerations, torques of one sample from its bodies; returns its measure.
 
     The measure is +inf where it is clearly above ``threshold`` (``_clearly_regular``),
     else the inverse condition number.
     """
-    normal, scratch, values, rhs, drift, zero, vectors, links, offsets, forces, spare = work
+    normal, scratch, values, rhs, drift, zero, vectors, links, offsets, forces, spare, factor, \
+        pivots = work
     m = jacobian.shape[0]
     measure = math.inf
     if not _clearly_regular(jacobian, normal, threshold):
         measure = _measure_one(jacobian, normal, values, spare)
-    _solve_task(jacobian, velocity, qd, normal, scratch)
+    _factor_task(jacobian, factor, pivots)
+    _solve_factored(jacobian, factor, pivots, velocity, qd, scratch)
     _tip_motion_one(chain[0], origins, axes, tip, qd, zero, vectors, drift)
     for i in range(m):
         rhs[i] = acceleration[i] - drift[rows[i]]
-    _solve_task(jacobian, rhs, qdd, normal, scratch)
-    _rnea_one(chain, q, qd, qdd, tau, links, offsets, forces, gravity, True)
+    _solve_factored(jacobian, factor, pivots, rhs, qdd, scratch)
+    _rnea_one(chain, q, qd, qdd, tau, links, offsets, forces, gravity, True, trig)
     return measure
 
 
-@_jit
-def path_motion(chain, task, rows, target_position, target_rotation, velocity, acceleration, t,
-                nodes, start, tolerance, max_iterations, damping, threshold, q, qd, qdd, tau,
-                gravity, measure):
-    r"""IK along a path from the start solution, then each sample's ``_derivatives_one``.
+@_inline
+def _task_rates(rows, linear, angular, k, order, out):
+    """Set out (m,) to the task rows of sample k's linear and angular motion of one order."""
+    for i in range(rows.shape[0]):
+        r = rows[i]
+        out[i] = linear[k, r] if r < 3 else angular[k, order, r - 3]
 
-    The samples ``nodes`` (K,) are solved in turn: the first from ``start`` (n,), the
-    second from the first, the others from the linear extrapolation of the two before
-    (which keeps the branch). Every other sample starts from the cubic Hermite
-    interpolation of the nodes' positions and rates (:math:`J^+ \dot x`), so that one
-    Newton step finishes most. Fills q, qd, qdd, tau, gravity (N, n) and measure (N,):
-    the inverse condition number of each sample where it is not clearly above
-    ``threshold``, +inf where it is.
+
+@_inline
+def _wrap(q, low, high):
+    """Shift each angle outside [low, high] by turns of 2 pi inside, where that fits.
+
+    The lowest shift to at least ``low``, kept if it is at most ``high`` (``low``,
+    ``high`` are -inf, inf for prismatic joints, which never move).
+    """
+    for c in range(q.shape[0]):
+        if q[c] < low[c] or q[c] > high[c]:
+            shifted = q[c] + math.ceil((low[c] - q[c]) / (2.0 * math.pi)) * 2.0 * math.pi
+            if shifted <= high[c]:
+                q[c] = shifted
+
+
+@_jit
+def path_motion(chain, task, rows, target_position, target_rotation, velocity, acceleration,
+                angular, t, start, solve_start, low, high, tolerance, max_iterations, damping,
+                threshold, q, qd, qdd, tau, gravity, measure):
+    r"""IK along a path from the start solution, with each sample's ``_derivatives_one``.
+
+    The targets are the positions (N, 3) and rotations (N, 3, 3); the task rows ``rows``
+    of the velocities and accelerations (N, 3) and the angular motion (N, 3, 3) (sample,
+    order, axis) give the task rates. With ``solve_start`` the first sample is solved
+    from ``start`` (n,) and then ``_wrap``-ped into [low, high]; else ``start`` is its
+    solution. Each later sample starts from the second-order Taylor step of the one
+    before, :math:`q + \dot q \Delta t + \ddot q \Delta t^2 / 2` (its rates and
+    accelerations are known by then), which keeps the branch and leaves one Newton step
+    at 1 kHz; after a sample whose rates are not finite (singular) the seed is the
+    linear extrapolation of the two before. Fills q, qd, qdd, tau, gravity (N, n) and
+    measure (N,): the inverse condition number of each sample where it is not clearly
+    above ``threshold``, +inf where it is.
 
     Returns:
         -1, or the index of the first sample that did not converge (the outputs are then
@@ -806,49 +884,41 @@ def path_motion(chain, task, rows, target_position, target_rotation, velocity, a
     count, n = q.shape
     m = rows.shape[0]
     work = _workspace(n, m)
-    origins, axes, tip = work[1], work[2], work[9][3, 0]
+    origins, axes, tip, trig = work[1], work[2], work[9][3, 0], work[12]
     more = _derivative_workspace(n, m)
     jacobian = np.empty((m, n))
-    slopes = np.empty((nodes.shape[0], n))
-    for i in range(nodes.shape[0]):
-        k = nodes[i]
-        if i == 0:
-            q[k] = start
-        elif i == 1:
-            q[k] = q[nodes[0]]
-        else:
-            ratio = (t[k] - t[nodes[i - 1]]) / (t[nodes[i - 1]] - t[nodes[i - 2]])
-            for c in range(n):
-                q[k, c] = q[nodes[i - 1], c] + ratio * (q[nodes[i - 1], c] - q[nodes[i - 2], c])
-        ok, worst = _solve_one(chain, task, rows, target_position[k], target_rotation[k], q[k],
-                               tolerance, max_iterations, damping, jacobian, work)
-        if not ok:
-            measure[k] = worst
-            return k
-        _solve_task(jacobian, velocity[k], slopes[i], more[0], more[1])
-        if not np.all(np.isfinite(slopes[i])):  # a singular node: linear seeds about it
-            slopes[i] = 0.0
-    interval = 0
+    rate, rate2 = np.empty(m), np.empty(m)
     for k in range(count):
-        while interval < nodes.shape[0] - 2 and nodes[interval + 1] <= k:
-            interval += 1
-        a, b = nodes[interval], nodes[min(interval + 1, nodes.shape[0] - 1)]
-        if k != a and k != b:  # a Hermite seed between the nodes a and b
-            width = t[b] - t[a]
-            u = (t[k] - t[a]) / width
-            h00, h10 = 2 * u ** 3 - 3 * u ** 2 + 1, u ** 3 - 2 * u ** 2 + u
-            h01, h11 = -2 * u ** 3 + 3 * u ** 2, u ** 3 - u ** 2
+        if k == 0:
             for c in range(n):
-                q[k, c] = (h00 * q[a, c] + h10 * width * slopes[interval, c]
-                           + h01 * q[b, c] + h11 * width * slopes[interval + 1, c])
+                q[0, c] = start[c]
+            if solve_start:
+                ok, worst = _solve_one(chain, task, rows, target_position[0], target_rotation[0],
+                                       q[0], tolerance, max_iterations, damping, jacobian, work)
+                if not ok:
+                    measure[0] = worst
+                    return 0
+                _wrap(q[0], low, high)
+        else:
+            dt = t[k] - t[k - 1]
+            regular = True
+            for c in range(n):
+                q[k, c] = q[k - 1, c] + dt * (qd[k - 1, c] + 0.5 * dt * qdd[k - 1, c])
+                regular = regular and math.isfinite(q[k, c])
+            if not regular:
+                ratio = dt / (t[k - 1] - t[k - 2]) if k >= 2 else 0.0
+                for c in range(n):
+                    q[k, c] = q[k - 1, c] + ratio * (q[k - 1, c] - q[max(k - 2, 0), c])
         ok, worst = _solve_one(chain, task, rows, target_position[k], target_rotation[k], q[k],
                                tolerance, max_iterations, damping, jacobian, work)
         if not ok:
             measure[k] = worst
             return k
-        measure[k] = _derivatives_one(chain, rows, q[k], jacobian, origins, axes, tip,
-                                      velocity[k], acceleration[k], qd[k], qdd[k], tau[k],
-                                      gravity[k], threshold, more)
+        _task_rates(rows, velocity, angular, k, 0, rate)
+        _task_rates(rows, acceleration, angular, k, 1, rate2)
+        measure[k] = _derivatives_one(chain, rows, q[k], jacobian, origins, axes, tip, trig,
+                                      rate, rate2, qd[k], qdd[k], tau[k], gravity[k],
+                                      threshold, more)
     return -1
 
 
@@ -861,8 +931,9 @@ def warm_up(chain: tuple) -> None:
     newton(chain, 0, rows, frozen(np.zeros((1, 3))), frozen(np.eye(3)[None]), np.zeros((1, n)),
            1e-11, 0, 1e-10, np.empty((1, 3, n)), np.empty(1))
     two, three = frozen(np.zeros((2, 3))), frozen(np.stack([np.eye(3)] * 2))
-    path_motion(chain, 0, rows, two, three, two, two, frozen(np.arange(2.0)),
-                frozen(np.arange(2), np.int64), frozen(np.zeros(n)), 1e-11, 0, 1e-10, 0.01,
+    bound = frozen(np.zeros(n))
+    path_motion(chain, 0, rows, two, three, two, two, frozen(np.zeros((2, 3, 3))),
+                frozen(np.arange(2.0)), bound, False, bound, bound, 1e-11, 0, 1e-10, 0.01,
                 *(np.empty((2, n)) for _ in range(5)), np.empty(2))
     tip_motion(chain, q, q, q, np.empty((1, 6)))
     rnea(chain, q, q, q, np.empty((1, n)))
