@@ -30,6 +30,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 from typing import Protocol
 
+from bspline_pnp.common.records import maker
 from bspline_pnp.motion.ppoly import PiecewisePolynomial
 import numpy as np
 
@@ -100,12 +101,16 @@ class Indices:
     @classmethod
     def from_stats(cls, peaks, rms, length: float) -> 'Indices':
         """Normalize peaks and RMS of orders 1, 2, 3 (in metres per tau^r) by a length [m]."""
-        return cls(float(peaks[0] / length), float(peaks[1] / length), float(rms[1] / length),
-                   float(peaks[2] / length), float(rms[2] / length))
+        return _make_indices(float(peaks[0] / length), float(peaks[1] / length),
+                             float(rms[1] / length), float(peaks[2] / length),
+                             float(rms[2] / length))
 
     def as_dict(self) -> dict[str, float]:
         """Return the indices by name."""
         return asdict(self)
+
+
+_make_indices = maker(Indices)
 
 
 def compute_indices(profile: MotionProfile, b: float, length: float) -> Indices:

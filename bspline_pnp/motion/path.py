@@ -38,6 +38,7 @@ import math
 
 from bspline_pnp.common.errors import InvalidRequestError, require_finite, require_open_unit, \
     require_positive
+from bspline_pnp.common.records import maker
 from bspline_pnp.motion.ppoly import readonly
 import numpy as np
 
@@ -113,6 +114,9 @@ class LocalFrame:
         return out
 
 
+_make_frame = maker(LocalFrame)
+
+
 def local_frame(start: np.ndarray, goal: np.ndarray, height: float, eta: float) -> LocalFrame:
     """Build the local frame of a move from the pick point to the place point.
 
@@ -150,7 +154,7 @@ def checked_frame(start: np.ndarray, goal: np.ndarray, height: float,
     v3 = max(0.0, dz) + height
     v_via = np.array([0.0, eta * v3, v3, dz + eta * (v3 - dz), dz])
     lam = b / (v3 - 0.5 * dz)
-    return LocalFrame(readonly(start), gamma, b, dz, height, eta, lam, readonly(v_via))
+    return _make_frame(readonly(start), gamma, b, dz, height, eta, lam, readonly(v_via))
 
 
 def shortest_yaw_change(yaw_start: float, yaw_goal: float) -> float:

@@ -30,6 +30,7 @@ from typing import Optional, Sequence
 
 from bspline_pnp.common.errors import DomainError, InvalidRequestError, require_finite, \
     require_open_unit, require_positive
+from bspline_pnp.common.records import maker
 from bspline_pnp.motion import profile_kernels as kernels
 from bspline_pnp.motion.baselines import LameProfile, PiecewisePolyProfile
 from bspline_pnp.motion.bspline_profile import BSplineProfile
@@ -184,6 +185,9 @@ class Plan:
                'path_deviation': self.path_deviation}
         out.update(self.indices.as_dict())
         return out
+
+
+_make_samples, _make_plan, _make_cycle_time = (maker(c) for c in (Samples, Plan, CycleTime))
 
 
 def _pose(name: str, value: Sequence[float]) -> tuple[np.ndarray, float]:
@@ -375,13 +379,11 @@ def _timed(frame: LocalFrame, k1: float, k2: float, k_source: str, profile: BSpl
     and ``_via_points`` do for the other plans, in their arithmetic (the tests compare
     them); None for no motion, which the general path handles.
     """
-    stats, bounds, via_points, via_times = (np.empty((3, 3)), np.empty(5), np.empty((5, 3)),
-                                            np.empty(5))
     curve = profile.curve
-    status, duration, binding, t, cartesian, yaw, phase = kernels.timed_move(
+    status, duration, binding, buffer = kernels.timed_move(
         curve.breaks, curve.coeffs, frame.b, frame.gamma, frame.origin, U_VIA, frame.v_via,
         profile.via_times, limits.values, math.nan if T is None else T, period, MAX_SAMPLES,
-        yaw_start, yaw_change, MARGIN, stats, bounds, via_points, via_times)
+        yaw_start, yaw_change, MARGIN)
     if status == kernels.NO_MOTION:
         return None
     if status == kernels.SHORT_T:
@@ -390,17 +392,22 @@ def _timed(frame: LocalFrame, k1: float, k2: float, k_source: str, profile: BSpl
     if status == kernels.TOO_MANY_SAMPLES:
         raise InvalidRequestError('samples (T / period)', int(duration), f'[1, {MAX_SAMPLES}]',
                                   'increase the period')
-    values = bounds.tolist()
-    timing = CycleTime(duration, 'given' if binding < 0 else BOUND_NAMES[binding],
-                       {name: values[i] for i, name in limits.bounded})
-    for array in (t, cartesian, yaw, phase, via_points, via_times):
-        array.setflags(write=False)  # the views below inherit it
-    (v, a, j), rms = stats[0].tolist(), stats[2].tolist()
+    buffer.setflags(write=False)  # the views below inherit it
+    n = (buffer.size - kernels.TAIL) // kernels.PER_SAMPLE
+    tail = kernels.PER_SAMPLE * n
+    position, velocity, acceleration, jerk = buffer[n:13 * n].reshape(4, n, 3)
+    yaw, yaw_rate, yaw_acceleration, yaw_jerk = buffer[13 * n:17 * n].reshape(4, n)
+    v, a, j, _, _, _, rms_v, rms_a, rms_j, *values = buffer[tail + 20:].tolist()
+    timing = _make_cycle_time(duration, 'given' if binding < 0 else BOUND_NAMES[binding],
+                              {name: values[i] for i, name in limits.bounded})
     length = frame.b if frame.b > 0.0 else frame.mean_rise
-    return Plan('bspline', frame, frame.lam, frame.eta, k1, k2, k_source, timing,
-                Indices.from_stats((v, a, j), rms, length),
-                (v / duration, a / duration ** 2, j / duration ** 3), yaw_start, yaw_change,
-                via_times, via_points, Samples(t, *cartesian, *yaw, phase), profile)
+    samples = _make_samples(buffer[:n], position, velocity, acceleration, jerk, yaw, yaw_rate,
+                            yaw_acceleration, yaw_jerk, buffer[17 * n:tail].reshape(n, 4))
+    return _make_plan('bspline', frame, frame.lam, frame.eta, k1, k2, k_source, timing,
+                      Indices.from_stats((v, a, j), (rms_v, rms_a, rms_j), length),
+                      (v / duration, a / duration ** 2, j / duration ** 3), yaw_start,
+                      yaw_change, buffer[tail + 15:tail + 20],
+                      buffer[tail:tail + 15].reshape(5, 3), samples, profile, 'none', 0.0)
 
 
 def retime(result: Plan, T: float, limits: Optional[CartesianLimits],  # noqa: N803

@@ -55,6 +55,11 @@ _SPLIT = 134217729.0  # 2^27 + 1, Dekker's splitting constant
 #: Outcomes of ``timed_move``: done, a given T below the limits' need, too many samples,
 #: no motion (left to the general path).
 TIMED, SHORT_T, TOO_MANY_SAMPLES, NO_MOTION = 0, 1, 2, 3
+#: ``timed_move``'s buffer: per sample t, the position, velocity, acceleration and jerk
+#: (4 x 3), the yaw and its derivatives (4) and the phase (4); then the via points (5 x 3),
+#: their times (5), the stats (3 x 3) and the bounds (5).
+PER_SAMPLE = 21
+TAIL = 34
 
 
 @numba.njit(cache=True, inline='always')
@@ -482,15 +487,13 @@ def sample_move(breaks, coeffs, t, duration, axes, origin, yaw_start, yaw_change
 
 @numba.njit(cache=True, inline='always')
 def _unsampled(status, value, binding):
-    """Return an outcome of ``timed_move`` without samples (empty arrays in their places)."""
-    return status, value, binding, np.empty(0), np.empty((4, 0, 3)), np.empty((4, 0)), \
-        np.empty((0, 4))
+    """Return an outcome of ``timed_move`` without samples (an empty buffer)."""
+    return status, value, binding, np.empty(0)
 
 
 @numba.njit(cache=True, error_model='numpy')
 def timed_move(breaks, coeffs, b, gamma, origin, u_via, v_via, via_tau, limits, given, period,
-               max_samples, yaw_start, yaw_change, margin, stats, bounds, via_points,
-               via_times):
+               max_samples, yaw_start, yaw_change, margin):
     """Time and sample an unshaped two-axis move in one call (``planner.plan``'s usual case).
 
     The peaks and RMS of the path derivatives (:func:`norm_stats`, scale (b, 1)), each
@@ -509,17 +512,19 @@ def timed_move(breaks, coeffs, b, gamma, origin, u_via, v_via, via_tau, limits, 
         max_samples: Most samples allowed.
         yaw_start, yaw_change: [rad].
         margin: Relative stretch of T over its binding bound.
-        stats: Output (3, 3): peaks, where and RMS of orders 1, 2, 3 (normalized time).
-        bounds: Output (5,): each limit's bound on T [s], nan where not given.
-        via_points: Output (5, 3): P1..P5 in the base frame [m].
-        via_times: Output (5,): their times [s].
 
     Returns:
-        (status, T, binding, t, cartesian, yaw, phase): status TIMED, or SHORT_T for a
-        given T below the limits' need (T is then that need), TOO_MANY_SAMPLES (T is the
-        count), NO_MOTION (the caller takes the general path); binding is the index of
-        the bound that set T, or -1 for a given T.
+        (status, T, binding, buffer): status TIMED, or SHORT_T for a given T below the
+        limits' need (T is then that need), TOO_MANY_SAMPLES (T is the count), NO_MOTION
+        (the caller takes the general path); binding is the index of the bound that set
+        T, or -1 for a given T. The buffer ((PER_SAMPLE N + TAIL,), empty unless TIMED)
+        holds, each contiguous: the times t (N,), position, velocity, acceleration and
+        jerk (4, N, 3), yaw and its derivatives (4, N), the phase (N, 4), the via points
+        P1..P5 (5, 3) [m] and their times (5,) [s], the peaks, where and RMS of orders 1,
+        2, 3 (3, 3) (normalized time) and each limit's bound on T (5,) [s], nan where not
+        given. One array, so that one object crosses into Python.
     """
+    stats, bounds = np.empty((3, 3)), np.empty(5)
     orders = np.arange(1, 4)
     norm_stats(breaks, coeffs, np.array([b, 1.0]), orders, stats[0], stats[1], stats[2])
     yaw_peaks = np.zeros(2)
@@ -553,16 +558,22 @@ def timed_move(breaks, coeffs, b, gamma, origin, u_via, v_via, via_tau, limits, 
     if count + 1 > max_samples:
         return _unsampled(TOO_MANY_SAMPLES, float(count + 1), binding)
     extra = 1 if duration - (count - 1) * period > 1e-9 * max(period, duration) else 0
-    t = np.empty(count + extra)
-    for k in range(count + extra):
+    size = count + extra
+    buffer = np.empty(PER_SAMPLE * size + TAIL)
+    t = buffer[:size]
+    cartesian = buffer[size:13 * size].reshape((4, size, 3))
+    yaw = buffer[13 * size:17 * size].reshape((4, size))
+    phase = buffer[17 * size:21 * size].reshape((size, 4))
+    tail = PER_SAMPLE * size
+    via_points = buffer[tail:tail + 15].reshape((5, 3))
+    via_times = buffer[tail + 15:tail + 20]
+    for k in range(size):
         t[k] = float(k) * period
     t[-1] = duration
     cosine, sine = math.cos(gamma), math.sin(gamma)
     axes = np.zeros((2, 3))
     axes[0, 0], axes[0, 1], axes[0, 2] = b * cosine, b * sine, b * 0.0
     axes[1, 2] = 1.0
-    cartesian, yaw = np.empty((4, t.size, 3)), np.empty((4, t.size))
-    phase = np.empty((t.size, 4))
     sample_move(breaks, coeffs, t, duration, axes, origin, yaw_start, yaw_change, cartesian,
                 yaw, phase)
     bx, by = b * cosine, b * sine
@@ -571,7 +582,12 @@ def timed_move(breaks, coeffs, b, gamma, origin, u_via, v_via, via_tau, limits, 
         via_points[i, 1] = origin[1] + by * u_via[i]
         via_points[i, 2] = origin[2] + v_via[i]
         via_times[i] = via_tau[i] * duration
-    return TIMED, duration, binding, t, cartesian, yaw, phase
+    for i in range(3):
+        for c in range(3):
+            buffer[tail + 20 + 3 * i + c] = stats[i, c]
+    for i in range(5):
+        buffer[tail + 29 + i] = bounds[i]
+    return TIMED, duration, binding, buffer
 
 
 @numba.njit(cache=True, error_model='numpy')
