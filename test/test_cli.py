@@ -19,6 +19,7 @@ import csv
 import json
 import os
 import pathlib
+import re
 import subprocess
 import sys
 
@@ -171,7 +172,9 @@ def test_plan_robot_failures_exit_1_with_one_line():
               '--robot', 'scara')
     # The base is reached only folded (elbow at pi): singular there, before the IK fails.
     assert out.returncode == 1 and out.stderr.count('\n') == 1
-    assert 't = 0 s: task Jacobian singularity: measure 0 is below' in out.stderr
+    assert re.search(r't = 0 s: task Jacobian singularity: measure \S+ is below the '
+                     r'threshold 0.01', out.stderr)
+    assert float(re.search(r'measure (\S+) is', out.stderr).group(1)) < 1e-6
 
 
 @pytest.mark.parametrize('args, code, error', [

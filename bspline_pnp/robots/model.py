@@ -422,20 +422,23 @@ class Robot(abc.ABC):
 
 
 def check_branch(names: Sequence[str], t: np.ndarray, q: np.ndarray, qd: np.ndarray,
-                 qdd: np.ndarray) -> None:
+                 qdd: np.ndarray, flip: Optional[int] = None) -> None:
     """Raise BranchFlipError where q changes between samples more than its motion explains.
 
     The change predicted from the derivatives at both ends (the corrected trapezoid rule,
     exact for quintics up to O(dt^5)) is compared with the actual change. Samples further
     apart than ``BRANCH_MAX_STEP`` are not compared (that error term grows with dt^5):
-    ``plan_for_robot`` checks such a plan on a grid of 1 ms as well.
+    ``plan_for_robot`` checks such a plan on a grid of 1 ms as well. ``flip``: what
+    ``sample_kernels.first_flip`` gave for these samples, where the caller ran it.
     """
     if len(t) < 2:
         return
     frozen = sample_kernels.frozen
-    if sample_kernels.first_flip(frozen(t), frozen(q), frozen(qd), frozen(qdd),
-                                 BRANCH_TOLERANCE, BRANCH_RELATIVE, BRANCH_MAX_STEP,
-                                 np.empty(2)) < 0:
+    if flip is None:
+        flip = sample_kernels.first_flip(frozen(t), frozen(q), frozen(qd), frozen(qdd),
+                                         BRANCH_TOLERANCE, BRANCH_RELATIVE, BRANCH_MAX_STEP,
+                                         np.empty(2))
+    if flip < 0:
         return  # the compiled pass found nothing; the NumPy form below names a flip
     dt = np.diff(t)[:, None]
     step = dt * 0.5 * (qd[1:] + qd[:-1]) + dt * dt / 12.0 * (qdd[:-1] - qdd[1:])

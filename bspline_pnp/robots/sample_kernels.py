@@ -40,6 +40,9 @@ def frozen(array: np.ndarray, dtype=float) -> np.ndarray:
     here (outputs stay writable), so that the kernels ``warm_up`` compiles are the ones a
     request calls, whatever the caller passed.
     """
+    if (type(array) is np.ndarray and not array.flags.writeable
+            and array.flags.c_contiguous and array.dtype == dtype):
+        return array  # already what a kernel takes (a plan's samples are)
     out = np.ascontiguousarray(array, dtype=dtype).view()
     out.flags.writeable = False
     return out

@@ -55,13 +55,15 @@ from typing import Optional, Sequence
 from bspline_pnp.common.errors import ConfigurationError, IKConvergenceError, \
     InvalidRequestError, SingularityError
 from bspline_pnp.robots import sample_kernels, serial_kernels
-from bspline_pnp.robots.model import CartesianTrajectory, check_branch, JointLimits, JointMotion, \
-    Robot
+from bspline_pnp.robots.model import BRANCH_MAX_STEP, BRANCH_RELATIVE, BRANCH_TOLERANCE, \
+    CartesianTrajectory, check_branch, JointLimits, JointMotion, Robot
 import numpy as np
 import pinocchio as pin
 
 
 TASKS = {'position': 3, 'position_yaw': 4, 'pose': 6}
+#: ``check_branch``'s tolerance, relative allowance and largest step, for path_motion.
+_BRANCH_CHECK = sample_kernels.frozen([BRANCH_TOLERANCE, BRANCH_RELATIVE, BRANCH_MAX_STEP])
 #: Seeds spread over the joint limits that the branch search solves from.
 BRANCH_SEEDS = 32
 
@@ -213,10 +215,6 @@ class SerialRobot(Robot):
         low, high = self.limits.checked_bounds('position', 1e-9)
         return np.all((q >= low) & (q <= high), axis=-1)
 
-    def _all_within_limits(self, q: np.ndarray) -> bool:
-        """Whether every row (N, n) lies inside every position limit (``within_limits``)."""
-        return not sample_kernels.outside(q, *self.limits.checked_bounds('position', 1e-9))
-
     def branches(self, position: np.ndarray, rotation: np.ndarray,
                  preferred: np.ndarray) -> np.ndarray:
         """In-limit IK solutions (K, n) of one pose, nearest to ``preferred`` first."""
@@ -310,13 +308,12 @@ class SerialRobot(Robot):
         the first that stays inside is returned (the one from home if none does).
 
         Returns:
-            q, qd, qdd, torques, gravity torques (N, n) and the singularity measure (N,)
-            of the path followed (``_follow``; +inf where clearly above the threshold).
+            What ``_follow`` returns for the path followed.
         """
         seed = trajectory.seed
         preferred = self.home if seed is None else np.asarray(seed, dtype=float)
         motion = self._follow(trajectory, rotation, preferred, solve_start=True)
-        if seed is not None or self._all_within_limits(motion[0]):
+        if seed is not None or not motion[-1]:
             return motion  # a robot's own branch (its state) is never left
         first = motion[0][0]
         for start in self.branches(trajectory.position[0], rotation[0], preferred):
@@ -326,7 +323,7 @@ class SerialRobot(Robot):
                 other = self._follow(trajectory, rotation, start, solve_start=False)
             except IKConvergenceError:
                 continue
-            if self._all_within_limits(other[0]):
+            if not other[-1]:
                 return other
         return motion
 
@@ -337,7 +334,13 @@ class SerialRobot(Robot):
         With ``solve_start``, ``start`` is a seed: the first sample is solved from it and
         its angles wrapped into the limits (``wrap_into_limits``) before the path is
         followed. Each later sample starts from the Taylor step of the one before, which
-        keeps the branch (``serial_kernels.path_motion``).
+        keeps the branch (``serial_kernels.path_motion``, which also makes the checks of
+        ``motion_and_torques``).
+
+        Returns:
+            q, qd, qdd, torques, gravity torques, jerk (N, n), the singularity measure (N,)
+            (+inf where clearly above the threshold), the first singular sample (or -1),
+            the first branch flip (k n + j, or -1) and whether a position leaves the limits.
 
         Raises:
             SingularityError: A sample before the first that did not converge is singular.
@@ -346,22 +349,24 @@ class SerialRobot(Robot):
         t = trajectory.t
         count = len(t)
         n = self.model.nq
-        q, qd, qdd, tau, gravity = (np.empty((count, n)) for _ in range(5))
+        q, qd, qdd, tau, gravity, jerk = (np.empty((count, n)) for _ in range(6))
         measure = np.full(count, np.inf)
         frozen = serial_kernels.frozen
         position = frozen(trajectory.position)
-        failed = serial_kernels.path_motion(
+        failed, singular, flip, out = serial_kernels.path_motion(
             self._chain, self._task_code, self._row_index, position, frozen(rotation),
             frozen(trajectory.velocity), frozen(trajectory.acceleration),
             frozen(trajectory.angular), frozen(t), frozen(start), solve_start,
             *self._wrap_bounds, self.ik.tolerance, self.ik.max_iterations, self.ik.damping,
-            float(self.singularity_threshold), q, qd, qdd, tau, gravity, measure)
+            float(self.singularity_threshold), _BRANCH_CHECK,
+            *self.limits.checked_bounds('position', 1e-9), q, qd, qdd, tau, gravity, measure,
+            jerk)
         if failed >= 0:
             residual, measure[failed:] = float(measure[failed]), np.inf
             self._check_measure(measure, t)
             raise IKConvergenceError(residual, self.ik.tolerance, self.ik.max_iterations,
                                      float(t[failed]), position[failed])
-        return q, qd, qdd, tau, gravity, measure
+        return q, qd, qdd, tau, gravity, jerk, measure, singular, flip, out
 
     def singularity(self, q: np.ndarray) -> np.ndarray:
         """Inverse condition number of the task Jacobian, shape (N,), in [0, 1]."""
@@ -406,13 +411,11 @@ class SerialRobot(Robot):
             RobotError: Unreachable, singular, branch flip or IK failure.
         """
         t = trajectory.t
-        q, qd, qdd, tau, gravity, measure = self._path_motion(
+        q, qd, qdd, tau, gravity, jerk, measure, singular, flip, _ = self._path_motion(
             trajectory, self.task_rotations(trajectory))
-        self._check_measure(measure, t)
-        check_branch(self.joint_names, t, q, qd, qdd)
-        jerk = np.zeros_like(qdd)
-        if len(t) >= 3:
-            sample_kernels.derivative(sample_kernels.frozen(t), sample_kernels.frozen(qdd), jerk)
+        if singular >= 0:
+            self._check_measure(measure, t)
+        check_branch(self.joint_names, t, q, qd, qdd, flip)
         return JointMotion(t, q, qd, qdd, jerk), tau, gravity
 
     # Dynamics ---------------------------------------------------------------------------

@@ -46,6 +46,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
+from bspline_pnp.robots import sample_kernels
 from bspline_pnp.robots.sample_kernels import frozen
 import numba
 import numpy as np
@@ -56,14 +57,15 @@ PRISMATIC = 1
 #: Task codes of ``newton``: position, position and yaw, full pose.
 TASK_CODES = {'position': 0, 'position_yaw': 1, 'pose': 2}
 #: A singular Jacobian gives inf or nan (then refused by the caller's singularity check),
-#: never an exception inside a kernel.
-_jit = numba.njit(cache=True, error_model='numpy')
+#: never an exception inside a kernel. Multiplies and adds may fuse (``contract``: the
+#: SCARA's follow loop 6 % faster; results move by rounding only, 1e-13 in qdd).
+_jit = numba.njit(cache=True, error_model='numpy', fastmath={'contract'})
 #: Helpers inlined into the kernels that call them: every one on a sample's path. A call
 #: passes each array of the chain and scratch tuples; the SCARA's follow loop took 3.5 us a
 #: sample with none inlined, 2.55 with those that take the tuples, 2.15 with all (for about
 #: 17 s more compilation of path_motion). The eigenvalue measure and the rotation log, off
 #: the usual path, stay calls.
-_inline = numba.njit(cache=True, error_model='numpy', inline='always')
+_inline = numba.njit(cache=True, error_model='numpy', fastmath={'contract'}, inline='always')
 
 
 class Chain(NamedTuple):
@@ -570,30 +572,33 @@ def _rnea_one(chain, q, qd, qdd, tau, rotations, offsets, f, gravity_tau, with_g
         f[i, 5] = nz + (wx * gy - wy * gx) + (vx * hy - vy * hx)
     for i in range(n - 1, -1, -1):
         sx, sy, sz = axis[i, 0], axis[i, 1], axis[i, 2]
+        r = rotations[i]
+        px, py, pz = offsets[i, 0], offsets[i, 1], offsets[i, 2]
         for part in range(2 if with_gravity else 1):
-            fi = f[i, 6 * part:6 * part + 6]
+            o = 6 * part  # element by element: slices cost more than the arithmetic here
+            f0, f1, f2, f3, f4, f5 = f[i, o], f[i, o + 1], f[i, o + 2], f[i, o + 3], \
+                f[i, o + 4], f[i, o + 5]
             if kind[i] == REVOLUTE:
-                torque = sx * fi[3] + sy * fi[4] + sz * fi[5]
+                torque = sx * f3 + sy * f4 + sz * f5
             else:
-                torque = sx * fi[0] + sy * fi[1] + sz * fi[2]
+                torque = sx * f0 + sy * f1 + sz * f2
             if part == 0:
                 tau[i] = torque + armature[i] * qdd[i]
             else:
                 gravity_tau[i] = torque
             if i > 0:  # X f = (R f_lin, R f_ang + p x R f_lin)
-                r, p, parent = rotations[i], offsets[i], f[i - 1, 6 * part:6 * part + 6]
-                lx = r[0, 0] * fi[0] + r[0, 1] * fi[1] + r[0, 2] * fi[2]
-                ly = r[1, 0] * fi[0] + r[1, 1] * fi[1] + r[1, 2] * fi[2]
-                lz = r[2, 0] * fi[0] + r[2, 1] * fi[1] + r[2, 2] * fi[2]
-                parent[0] += lx
-                parent[1] += ly
-                parent[2] += lz
-                parent[3] += (r[0, 0] * fi[3] + r[0, 1] * fi[4] + r[0, 2] * fi[5]
-                              + p[1] * lz - p[2] * ly)
-                parent[4] += (r[1, 0] * fi[3] + r[1, 1] * fi[4] + r[1, 2] * fi[5]
-                              + p[2] * lx - p[0] * lz)
-                parent[5] += (r[2, 0] * fi[3] + r[2, 1] * fi[4] + r[2, 2] * fi[5]
-                              + p[0] * ly - p[1] * lx)
+                lx = r[0, 0] * f0 + r[0, 1] * f1 + r[0, 2] * f2
+                ly = r[1, 0] * f0 + r[1, 1] * f1 + r[1, 2] * f2
+                lz = r[2, 0] * f0 + r[2, 1] * f1 + r[2, 2] * f2
+                f[i - 1, o] += lx
+                f[i - 1, o + 1] += ly
+                f[i - 1, o + 2] += lz
+                f[i - 1, o + 3] += (r[0, 0] * f3 + r[0, 1] * f4 + r[0, 2] * f5
+                                    + py * lz - pz * ly)
+                f[i - 1, o + 4] += (r[1, 0] * f3 + r[1, 1] * f4 + r[1, 2] * f5
+                                    + pz * lx - px * lz)
+                f[i - 1, o + 5] += (r[2, 0] * f3 + r[2, 1] * f4 + r[2, 2] * f5
+                                    + px * ly - py * lx)
 
 
 @_jit
@@ -862,7 +867,8 @@ def _wrap(q, low, high):
 @_jit
 def path_motion(chain, task, rows, target_position, target_rotation, velocity, acceleration,
                 angular, t, start, solve_start, low, high, tolerance, max_iterations, damping,
-                threshold, q, qd, qdd, tau, gravity, measure):
+                threshold, branch, low_checked, high_checked, q, qd, qdd, tau, gravity, measure,
+                jerk):
     r"""IK along a path from the start solution, with each sample's ``_derivatives_one``.
 
     The targets are the positions (N, 3) and rotations (N, 3, 3); the task rows ``rows``
@@ -875,11 +881,17 @@ def path_motion(chain, task, rows, target_position, target_rotation, velocity, a
     at 1 kHz; after a sample whose rates are not finite (singular) the seed is the
     linear extrapolation of the two before. Fills q, qd, qdd, tau, gravity (N, n) and
     measure (N,): the inverse condition number of each sample where it is not clearly
-    above ``threshold``, +inf where it is.
+    above ``threshold``, +inf where it is; then the checks of a joint motion: the jerk
+    (N, n) (``derivative``, zero under 3 samples), the first branch flip (``first_flip``
+    with ``branch`` = (tolerance, relative, max_step)) and whether a position leaves
+    [low_checked, high_checked].
 
     Returns:
-        -1, or the index of the first sample that did not converge (the outputs are then
-        incomplete); its largest task error is in ``measure[index]``.
+        (failed, singular, flip, out): failed is -1, or the index of the first sample that
+        did not converge (the outputs are then incomplete, the checks not made: flip -1,
+        out False); its largest task error is in ``measure[failed]``. singular: the first
+        sample (before ``failed``) whose measure is under ``threshold``, or -1; flip: k n
+        + j of the first flip, or -1; out: whether a position is outside.
     """
     count, n = q.shape
     m = rows.shape[0]
@@ -888,6 +900,7 @@ def path_motion(chain, task, rows, target_position, target_rotation, velocity, a
     more = _derivative_workspace(n, m)
     jacobian = np.empty((m, n))
     rate, rate2 = np.empty(m), np.empty(m)
+    singular = -1
     for k in range(count):
         if k == 0:
             for c in range(n):
@@ -897,7 +910,7 @@ def path_motion(chain, task, rows, target_position, target_rotation, velocity, a
                                        q[0], tolerance, max_iterations, damping, jacobian, work)
                 if not ok:
                     measure[0] = worst
-                    return 0
+                    return 0, -1, -1, False
                 _wrap(q[0], low, high)
         else:
             dt = t[k] - t[k - 1]
@@ -913,13 +926,25 @@ def path_motion(chain, task, rows, target_position, target_rotation, velocity, a
                                tolerance, max_iterations, damping, jacobian, work)
         if not ok:
             measure[k] = worst
-            return k
+            return k, singular, -1, False
         _task_rates(rows, velocity, angular, k, 0, rate)
         _task_rates(rows, acceleration, angular, k, 1, rate2)
         measure[k] = _derivatives_one(chain, rows, q[k], jacobian, origins, axes, tip, trig,
                                       rate, rate2, qd[k], qdd[k], tau[k], gravity[k],
                                       threshold, more)
-    return -1
+        if singular < 0 and measure[k] < threshold:
+            singular = k
+    if count >= 3:
+        sample_kernels.derivative(t, qdd, jerk)
+    else:
+        for k in range(count):
+            for c in range(n):
+                jerk[k, c] = 0.0
+    flip = -1
+    if count >= 2:
+        flip = sample_kernels.first_flip(t, q, qd, qdd, branch[0], branch[1], branch[2],
+                                         np.empty(2))
+    return -1, singular, flip, sample_kernels.outside(q, low_checked, high_checked)
 
 
 def warm_up(chain: tuple) -> None:
@@ -934,7 +959,8 @@ def warm_up(chain: tuple) -> None:
     bound = frozen(np.zeros(n))
     path_motion(chain, 0, rows, two, three, two, two, frozen(np.zeros((2, 3, 3))),
                 frozen(np.arange(2.0)), bound, False, bound, bound, 1e-11, 0, 1e-10, 0.01,
-                *(np.empty((2, n)) for _ in range(5)), np.empty(2))
+                frozen(np.ones(3)), bound, bound, *(np.empty((2, n)) for _ in range(5)),
+                np.empty(2), np.empty((2, n)))
     tip_motion(chain, q, q, q, np.empty((1, 6)))
     rnea(chain, q, q, q, np.empty((1, n)))
     inverse_condition(frozen(np.ones((1, 3, n))), np.empty(1))
