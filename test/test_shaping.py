@@ -180,8 +180,14 @@ def test_retime_builds_what_plan_with_that_T_builds():
     assert again.T == direct.T and again.binding_limit == 'given'
     np.testing.assert_array_equal(again.samples.position, direct.samples.position)
     assert again.peaks == direct.peaks and again.shaping == direct.shaping
+    # an unshaped B-spline move is timed again: what plan with that T gives, bit for bit
+    unshaped = retime(plan(*EAC, PAPER_LIMITS), 0.3, PAPER_LIMITS)
+    direct = plan(*EAC, PAPER_LIMITS, T=0.3)
+    assert unshaped.timing == direct.timing and unshaped.peaks == direct.peaks
+    np.testing.assert_array_equal(unshaped.samples.jerk, direct.samples.jerk)
+    np.testing.assert_array_equal(unshaped.via_points, direct.via_points)
     with pytest.raises(InvalidRequestError, match='a shaped plan'):
-        retime(plan(*EAC, PAPER_LIMITS), 0.3, PAPER_LIMITS)
+        retime(plan(*EAC, PAPER_LIMITS, method='piecewise'), 0.3, PAPER_LIMITS)
     with pytest.raises(InvalidRequestError, match='limit needs at least'):
         retime(reference, reference.T * 0.9, PAPER_LIMITS)
 

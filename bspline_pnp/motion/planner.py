@@ -412,18 +412,25 @@ def _timed(frame: LocalFrame, k1: float, k2: float, k_source: str, profile: BSpl
 
 def retime(result: Plan, T: float, limits: Optional[CartesianLimits],  # noqa: N803
            period: float = 1e-3) -> Plan:
-    """Build the same shaped move for another duration T [s] (as ``plan`` with T would).
+    """Build the same move for another duration T [s] (as ``plan`` with T would).
 
     For the steps of a timing search: the path, k1, k2 and the shapers are the plan's,
-    only the shaping is redone for T. ``limits`` as in ``plan``.
+    only the shaping is redone for T; an unshaped B-spline move under Cartesian limits is
+    timed and sampled again (no look-up, no new frame). ``limits`` as in ``plan``.
 
     Raises:
-        InvalidRequestError: A plan that is not shaped, or a T the limits do not allow.
+        InvalidRequestError: A plan neither shaped nor such a B-spline move, or a T the
+            limits do not allow.
     """
     profile = result.profile
+    T = require_positive('T', T)  # noqa: N806
+    if type(profile) is BSplineProfile and limits is not None:
+        timed = _timed(result.frame, result.k1, result.k2, result.k_source, profile, limits, T,
+                       require_positive('period', period), result.yaw_start, result.yaw_change)
+        if timed is not None:
+            return timed
     if not isinstance(profile, ShapedProfile):
         raise InvalidRequestError('plan', result.shaping, 'a shaped plan')
-    T = require_positive('T', T)  # noqa: N806
     shaped, timing, peaks_tau, rms_tau = _shaped(
         profile.base, result.frame, result.method, result.k1, result.k2, profile.shapers,
         limits, T, result.yaw_change, None)

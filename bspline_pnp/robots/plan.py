@@ -198,7 +198,10 @@ def plan_for_robot(robot: Robot, start: Sequence[float], goal: Sequence[float], 
         final = reference
     else:
         timing = CycleTime(joint.T, joint.binding_limit, bounds)
-        final = plan(start, goal, height, cartesian_limits, T=joint.T, **options)
+        if reference.method == 'bspline' and cartesian_limits is not None:
+            final = retime(reference, joint.T, cartesian_limits, options.get('period', 1e-3))
+        else:
+            final = plan(start, goal, height, cartesian_limits, T=joint.T, **options)
     final = replace(final, timing=timing)
     return RobotPlan(robot.name, policy, final, joints_of(final))
 

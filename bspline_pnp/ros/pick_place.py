@@ -36,11 +36,12 @@ go wrong with a request is decided here and raised as a typed error:
 from __future__ import annotations
 
 from dataclasses import dataclass
+import functools
 import math
 import time
 from typing import Optional, Sequence
 
-from bspline_pnp.common.errors import InvalidRequestError, require_finite
+from bspline_pnp.common.errors import BsplinePnpError, InvalidRequestError, require_finite
 from bspline_pnp.robots.model import cartesian_trajectory
 from bspline_pnp.robots.plan import plan_for_robot, RobotPlan
 from bspline_pnp.ros.planner_settings import PlannerSettings
@@ -76,21 +77,30 @@ class PlanOutcome:
 
     Attributes:
         result: The robot plan.
-        orientation: Tool orientation at every sample as quaternions (x, y, z, w),
-            shape (N, 4).
-        via_orientation: Tool orientation at the via points P1..P5, shape (5, 4).
+        via_orientation: Tool orientation at the via points P1..P5 as quaternions (x, y,
+            z, w), shape (5, 4).
         warnings: Human-readable warnings (a normalized quaternion, ...).
         plan_time: Wall time of the planning [s].
         start_source: Where the start came from: ``'robot state'`` (start left out),
             ``'request, checked against the robot state'`` or ``'request, no robot state'``.
+        rotations: The start and goal rotations of an arm with a 'pose' task, else
+            (None, None): the tool turns by the samples' yaw.
     """
 
     result: RobotPlan
-    orientation: np.ndarray
     via_orientation: np.ndarray
     warnings: tuple[str, ...]
     plan_time: float
     start_source: str = START_UNCHECKED
+    rotations: tuple = (None, None)
+
+    @functools.cached_property
+    def orientation(self) -> np.ndarray:
+        """Tool orientation at every sample as quaternions (x, y, z, w), shape (N, 4).
+
+        Made when first asked for (by the dense path, after the service has answered).
+        """
+        return _quaternions(self.result.cartesian.samples, *self.rotations)
 
 
 def quaternion_to_rotation(q: Sequence[float]) -> np.ndarray:
@@ -226,8 +236,23 @@ def plan_request(settings: PlannerSettings, start: Optional[PoseRequest], goal: 
         else:
             _check_start_distance(settings, p0, r0, state, queued)
     p1, r1 = check_pose('goal', goal, settings, warnings)
-    # both ends reachable before planning (one call; the start is named if both are not)
-    settings.robot.inverse_kinematics(np.stack([p0, p1]), np.stack([r0, r1]), seed=state)
+    try:
+        result, rotations = _planned(settings, p0, r0, p1, r1, state)
+    except BsplinePnpError:
+        # An end out of reach is named as such (the start if both are), not by what the
+        # path's planning met first.
+        settings.robot.inverse_kinematics(np.stack([p0, p1]), np.stack([r0, r1]), seed=state)
+        raise
+    via = _quaternions(result.cartesian.evaluate(result.cartesian.via_times), *rotations)
+    if queued:
+        source = f'{START_QUEUED} {queued}'
+    return PlanOutcome(result, via, tuple(warnings), time.perf_counter() - began, source,
+                       rotations)
+
+
+def _planned(settings: PlannerSettings, p0: np.ndarray, r0: np.ndarray, p1: np.ndarray,
+             r1: np.ndarray, state: Optional[np.ndarray]):
+    """Plan from the checked ends with the settings: (the RobotPlan, the rotations)."""
     options = {'eta': settings.eta, 'period': settings.period, 'table': settings.table,
                'seed': state,
                'out_of_domain': settings.out_of_domain,
@@ -236,10 +261,9 @@ def plan_request(settings: PlannerSettings, start: Optional[PoseRequest], goal: 
     if _pose_task(settings):
         # The orientation turns about one axis; its angle plays the part of the yaw change.
         angle = math.acos(max(-1.0, min(1.0, (np.trace(r1 @ r0.T) - 1.0) / 2.0)))
-        result = plan_for_robot(settings.robot, (*p0, 0.0), (*p1, angle), settings.height,
-                                settings.limits, settings.policy, rotation_start=r0,
-                                rotation_goal=r1, **options)
-        rotations = (r0, r1)
+        return plan_for_robot(settings.robot, (*p0, 0.0), (*p1, angle), settings.height,
+                              settings.limits, settings.policy, rotation_start=r0,
+                              rotation_goal=r1, **options), (r0, r1)
     else:
         yaws = []
         for name, rotation in (('start', r0), ('goal', r1)):
@@ -252,16 +276,9 @@ def plan_request(settings: PlannerSettings, start: Optional[PoseRequest], goal: 
         if state is not None:  # start where the tool joint is, not a turn away from it
             turns = round((settings.robot.tool_yaw(state) - yaws[0]) / (2.0 * math.pi))
             yaws[0] += 2.0 * math.pi * turns
-        result = plan_for_robot(settings.robot, (*p0, yaws[0]), (*p1, yaws[1]),
-                                settings.height, settings.limits, settings.policy, **options)
-        rotations = (None, None)
-    cartesian = result.cartesian
-    orientation = _quaternions(cartesian.samples, *rotations)
-    via = _quaternions(cartesian.evaluate(cartesian.via_times), *rotations)
-    if queued:
-        source = f'{START_QUEUED} {queued}'
-    return PlanOutcome(result, orientation, via, tuple(warnings), time.perf_counter() - began,
-                       source)
+        return plan_for_robot(settings.robot, (*p0, yaws[0]), (*p1, yaws[1]),
+                              settings.height, settings.limits, settings.policy,
+                              **options), (None, None)
 
 
 def _quaternions(samples, rotation_start, rotation_goal) -> np.ndarray:

@@ -404,14 +404,9 @@ class PlannerNode(Node):
             outcome = plan_request(settings, conversions.pose_request(request.start),
                                    conversions.pose_request(request.goal), state, after)
             points = conversions.trajectory_points(outcome, settings.point_tolerance)
-            if queued:  # built when it goes out: the rest of what executes, from then on
-                trajectory = None
-            else:
-                start_ns = now_ns + int(round(settings.start_delay * 1e9))
-                trajectory = conversions.trajectory_cdr(
-                    outcome.result.joints.names, settings.base_frame,
-                    start_ns if settings.stamp_policy == 'now' else 0, points,
-                    settings.effort == 'feed_forward')
+            start_ns = now_ns + int(round(settings.start_delay * 1e9))
+            # the trajectory's stamp (made after the answer); a queued move's is set then
+            stamp_ns = None if queued else start_ns if settings.stamp_policy == 'now' else 0
         except BsplinePnpError as error:
             self._fail(error, robot, now_ns, start_text, goal_text)
             return response
@@ -434,9 +429,11 @@ class PlannerNode(Node):
         else:  # anchored where it starts (on receipt: set again when it is published)
             schedule.restart(start_ns if settings.stamp_policy == 'now' else now_ns, segment)
         start_ns = schedule.begin_ns(segment)
-        # The response goes out first; the topics follow as soon as this callback returns.
-        self._outbox.append((outcome, trajectory, segment, settings.base_frame, robot, now_ns,
-                             start_text, goal_text))
+        # The response goes out first; the messages are made and published as soon as
+        # this callback returns (a queued move's: the rest of what executes, from then on).
+        self._outbox.append((outcome, points, stamp_ns, settings.effort == 'feed_forward',
+                             segment, settings.base_frame, robot, now_ns, start_text,
+                             goal_text))
         self._flush.trigger()
         self._counts['planned'] += 1
         # One Path filled per response: sent before the next request's callback runs
@@ -447,13 +444,16 @@ class PlannerNode(Node):
     def _publish_pending(self) -> None:
         schedule = self._schedule
         while self._outbox:
-            outcome, trajectory, segment, frame, robot, now_ns, start, goal = \
-                self._outbox.popleft()
+            outcome, points, stamp_ns, feed_forward, segment, frame, robot, now_ns, start, \
+                goal = self._outbox.popleft()
             settings = self._settings
             try:
-                queued = trajectory is None
+                queued = stamp_ns is None
                 count = len(segment.t)
-                if queued:  # the rest of what executes, from this instant, then this move
+                if not queued:
+                    trajectory = conversions.trajectory_cdr(outcome.result.joints.names, frame,
+                                                            stamp_ns, points, feed_forward)
+                else:  # the rest of what executes, from this instant, then this move
                     # stamped with that instant, so that its delivery takes nothing off it
                     at_ns = self.get_clock().now().nanoseconds
                     late = schedule.not_before(segment, at_ns)
@@ -464,8 +464,7 @@ class PlannerNode(Node):
                     points = schedule.points_from(at_ns)
                     count = len(points.t)
                     trajectory = conversions.trajectory_cdr(
-                        outcome.result.joints.names, frame, at_ns, points,
-                        settings.effort == 'feed_forward')
+                        outcome.result.joints.names, frame, at_ns, points, feed_forward)
                 self._trajectory.publish(trajectory)
                 if (not queued and settings.stamp_policy != 'now'
                         and schedule.segments[0] is segment):

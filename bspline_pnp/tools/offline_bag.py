@@ -71,7 +71,7 @@ def write_run(path: str, robot, plan, record: MoveRecord, summary: dict,
     try:
         for topic, msgtype in TOPICS.items():
             writer.add_topic(topic, msgtype)
-        outcome = PlanOutcome(plan, np.zeros((0, 4)), np.zeros((5, 4)), (), 0.0)
+        outcome = PlanOutcome(plan, np.zeros((5, 4)), (), 0.0)
         writer.write('/joint_trajectory', START_NS,
                      conversions.joint_trajectory(outcome, robot.base_frame, START_NS))
         acceleration = end_effector_acceleration(record)
