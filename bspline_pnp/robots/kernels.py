@@ -30,7 +30,7 @@ from bspline_pnp.robots.model import Robot
 
 #: Measured on this project's 2-core machine (``NUMBA_CACHE_DIR`` empty, then filled) [s]:
 #: the first start of a Delta and of a serial arm (whose chain kernels come on top).
-FIRST_START = {'delta': 45.0, 'serial': 105.0}
+FIRST_START = {'delta': 45.0, 'serial': 120.0}
 LATER_START = 3.0
 
 
