@@ -318,10 +318,9 @@ def _cholesky(a):
 
 
 @_inline
-def _solve_spd(a, b):
-    """Solve a x = b in place of b for a symmetric positive definite a (m, m) (Cholesky)."""
+def _cholesky_solve(a, b):
+    """Solve L L^T x = b in place of b, L the lower triangle of a (m, m) (``_cholesky``)."""
     m = a.shape[0]
-    _cholesky(a)
     for i in range(m):
         s = b[i]
         for k in range(i):
@@ -335,19 +334,33 @@ def _solve_spd(a, b):
 
 
 @_inline
+def _solve_spd(a, b):
+    """Solve a x = b in place of b for a symmetric positive definite a (m, m) (Cholesky)."""
+    _cholesky(a)
+    _cholesky_solve(a, b)
+
+
+@_inline
+def _transposed_times(jacobian, w, out):
+    """Set out (n,) = J^T w for J (m, n), w (m,)."""
+    m, n = jacobian.shape
+    for c in range(n):
+        s = 0.0
+        for a in range(m):
+            s += jacobian[a, c] * w[a]
+        out[c] = s
+
+
+@_inline
 def _minimum_norm(jacobian, rhs, damping, out, normal, work):
     """Set out (n,) = J^T (J J^T + damping I)^{-1} rhs; normal (m, m), work (m,) scratch."""
-    m, n = jacobian.shape
+    m = jacobian.shape[0]
     _normal(jacobian, normal)
     for a in range(m):
         normal[a, a] += damping
         work[a] = rhs[a]
     _solve_spd(normal, work)
-    for c in range(n):
-        s = 0.0
-        for a in range(m):
-            s += jacobian[a, c] * work[a]
-        out[c] = s
+    _transposed_times(jacobian, work, out)
 
 
 @_inline
@@ -781,21 +794,8 @@ def _solve_factored(jacobian, factor, pivots, rhs, out, work):
     for i in range(m):
         work[i] = rhs[i]
     if m < n:
-        for i in range(m):
-            s = work[i]
-            for k in range(i):
-                s -= factor[i, k] * work[k]
-            work[i] = s / factor[i, i]
-        for i in range(m - 1, -1, -1):
-            s = work[i]
-            for k in range(i + 1, m):
-                s -= factor[k, i] * work[k]
-            work[i] = s / factor[i, i]
-        for c in range(n):
-            s = 0.0
-            for a in range(m):
-                s += jacobian[a, c] * work[a]
-            out[c] = s
+        _cholesky_solve(factor, work)
+        _transposed_times(jacobian, work, out)
         return
     for c in range(m):
         pivot = pivots[c]
