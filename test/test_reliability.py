@@ -1037,6 +1037,13 @@ def _catches(pid, signum):
     return bool(mask >> (signum - 1) & 1)
 
 
+def _has_joint_state(probe):
+    """Whether the planner's latest status report says it has a joint state of the robot."""
+    statuses = probe.named(': status')
+    return bool(statuses) and any(v.key == 'joint_state' and v.value.startswith('joint state ')
+                                  for v in statuses[-1].values)
+
+
 def _bringup(*args):
     return start_process([sys.executable, '-m', 'bspline_pnp.tools.cli', 'bringup', *args])
 
@@ -1096,15 +1103,15 @@ def test_a_recorder_that_fails_does_not_stop_the_cell(ros, tmp_path):
     planner.write_text('planner_node:\n  ros__parameters:\n    subscriber_timeout: 1.0\n')
     cell = _bringup('--record', str(blocker / 'bag'), '--planner-config', str(planner))
     probe = Probe('reliability_no_bag')
-    states = []
-    probe.node.create_subscription(JointState, 'joint_states', states.append, 10)
     try:
         probe.ready()
-        # planned from the robot's state: the simulator, slower to start on a busy machine
-        # than the planner's bounded wait for a first state, must be publishing it
-        assert spin_until(probe.node, lambda: len(states) >= 2, 30.0)
-        assert len(probe.call(_pose([*EAC_START, 0, 0, 0, 0]),
-                              _pose([*EAC_GOAL, 0, 0, 0, 1])).poses) == 5
+        # Planned from the robot's state. The planner serves once its bounded wait for a
+        # first state is over, which on a busy machine can be before the simulator
+        # publishes; and the probe hearing the simulator is not the planner hearing it. So
+        # the request waits until the planner's own status report has a joint state.
+        assert spin_until(probe.node, lambda: _has_joint_state(probe), 30.0)
+        plan = probe.call(_pose([*EAC_START, 0, 0, 0, 0]), _pose([*EAC_GOAL, 0, 0, 0, 1]))
+        assert len(plan.poses) == 5, [r.message for r in probe.named('plan_pick_place')]
         # The recorder fails as it starts, which on a busy machine can come after the
         # planner served: the cell is stopped only once bring-up has seen it fail.
         assert spin_until(probe.node, lambda: 'recorder_node exited with status 1'
@@ -1143,6 +1150,27 @@ def test_second_campaign_bringup_signalled_while_it_starts_stops_cleanly(ros, si
     for pid in pids:  # whatever it had started is gone
         with pytest.raises(ProcessLookupError):
             os.kill(pid, 0)
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize('signum', [signal.SIGINT, signal.SIGTERM], ids=['int', 'term'])
+def test_a_node_stopped_while_it_imports_exits_at_once(ros, signum):
+    # Fresh-clone CI: bring-up stopped while its nodes imported their modules (four or
+    # five seconds on a loaded machine) escalated to SIGTERM after 5 s. The stop signals
+    # were blocked through the imports, so the stop waited for them and for the node's
+    # construction. Started as bring-up starts it (the signals blocked) and signalled at
+    # once, the node now ends before any of its modules is imported: nothing to take down.
+    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    try:
+        node = start_process([sys.executable, '-m', 'bspline_pnp.ros.entry', 'planner_node'])
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+    node.send_signal(signum)  # pending in the child until its entry point unblocks it
+    code = node.wait(timeout=60)
+    out, err = read_output(node)
+    assert code == 0, out + err
+    assert err == f'planner_node: stopped by {signal.Signals(signum).name} while starting\n'
+    assert out == ''
 
 
 @pytest.mark.ros

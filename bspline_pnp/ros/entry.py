@@ -15,19 +15,23 @@
 """Entry points of the nodes (console scripts and ``python -m bspline_pnp.ros.entry NODE``).
 
 Importing a node module takes a second or more (rclpy, NumPy, SciPy, Pinocchio, the
-compiled kernels). A stop in that time (``ros2 launch`` or ``bringup`` stopped at once)
-must still stop the node, with status 0. ``bringup`` starts the nodes with SIGINT and
-SIGTERM blocked (a signal while the interpreter itself was starting killed it with status
-1), ``run`` blocks them too when started otherwise, and they stay blocked through the
-imports: ``run_node`` unblocks them once the node's handlers are installed, which then take
-a signal that came meanwhile. (Unblocked, a SIGINT in the imports was a KeyboardInterrupt
-that could be raised inside an import lock's weakref callback, where Python drops it: the
-stop was lost and the node started.) ``faulthandler`` is on, so a crash in native code
-leaves the Python stacks on stderr.
+compiled kernels), four or five on a loaded machine. A stop in that time (``ros2 launch``
+or ``bringup`` stopped at once) must end the node at once, with status 0: nothing exists
+yet that a stop would have to take down (no context, no node, no open file), so ``run``'s
+handler says so on stderr and exits. ``bringup`` starts the nodes with SIGINT and SIGTERM
+blocked (a signal while the interpreter itself was starting killed it with status 1);
+``run`` unblocks them once that handler is installed, and a signal that came meanwhile
+reaches it then. (Python's own SIGINT handler raised a KeyboardInterrupt in the imports,
+which Python drops when it is raised inside an import lock's weakref callback: the stop was
+lost. Blocking the signals through the imports instead kept the stop waiting for them: on
+a loaded machine the node stopped after ``bringup``'s 5 s.) ``run_node`` replaces the
+handler with the node's own once the imports are done. ``faulthandler`` is on, so a crash
+in native code leaves the Python stacks on stderr.
 """
 
 import faulthandler
 import importlib
+import os
 import signal
 import sys
 
@@ -35,17 +39,22 @@ import sys
 NODES = {'planner_node': 'bspline_pnp.ros.planner_node',
          'simulator_node': 'bspline_pnp.ros.simulator_node',
          'recorder_node': 'bspline_pnp.ros.recorder_node'}
+STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
 
 
 def run(name: str, argv=None) -> int:
-    """Import the node's module and run its main; a stop signal meanwhile is a stop."""
+    """Import the node's module and run its main; a stop signal meanwhile ends the process."""
     faulthandler.enable()
-    # blocked until the node's handlers are installed (run_node unblocks them)
-    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
-    try:
-        return importlib.import_module(NODES[name]).main(argv)
-    except KeyboardInterrupt:  # a SIGINT while main runs without run_node's handlers
-        return 0
+
+    def stop_while_starting(signum, frame):
+        os.write(2, f'{name}: stopped by {signal.Signals(signum).name} while starting\n'
+                 .encode())
+        os._exit(0)
+
+    for signum in STOP_SIGNALS:
+        signal.signal(signum, stop_while_starting)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)  # blocked by bringup
+    return importlib.import_module(NODES[name]).main(argv)
 
 
 def planner_node() -> int:

@@ -196,9 +196,6 @@ def run_node(factory: Callable[[], Node], name: str, args=None) -> int:
         stopping.append(signum)
 
     previous = {s: signal.signal(s, note) for s in (signal.SIGINT, signal.SIGTERM)}
-    # entry.run and bring-up keep the stop signals blocked through the imports: one that
-    # came meanwhile is delivered now, to ``note``
-    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     try:
