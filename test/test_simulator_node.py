@@ -114,3 +114,48 @@ def test_a_stall_of_the_simulator_is_reported_not_hidden():
         code, _, err = stop_node(process)
         assert code == 0, err
     assert 'the simulation stalled' in err and 's of simulated time skipped' in err
+
+
+def test_a_trajectory_received_during_a_stall_starts_at_its_receipt():
+    # Fresh-clone CI: after a stall the executor ran the overdue tick before the waiting
+    # trajectory's callback, and the tick caught up past its receipt at once: the robot at
+    # rest started the move 43 ms after its receipt, and the planner's next move, queued
+    # on the time the first was sent, was refused. The executor's order is reproduced
+    # here by calling the two callbacks in it, on a node that does not spin; a late tick
+    # now leaves its catch-up to the next.
+    from bspline_pnp.ros.simulator_node import SimulatorNode
+    from rclpy.serialization import serialize_message
+    from trajectory_msgs.msg import JointTrajectoryPoint
+    from builtin_interfaces.msg import Duration
+    rclpy.init()
+    node = SimulatorNode()
+    try:
+        session, dt = node._session, node._config.simulation.dt
+        wall, simulated, ros_ns = node._origin
+        stall = 0.05  # the clock 50 ms ahead of the simulation
+        node._origin = (wall - stall, simulated, ros_ns - int(stall * 1e9))
+        now_ns = node.get_clock().now().nanoseconds
+        received_ns = now_ns - 30_000_000  # 30 ms ago, during the stall
+        robot = load_robot('delta')
+        home = [float(v) for v in robot.home]
+        message = JointTrajectory(joint_names=list(robot.joint_names), points=[
+            JointTrajectoryPoint(positions=[home[0] + 0.002 * k] + home[1:],
+                                 time_from_start=Duration(nanosec=10_000_000 * k))
+            for k in range(11)])
+        began = session.time
+        node._on_tick()  # first in the executor's order: the overdue timer
+        assert session.time - began == pytest.approx(node._steps * dt)  # its own steps only
+        node._on_trajectory(serialize_message(message), {'received_timestamp': received_ns})
+        arrival = node._arrivals[0][0]
+        assert arrival > session.time  # received after where the late tick left it
+        started = []
+        start = session.start
+        session.start = lambda item: (started.append(session.time), start(item))
+        deadline = time.monotonic() + 30
+        while not started and time.monotonic() < deadline:
+            node._on_tick()  # catches up while the take-in thread works
+            time.sleep(dt)
+        assert started and started[0] == pytest.approx(arrival, abs=dt)
+    finally:
+        node.destroy_node()
+        rclpy.shutdown()

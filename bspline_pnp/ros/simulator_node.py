@@ -30,8 +30,10 @@ its state before a first point: a trajectory that holds the rest of the executin
 continues it seamlessly. While a trajectory that arrived at a robot at rest is taken in,
 the simulation waits at the instant it arrived (at most ``HOLD``; one to start on receipt
 that took longer starts at its beginning) and catches up once it has started; joint_states
-are stamped on the ROS clock (a stall beyond ``CATCH_UP`` is skipped, not caught up: a
-WARN in the log and in the status, whose ``time_skipped`` adds it up). A
+are stamped on the ROS clock. A stall is caught up by the tick after the first late one,
+so that a trajectory received meanwhile still starts at its receipt (one that starts more
+than ``LATE_START`` after it is named in a WARN); a stall beyond ``CATCH_UP`` is skipped,
+not caught up: a WARN in the log and in the status, whose ``time_skipped`` adds it up. A
 trajectory with unknown or missing joints, arrays of the wrong length, non-finite values,
 times that do not increase, more than ``max_points`` points or longer than
 ``max_duration``, a point outside the robot's position or velocity limits, or a far start
@@ -86,6 +88,9 @@ STATUS_PERIOD = 1.0
 #: with the error of a constant lag of about that much (a stall just over 0.25 s lost, as
 #: inferred; not measured). A stall longer than this (a stopped process) is lost.
 CATCH_UP = 2.0
+#: A trajectory for a robot at rest that starts later than this after its receipt is
+#: named in a WARN (its sender's schedule is off by as much) [s].
+LATE_START = 0.01
 #: Longest a robot at rest waits at the arrival of a trajectory being taken in [s]: a move's
 #: take-in is done well before; a larger one starts later, and joint_states go on.
 HOLD = 0.1
@@ -139,6 +144,7 @@ class SimulatorNode(Node):
         self._start_ticking()
         self._counts = {'moves': 0, 'rejected': 0, 'faults': 0, 'superseded': 0}
         self._lost = 0.0  # simulated time skipped after stalls beyond CATCH_UP [s]
+        self._deferred = False  # whether the last tick was late and left its catch-up
         self._last_fault = ''
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.create_timer(STATUS_PERIOD, self._report_status)
@@ -285,6 +291,14 @@ class SimulatorNode(Node):
             try:
                 if isinstance(item, Exception):
                     raise item
+                arrival = item['arrival']
+                if (arrival is not None and not item['stamped'] and not self._session.moving
+                        and self._session.time - arrival > LATE_START):
+                    late = self._session.time - arrival
+                    self.get_logger().warning(
+                        f'a trajectory for the robot at rest starts {late * 1e3:.0f} ms after '
+                        f'its receipt (taken in late: the CPU is short); it runs from its '
+                        'beginning, that much later than its sender expects')
                 self._session.start(item)
             except Exception as error:  # noqa: B902 - a callback must never raise
                 self._reject(error)
@@ -339,6 +353,7 @@ class SimulatorNode(Node):
 
         A tick that comes late (a busy machine) simulates the steps it missed, up to
         ``CATCH_UP`` seconds; beyond, the simulation lags for good and the origin moves.
+        The tick after a late one does: the late one simulates its own steps only.
         """
         factor = self._config.values['real_time_factor']
         if factor == 0.0:
@@ -356,6 +371,16 @@ class SimulatorNode(Node):
                 f'(more than CATCH_UP = {CATCH_UP:g} s behind the clock; '
                 f'{self._lost:.3f} s so far)')
             return most
+        if due > self._steps and not self._deferred:
+            # The executor runs a due timer before a subscription that became ready in the
+            # same wait: caught up at once, this tick would pass the receipt of a trajectory
+            # whose callback has not run yet, and a robot at rest would start it that much
+            # later (43 ms in a fresh-clone CI run, and the planner's next move, queued on
+            # the time the first was sent, was refused as a far start). So a late tick
+            # simulates its own steps only; the next one, after those callbacks, the rest.
+            self._deferred = True
+            return self._steps
+        self._deferred = False
         return due
 
     def _on_tick(self) -> None:
