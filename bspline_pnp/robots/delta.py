@@ -57,8 +57,8 @@ from typing import Optional
 
 from bspline_pnp.common.errors import InvalidRequestError, SingularityError, UnreachableError
 from bspline_pnp.robots import sample_kernels
-from bspline_pnp.robots.model import cartesian_trajectory, CartesianTrajectory, check_branch, \
-    JointLimits, JointMotion, Robot, rotation_z
+from bspline_pnp.robots.model import BRANCH_CHECK, cartesian_trajectory, CartesianTrajectory, \
+    check_branch, JointLimits, JointMotion, Robot, rotation_z
 import numpy as np
 import pinocchio as pin
 
@@ -427,18 +427,19 @@ class DeltaRobot(Robot):
         Any sample the kernel finds unreachable or too close to a singularity is handed to
         the NumPy form, which raises the typed error naming it.
         """
+        from bspline_pnp.robots import delta_kernels as kernels  # numba: only where needed
         self._check_fixed_yaw(trajectory)
-        out = self._compiled_motion(trajectory.position, trajectory.velocity,
-                                    trajectory.acceleration, trajectory.jerk)
-        if out is None:
+        frozen = sample_kernels.frozen
+        *parts, tau, gravity = out = tuple(
+            np.empty((len(trajectory.t), 4 if self.yaw_axis else 3)) for _ in range(6))
+        bad, flip = kernels.path_motion(
+            self.kernel_parameters, self.geometry.tool_offset, self.singularity_threshold,
+            frozen(trajectory.position), frozen(trajectory.velocity),
+            frozen(trajectory.acceleration), frozen(trajectory.jerk), frozen(trajectory.yaw),
+            self.inertia.tool_inertia, BRANCH_CHECK, frozen(trajectory.t), *out)
+        if bad >= 0:
             return super().motion_and_torques(trajectory)
-        *parts, tau, gravity = out
-        if self.yaw_axis:  # the tool axis follows the yaw
-            for r, part in enumerate(parts):
-                part[:, 3] = trajectory.yaw[:, r]
-            np.multiply(trajectory.yaw[:, 2], self.inertia.tool_inertia, out=tau[:, 3])
-            gravity[:, 3] = 0.0
-        check_branch(self.joint_names, trajectory.t, *parts[:3])
+        check_branch(self.joint_names, trajectory.t, *parts[:3], flip=flip)
         return JointMotion(trajectory.t, *parts), tau, gravity
 
     # Dynamics ---------------------------------------------------------------------------

@@ -29,6 +29,7 @@ three arm azimuths.
 
 import math
 
+from bspline_pnp.robots import sample_kernels
 import numba
 import numpy as np
 
@@ -253,6 +254,37 @@ def joint_motion(p, tool_offset, threshold, position, velocity, acceleration, je
             tau[k, i] = inertia * second + holding + diagonal * moving
             gravity[k, i] = holding + diagonal * lifted
     return -1
+
+
+@numba.njit(cache=True, error_model='numpy')
+def path_motion(p, tool_offset, threshold, position, velocity, acceleration, jerk, yaw,
+                tool_inertia, branch, t, q, qd, qdd, qddd, tau, gravity):
+    """``joint_motion``, the tool axis's column from the yaw, and the first branch flip.
+
+    Args:
+        yaw: The yaw and its three derivatives (N, 4); used when q has a fourth column (a
+            tool axis: it turns with the yaw, its torque is its inertia times the yaw
+            acceleration, no gravity).
+        tool_inertia: Inertia of the tool axis [kg m^2].
+        branch: Tolerance, relative tolerance and largest step of ``first_flip``.
+        t: Sample times (N,).
+
+    Returns:
+        (the first bad sample or -1, as ``joint_motion``; k n + j of the first branch flip
+        or -1, found only when every sample is fine).
+    """
+    bad = joint_motion(p, tool_offset, threshold, position, velocity, acceleration, jerk, q,
+                       qd, qdd, qddd, tau, gravity)
+    if bad >= 0:
+        return bad, -1
+    if q.shape[1] == 4:
+        for k in range(q.shape[0]):
+            q[k, 3], qd[k, 3], qdd[k, 3], qddd[k, 3] = yaw[k, 0], yaw[k, 1], yaw[k, 2], yaw[k, 3]
+            tau[k, 3] = tool_inertia * yaw[k, 2]
+            gravity[k, 3] = 0.0
+    flip = sample_kernels.first_flip(t, q, qd, qdd, branch[0], branch[1], branch[2],
+                                     np.empty(2))
+    return -1, flip
 
 
 def warm_up() -> None:

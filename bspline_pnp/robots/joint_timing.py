@@ -103,6 +103,16 @@ def _scaling_peaks(velocity, acceleration, jerk, dynamic, gravity, limits, out):
 QUANTITIES = ('velocity', 'acceleration', 'jerk', 'torque')
 
 
+def _make_table(limits: JointLimits) -> tuple[np.ndarray, tuple]:
+    """Return the limits (4, n) by quantity and the bound name of each entry (None: no limit)."""
+    table = np.array([limits.array(quantity) for quantity in QUANTITIES])
+    table.setflags(write=False)
+    names = tuple(None if quantity == 'jerk' and joint.jerk is None else
+                  f'{joint.name}.{quantity}'
+                  for quantity in QUANTITIES for joint in limits.joints)
+    return table, names
+
+
 def joint_cycle_time(motion: JointMotion, dynamic: np.ndarray, gravity: np.ndarray,
                      reference: float, limits: JointLimits) -> CycleTime:
     """Shortest T that keeps every joint limit on a uniform grid of a move of length T0.
@@ -120,7 +130,7 @@ def joint_cycle_time(motion: JointMotion, dynamic: np.ndarray, gravity: np.ndarr
     Raises:
         JointLimitError: Gravity alone exceeds a torque limit at some sample.
     """
-    table = np.array([limits.array(quantity) for quantity in QUANTITIES])
+    table, names = limits.derived('joint timing', _make_table)
     peaks = np.empty_like(table)
     arrays = (motion.velocity, motion.acceleration, motion.jerk, dynamic, gravity)
     bad = _scaling_peaks(*(np.ascontiguousarray(a, dtype=float) for a in arrays), table,
@@ -129,12 +139,8 @@ def joint_cycle_time(motion: JointMotion, dynamic: np.ndarray, gravity: np.ndarr
         k, j = divmod(bad, table.shape[1])
         raise JointLimitError(limits.names[j], 'torque (gravity alone)', float(gravity[k, j]),
                               f'{table[3, j]:.6g}', float(motion.t[k]))
-    bounds = {}
-    for row, quantity in zip(peaks.tolist(), QUANTITIES):
-        for j, name in enumerate(limits.names):
-            if quantity == 'jerk' and limits.joints[j].jerk is None:
-                continue
-            bounds[f'{name}.{quantity}'] = reference * row[j]
+    bounds = {name: reference * peak for name, peak in zip(names, peaks.ravel().tolist())
+              if name is not None}
     binding = max(bounds, key=bounds.get)
     return CycleTime(bounds[binding] * (1.0 + MARGIN), binding, bounds)
 

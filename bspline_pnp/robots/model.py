@@ -43,6 +43,8 @@ BRANCH_TOLERANCE = 1e-3
 BRANCH_RELATIVE = 0.1
 #: Sample spacing [s] above which the branch check of one grid is left to a denser one.
 BRANCH_MAX_STEP = 0.005
+#: The three above, as the compiled kernels take them.
+BRANCH_CHECK = sample_kernels.frozen([BRANCH_TOLERANCE, BRANCH_RELATIVE, BRANCH_MAX_STEP])
 
 
 @dataclass(frozen=True)
@@ -81,6 +83,12 @@ class JointLimits:
     def _derived(self) -> dict:
         """Arrays of ``array`` and limits of ``with_torque_headroom``, made once each."""
         return {}
+
+    def derived(self, key: str, make):
+        """Return what ``make(self)`` gives, made on the first call for ``key`` only."""
+        if key not in self._derived:
+            self._derived[key] = make(self)
+        return self._derived[key]
 
     def with_torque_headroom(self, headroom: float) -> 'JointLimits':
         """Return the same limits with each torque limit reduced by the fraction ``headroom``."""
@@ -142,14 +150,18 @@ class CartesianTrajectory:
     Attributes:
         t: Sample times [s], shape (N,).
         position: [m], shape (N, 3); velocity, acceleration, jerk likewise.
-        rotation: Orientation, shape (N, 3, 3).
-        angular: Angular velocity, acceleration and jerk in the base frame
-            [rad/s, rad/s^2, rad/s^3], shape (N, 3, 3) as (sample, order, axis).
         yaw: Yaw about z and its first three derivatives, shape (N, 4).
         full_orientation: True when the orientation was given in full (start and goal
             rotations), False when it is the yaw alone (a tool rotation may then apply).
         seed: Joint positions (n,) the path should start from where the IK has a choice
             of branch (the robot's state), or None for the robot's home pose.
+        turn: With a full orientation, the rotation vector w (3,) from start to goal, the
+            start rotation (3, 3) and the u-profile fraction with its three derivatives
+            (N, 4) that scales w; None for the yaw alone.
+
+    ``rotation`` (N, 3, 3) and ``angular`` (N, 3, 3: the angular velocity, acceleration
+    and jerk in the base frame by sample, order and axis) are made when first read: a
+    Delta reads neither.
     """
 
     t: np.ndarray
@@ -157,11 +169,28 @@ class CartesianTrajectory:
     velocity: np.ndarray
     acceleration: np.ndarray
     jerk: np.ndarray
-    rotation: np.ndarray
-    angular: np.ndarray
     yaw: np.ndarray
     full_orientation: bool = False
     seed: Optional[np.ndarray] = None
+    turn: Optional[tuple] = None
+
+    @functools.cached_property
+    def rotation(self) -> np.ndarray:
+        """Orientation, shape (N, 3, 3)."""
+        if self.turn is None:
+            return rotation_z(self.yaw[:, 0])
+        axis, start, phase = self.turn
+        return _exp_rotation(phase[:, :1] * axis[None, :]) @ start
+
+    @functools.cached_property
+    def angular(self) -> np.ndarray:
+        """Angular velocity, acceleration and jerk [rad/s^k], shape (N, 3, 3)."""
+        if self.turn is None:
+            angular = np.zeros((len(self.yaw), 3, 3))
+            angular[:, :, 2] = self.yaw[:, 1:]
+            return angular
+        axis, _, phase = self.turn
+        return phase[:, 1:, None] * axis[None, None, :]
 
 
 def rotation_z(yaw: np.ndarray) -> np.ndarray:
@@ -201,24 +230,18 @@ def cartesian_trajectory(samples, rotation_start: Optional[np.ndarray] = None,
         rotation_goal: Place orientation in the base frame, shape (3, 3), or None.
         seed: Joint positions the path should start from (the robot's state), or None.
     """
-    phase = np.asarray(samples.phase)
     yaw = np.stack([samples.yaw, samples.yaw_rate, samples.yaw_acceleration,
                     samples.yaw_jerk], axis=1)
-    check_orientations(rotation_start, rotation_goal)
-    if rotation_start is None:
-        rotation = rotation_z(yaw[:, 0])
-        angular = np.zeros((len(yaw), 3, 3))
-        angular[:, :, 2] = yaw[:, 1:]
-    else:
+    turn = None
+    if rotation_start is not None or rotation_goal is not None:
+        check_orientations(rotation_start, rotation_goal)
         start = _rotation('rotation_start', rotation_start)
         axis = pin.log3(_rotation('rotation_goal', rotation_goal) @ start.T)
-        rotation = _exp_rotation(phase[:, :1] * axis[None, :]) @ start
-        angular = phase[:, 1:, None] * axis[None, None, :]
+        turn = (axis, start, np.asarray(samples.phase))
     return CartesianTrajectory(np.asarray(samples.t), np.asarray(samples.position),
                                np.asarray(samples.velocity), np.asarray(samples.acceleration),
-                               np.asarray(samples.jerk), rotation, angular, yaw,
-                               rotation_start is not None,
-                               None if seed is None else np.asarray(seed, dtype=float))
+                               np.asarray(samples.jerk), yaw, turn is not None,
+                               None if seed is None else np.asarray(seed, dtype=float), turn)
 
 
 def check_orientations(rotation_start, rotation_goal) -> None:

@@ -54,16 +54,15 @@ from typing import Optional, Sequence
 
 from bspline_pnp.common.errors import ConfigurationError, IKConvergenceError, \
     InvalidRequestError, SingularityError
-from bspline_pnp.robots import sample_kernels, serial_kernels
-from bspline_pnp.robots.model import BRANCH_MAX_STEP, BRANCH_RELATIVE, BRANCH_TOLERANCE, \
-    CartesianTrajectory, check_branch, JointLimits, JointMotion, Robot
+from bspline_pnp.robots import serial_kernels
+from bspline_pnp.robots.model import BRANCH_CHECK, CartesianTrajectory, check_branch, \
+    JointLimits, JointMotion, Robot
 import numpy as np
 import pinocchio as pin
 
 
 TASKS = {'position': 3, 'position_yaw': 4, 'pose': 6}
 #: ``check_branch``'s tolerance, relative allowance and largest step, for path_motion.
-_BRANCH_CHECK = sample_kernels.frozen([BRANCH_TOLERANCE, BRANCH_RELATIVE, BRANCH_MAX_STEP])
 #: Seeds spread over the joint limits that the branch search solves from.
 BRANCH_SEEDS = 32
 
@@ -358,7 +357,7 @@ class SerialRobot(Robot):
             frozen(trajectory.velocity), frozen(trajectory.acceleration),
             frozen(trajectory.angular), frozen(t), frozen(start), solve_start,
             *self._wrap_bounds, self.ik.tolerance, self.ik.max_iterations, self.ik.damping,
-            float(self.singularity_threshold), _BRANCH_CHECK,
+            float(self.singularity_threshold), BRANCH_CHECK,
             *self.limits.checked_bounds('position', 1e-9), q, qd, qdd, tau, gravity, measure,
             jerk)
         if failed >= 0:

@@ -146,9 +146,9 @@ def check_pose(name: str, pose: PoseRequest, settings: PlannerSettings,
                                   'poses must be in the base frame (there is no TF look-up)')
     position = np.array([require_finite(f'{name}.position.{axis}', value)
                          for axis, value in zip('xyz', pose.position)])
-    quaternion = np.array([require_finite(f'{name}.orientation.{axis}', value)
-                           for axis, value in zip('xyzw', pose.orientation)])
-    norm = float(np.linalg.norm(quaternion))
+    x, y, z, w = quaternion = [require_finite(f'{name}.orientation.{axis}', value)
+                               for axis, value in zip('xyzw', pose.orientation)]
+    norm = math.sqrt(x * x + y * y + z * z + w * w)
     tolerance = settings.quaternion_tolerance
     if not abs(norm - 1.0) <= tolerance:
         raise InvalidRequestError(f'{name}.orientation norm', norm,
@@ -156,7 +156,7 @@ def check_pose(name: str, pose: PoseRequest, settings: PlannerSettings,
                                   'a unit quaternion (x, y, z, w)')
     if abs(norm - 1.0) > NORM_WARNING:
         warnings.append(f'{name}.orientation had norm {norm:.9g}; normalized')
-    return position, quaternion_to_rotation(quaternion / norm)
+    return position, quaternion_to_rotation([c / norm for c in quaternion])
 
 
 def _pose_task(settings: PlannerSettings) -> bool:
@@ -284,8 +284,10 @@ def _planned(settings: PlannerSettings, p0: np.ndarray, r0: np.ndarray, p1: np.n
 def _quaternions(samples, rotation_start, rotation_goal) -> np.ndarray:
     """Tool orientation quaternions (N, 4) of plan samples (yaw, or turning rotations)."""
     if rotation_start is None:
-        half = np.asarray(samples.yaw) / 2.0
-        zeros = np.zeros_like(half)
-        return np.column_stack([zeros, zeros, np.sin(half), np.cos(half)])
+        half = np.multiply(samples.yaw, 0.5)
+        out = np.zeros((len(half), 4))
+        np.sin(half, out=out[:, 2])
+        np.cos(half, out=out[:, 3])
+        return out
     rotation = cartesian_trajectory(samples, rotation_start, rotation_goal).rotation
     return np.array([rotation_to_quaternion(r) for r in rotation])
