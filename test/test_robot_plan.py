@@ -15,8 +15,8 @@
 """The robot plan facade: timing policies, joint-limit T, limit checks, configuration errors."""
 
 
-from bspline_pnp.common.errors import ConfigurationError, InvalidRequestError, JointLimitError, \
-    SingularityError, UnreachableError
+from bspline_pnp.common.errors import BsplinePnpError, ConfigurationError, InvalidRequestError, \
+    JointLimitError, SingularityError, UnreachableError
 from bspline_pnp.motion.timing import CartesianLimits, PAPER_LIMITS
 from bspline_pnp.robots.config import load_robot
 from bspline_pnp.robots.model import cartesian_trajectory, check_limits
@@ -202,3 +202,33 @@ def test_warm_up_compiles_every_kernel_a_request_uses():
                      PoseRequest('', (0.3, -0.1, -0.8), (0, 0, 0.3826834, 0.9238795)))
         """)
     assert count >= 5 and again == []
+
+
+def test_the_deltas_compiled_grid_timing_is_the_general_path_bit_for_bit(delta):
+    # DeltaRobot.grid_timing does in one call what plan_for_robot did in three (evaluate,
+    # motion_and_torques, joint_cycle_time); the same T, binding and bounds, to the bit.
+    from bspline_pnp.motion.planner import plan
+    from bspline_pnp.robots.joint_timing import joint_cycle_time
+    from bspline_pnp.robots.plan import TIMING_GRID
+    rng = np.random.default_rng(25)
+    limits = delta.limits.with_torque_headroom(TORQUE_HEADROOM)
+    home, _ = delta.forward_kinematics(delta.home[None])
+    compared = 0
+    for _ in range(60):
+        start = home[0] + rng.uniform([-0.3, -0.3, -0.1], [0.3, 0.3, 0.05])
+        goal = home[0] + rng.uniform([-0.3, -0.3, -0.1], [0.3, 0.3, 0.05])
+        yaws = rng.uniform(-1.0, 1.0, 2)
+        move = plan((*start, yaws[0]), (*goal, yaws[1]), 0.02, PAPER_LIMITS)
+        t = np.linspace(0.0, move.T, TIMING_GRID)
+        try:
+            motion, torque, gravity = delta.motion_and_torques(
+                cartesian_trajectory(move.evaluate(t)))
+            general = joint_cycle_time(motion, torque - gravity, gravity, move.T, limits)
+        except BsplinePnpError:  # out of reach: the fused call must decline it too
+            assert delta.grid_timing(move, t, limits) is None
+            continue
+        fused = delta.grid_timing(move, t, limits)
+        assert (fused.T, fused.binding_limit, fused.bounds) == (
+            general.T, general.binding_limit, general.bounds)
+        compared += 1
+    assert compared >= 40

@@ -311,6 +311,7 @@ class DeltaRobot(Robot):
         move = plan(start, (start[0] + 0.01, start[1], start[2]), 0.01, None, T=0.05,
                     k=(0.3, 0.1))
         self.motion_and_torques(cartesian_trajectory(move.samples))
+        self.grid_timing(move, np.linspace(0.0, move.T, 3), self.limits)
         self.inverse_kinematics(home, rotation_z(np.zeros(1)))
 
     def _compiled_arm_angles(self, position: np.ndarray) -> Optional[np.ndarray]:
@@ -441,6 +442,31 @@ class DeltaRobot(Robot):
             return super().motion_and_torques(trajectory)
         check_branch(self.joint_names, trajectory.t, *parts[:3], flip=flip)
         return JointMotion(trajectory.t, *parts), tau, gravity
+
+    def grid_timing(self, move, t: np.ndarray, limits: JointLimits):
+        """Time a polynomial move by the joint limits on the grid t, in one compiled call.
+
+        Returns what ``plan_for_robot`` computes from ``move.evaluate(t)``,
+        ``motion_and_torques`` and ``joint_cycle_time`` (a CycleTime), bit for bit; None
+        where that general path must run (no tool axis, another profile, or a sample it
+        must name in an error).
+        """
+        from bspline_pnp.motion.indices import PolynomialMotion
+        from bspline_pnp.robots import delta_kernels as kernels  # numba: only where needed
+        from bspline_pnp.robots import joint_timing
+        profile, frame = move.profile, move.frame
+        if not self.yaw_axis or not isinstance(profile, PolynomialMotion):
+            return None
+        table = joint_timing.limit_table(limits)
+        peaks = np.empty_like(table)
+        axes = np.array([frame.b * frame.u_axis, (0.0, 0.0, 1.0)])
+        if kernels.grid_timing(profile.curve.breaks, profile.curve.coeffs, t, move.T, axes,
+                               frame.origin, move.yaw_start, move.yaw_change,
+                               self.kernel_parameters, self.geometry.tool_offset,
+                               self.singularity_threshold, self.inertia.tool_inertia,
+                               BRANCH_CHECK, table, peaks):
+            return None
+        return joint_timing.cycle_time_of_peaks(peaks, move.T, limits)
 
     # Dynamics ---------------------------------------------------------------------------
 

@@ -29,7 +29,8 @@ three arm azimuths.
 
 import math
 
-from bspline_pnp.robots import sample_kernels
+from bspline_pnp.motion import profile_kernels
+from bspline_pnp.robots import joint_timing, sample_kernels
 import numba
 import numpy as np
 
@@ -285,6 +286,45 @@ def path_motion(p, tool_offset, threshold, position, velocity, acceleration, jer
     flip = sample_kernels.first_flip(t, q, qd, qdd, branch[0], branch[1], branch[2],
                                      np.empty(2))
     return -1, flip
+
+
+@numba.njit(cache=True, error_model='numpy')
+def grid_timing(breaks, coeffs, t, duration, axes, origin, yaw_start, yaw_change, p,
+                tool_offset, threshold, tool_inertia, branch, limits, peaks):
+    """Time a polynomial move by the joint limits on a grid, in one call.
+
+    ``profile_kernels.sample_move`` at the times t (its arguments up to ``yaw_change``),
+    ``path_motion`` of the samples (p to branch, with a tool axis), then
+    ``joint_timing.scaling_peaks`` of the motion into ``peaks`` (4, n) against ``limits``:
+    the arithmetic of ``evaluate``, ``motion_and_torques`` and ``joint_cycle_time``.
+
+    Returns:
+        0 when ``peaks`` is filled, else 1 (a sample unreachable or singular, a branch
+        flip, or gravity alone beyond a torque limit): the caller's general path then
+        raises the typed error that names it.
+    """
+    count = t.shape[0]
+    cartesian = np.empty((4, count, 3))
+    yaw = np.empty((4, count))
+    phase = np.empty((count, 4))
+    profile_kernels.sample_move(breaks, coeffs, t, duration, axes, origin, yaw_start,
+                                yaw_change, cartesian, yaw, phase)
+    rows = np.empty((count, 4))
+    for k in range(count):
+        rows[k, 0], rows[k, 1], rows[k, 2], rows[k, 3] = yaw[0, k], yaw[1, k], yaw[2, k], \
+            yaw[3, k]
+    q, qd, qdd, qddd, tau, gravity = (np.empty((count, 4)), np.empty((count, 4)),
+                                      np.empty((count, 4)), np.empty((count, 4)),
+                                      np.empty((count, 4)), np.empty((count, 4)))
+    bad, flip = path_motion(p, tool_offset, threshold, cartesian[0], cartesian[1],
+                            cartesian[2], cartesian[3], rows, tool_inertia, branch, t, q, qd,
+                            qdd, qddd, tau, gravity)
+    if bad >= 0 or flip >= 0:
+        return 1
+    dynamic = tau - gravity
+    if joint_timing.scaling_peaks(qd, qdd, qddd, dynamic, gravity, limits, peaks) >= 0:
+        return 1
+    return 0
 
 
 def warm_up() -> None:

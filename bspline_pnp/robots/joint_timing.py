@@ -66,7 +66,7 @@ def _refined(factor, out, row):
 
 
 @numba.njit(cache=True, error_model='numpy')
-def _scaling_peaks(velocity, acceleration, jerk, dynamic, gravity, limits, out):
+def scaling_peaks(velocity, acceleration, jerk, dynamic, gravity, limits, out):
     """Largest stretch each joint needs per quantity (velocity, acceleration, jerk, torque).
 
     ``limits`` (4, n) holds the velocity, acceleration, jerk and torque limits; ``out``
@@ -130,15 +130,26 @@ def joint_cycle_time(motion: JointMotion, dynamic: np.ndarray, gravity: np.ndarr
     Raises:
         JointLimitError: Gravity alone exceeds a torque limit at some sample.
     """
-    table, names = limits.derived('joint timing', _make_table)
+    table = limit_table(limits)
     peaks = np.empty_like(table)
     arrays = (motion.velocity, motion.acceleration, motion.jerk, dynamic, gravity)
-    bad = _scaling_peaks(*(np.ascontiguousarray(a, dtype=float) for a in arrays), table,
-                         peaks)
+    bad = scaling_peaks(*(np.ascontiguousarray(a, dtype=float) for a in arrays), table,
+                        peaks)
     if bad >= 0:
         k, j = divmod(bad, table.shape[1])
         raise JointLimitError(limits.names[j], 'torque (gravity alone)', float(gravity[k, j]),
                               f'{table[3, j]:.6g}', float(motion.t[k]))
+    return cycle_time_of_peaks(peaks, reference, limits)
+
+
+def limit_table(limits: JointLimits) -> np.ndarray:
+    """Return the limits (4, n) ``scaling_peaks`` takes: velocity, acceleration, jerk, torque."""
+    return limits.derived('joint timing', _make_table)[0]
+
+
+def cycle_time_of_peaks(peaks: np.ndarray, reference: float, limits: JointLimits) -> CycleTime:
+    """Return the joint-limit CycleTime of the stretches ``scaling_peaks`` found for T0."""
+    names = limits.derived('joint timing', _make_table)[1]
     bounds = {name: reference * peak for name, peak in zip(names, peaks.ravel().tolist())
               if name is not None}
     binding = max(bounds, key=bounds.get)
@@ -148,4 +159,4 @@ def joint_cycle_time(motion: JointMotion, dynamic: np.ndarray, gravity: np.ndarr
 def warm_up() -> None:
     """Compile (or load from numba's cache) the time-scaling kernels for float64 samples."""
     ones = np.ones((3, 2))
-    _scaling_peaks(ones, ones, ones, ones, 0.0 * ones, np.full((4, 2), 10.0), np.empty((4, 2)))
+    scaling_peaks(ones, ones, ones, ones, 0.0 * ones, np.full((4, 2), 10.0), np.empty((4, 2)))

@@ -188,10 +188,15 @@ def plan_for_robot(robot: Robot, start: Sequence[float], goal: Sequence[float], 
         final = replace(final, timing=CycleTime(final.T, binding, bounds))
         return RobotPlan(robot.name, policy, final, joints_of(final, checked))
 
-    grid = reference.evaluate(np.linspace(0.0, reference.T, TIMING_GRID))
-    motion, torque, gravity = robot.motion_and_torques(
-        cartesian_trajectory(grid, *orientation, seed))
-    joint = joint_cycle_time(motion, torque - gravity, gravity, reference.T, limits_of_joints)
+    t = np.linspace(0.0, reference.T, TIMING_GRID)
+    fused = getattr(robot, 'grid_timing', None)  # the same in one compiled call (the Delta)
+    joint = (fused(reference, t, limits_of_joints)
+             if fused is not None and rotation_start is None else None)
+    if joint is None:
+        motion, torque, gravity = robot.motion_and_torques(
+            cartesian_trajectory(reference.evaluate(t), *orientation, seed))
+        joint = joint_cycle_time(motion, torque - gravity, gravity, reference.T,
+                                 limits_of_joints)
     bounds.update(joint.bounds)
     if policy == 'both' and joint.T <= reference.T:
         timing = CycleTime(reference.T, reference.binding_limit, bounds)
