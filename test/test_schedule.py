@@ -105,3 +105,24 @@ def test_a_queued_move_that_goes_out_after_its_start_starts_later_not_cut():
     assert not points.velocity[0].any() and not points.acceleration[0].any()
     np.testing.assert_allclose(points.position[1:], second.position[1:], atol=0)  # all of it
     np.testing.assert_allclose(points.t[1:], second.t[1:], atol=1e-12)
+
+
+def test_a_queued_move_keeps_a_lead_for_its_delivery():
+    # Fresh-clone CI: a queued move that went out after its start, started at once, was
+    # begun part way by a consumer that took it in tens of milliseconds later (the robot
+    # at rest left the path tolerance). With a lead it waits at the goal for that long.
+    schedule = Schedule()
+    first = _segment(1, [0.0, 0.0], [1.0, -0.5])
+    schedule.restart(0, first)
+    second = _segment(2, [1.0, -0.5], [0.0, 0.0])
+    schedule.append(second, 0.0)
+    assert schedule.not_before(second, int(0.2 * NS), 0.03) == 0.0  # 100 ms ahead: in time
+    assert schedule.not_before(second, int(0.28 * NS), 0.03) == pytest.approx(0.01)
+    published = int(0.38 * NS)  # 70 ms after its (shifted) start
+    assert schedule.not_before(second, published, 0.03) == pytest.approx(0.1)
+    assert schedule.begin_ns(second) == pytest.approx(published + 0.03 * NS, abs=1)
+    points = schedule.points_from(published)
+    np.testing.assert_array_equal(points.position[0], first.position[-1])  # waits at rest
+    assert not points.velocity[0].any()
+    np.testing.assert_allclose(points.t[1:], second.t + 0.03, atol=1e-9)  # all of it, later
+    np.testing.assert_allclose(points.position[1:], second.position, atol=0)

@@ -90,6 +90,11 @@ STAMP_AHEAD = 0.005
 #: Longest a stopping planner waits for the subscribers of a trajectory it published in
 #: its stop (answered just before the signal) to acknowledge it [s].
 LAST_PLAN_ACK = 1.0
+#: Least time [s] between the publication of a queued move and its start: one that went
+#: out later (a busy machine) starts later, so that its delivery and the consumer's take-in
+#: do not begin it part way (a fresh-clone CI run: a queued move that went out after its
+#: start, at rest, was begun that far in and left the path tolerance).
+DELIVERY_LEAD = 0.03
 
 
 class PlannerNode(Node):
@@ -456,11 +461,12 @@ class PlannerNode(Node):
                 else:  # the rest of what executes, from this instant, then this move
                     # stamped with that instant, so that its delivery takes nothing off it
                     at_ns = self.get_clock().now().nanoseconds
-                    late = schedule.not_before(segment, at_ns)
+                    late = schedule.not_before(segment, at_ns, DELIVERY_LEAD)
                     if late > 0.0:
                         self.get_logger().warning(
-                            f'plan {segment.plan_id} went out {late * 1e3:.1f} ms after its '
-                            'planned start: it starts that much later')
+                            f'plan {segment.plan_id} went out {(DELIVERY_LEAD - late) * 1e3:.1f}'
+                            f' ms before its planned start (DELIVERY_LEAD is '
+                            f'{DELIVERY_LEAD * 1e3:g} ms): it starts {late * 1e3:.1f} ms later')
                     points = schedule.points_from(at_ns)
                     count = len(points.t)
                     trajectory = conversions.trajectory_cdr(

@@ -107,15 +107,16 @@ class Schedule:
         segment.begin = self.segments[-1].end + dwell
         self.segments.append(segment)
 
-    def not_before(self, segment: Segment, now_ns: int) -> float:
-        """Start ``segment``, and what follows it, no earlier than ``now_ns``.
+    def not_before(self, segment: Segment, now_ns: int, lead: float = 0.0) -> float:
+        """Start ``segment``, and what follows it, no earlier than ``lead`` after ``now_ns``.
 
         A queued move whose trajectory goes out after its planned start (a busy machine
         held the publication up) would otherwise be cut: the consumer would begin it part
         way, away from where the robot waits. The robot is then at rest at the previous
-        goal, so the move starts later instead. Returns the delay [s] (0 if in time).
+        goal, so the move starts later instead, ``lead`` [s] after its publication so that
+        its delivery and take-in do not cut it either. Returns the delay [s] (0 if in time).
         """
-        late = (now_ns - self.begin_ns(segment)) * 1e-9
+        late = (now_ns - self.begin_ns(segment)) * 1e-9 + lead
         if late <= 0.0:
             return 0.0
         for later in self.segments[self.segments.index(segment):]:

@@ -207,6 +207,7 @@ CONSTANTS = {
     'catch_up': ('bspline_pnp.ros.simulator_node', 'CATCH_UP', 1.0, 's'),
     'hold': ('bspline_pnp.ros.simulator_node', 'HOLD', 1.0, 's'),
     'late_start': ('bspline_pnp.ros.simulator_node', 'LATE_START', 1000.0, 'ms'),
+    'delivery_lead': ('bspline_pnp.ros.planner_node', 'DELIVERY_LEAD', 1000.0, 'ms'),
     'delivery': ('bspline_pnp.simulation.closed_loop', 'DELIVERY', 1e3, 'ms'),
     'hard_stop': ('bspline_pnp.simulation.closed_loop', 'HARD_STOP_MARGIN', 1e2, '%'),
     'answer_deadline': ('bspline_pnp.ros.answers', 'ANSWER_DEADLINE', 1.0, 's'),
