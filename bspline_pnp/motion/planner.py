@@ -554,12 +554,17 @@ def _via_points(profile: MotionProfile, frame: LocalFrame) -> np.ndarray:
     return frame.to_base(local)
 
 
+def sample_axes(frame: LocalFrame) -> np.ndarray:
+    """Return the base-frame images of the unit s_u and v (2, 3) that ``sample_move`` takes."""
+    return np.array([frame.b * frame.u_axis, (0.0, 0.0, 1.0)])
+
+
 def _sample(profile: MotionProfile, frame: LocalFrame, duration: float, t: np.ndarray,
             yaw_start: float, yaw_change: float, copy: bool = True) -> Samples:
     """Sample at times t; copy=False takes t over (a fresh float array of the caller's)."""
     t = np.array(t, dtype=float) if copy else t
     if isinstance(profile, PolynomialMotion):
-        axes = np.array([frame.b * frame.u_axis, (0.0, 0.0, 1.0)])
+        axes = sample_axes(frame)
         cartesian, yaw = np.empty((4, t.size, 3)), np.empty((4, t.size))
         phase = np.empty((t.size, 4))
         kernels.sample_move(profile.curve.breaks, profile.curve.coeffs, t, duration, axes,

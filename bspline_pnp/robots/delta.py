@@ -452,6 +452,7 @@ class DeltaRobot(Robot):
         must name in an error).
         """
         from bspline_pnp.motion.indices import PolynomialMotion
+        from bspline_pnp.motion.planner import sample_axes
         from bspline_pnp.robots import delta_kernels as kernels  # numba: only where needed
         from bspline_pnp.robots import joint_timing
         profile, frame = move.profile, move.frame
@@ -459,7 +460,7 @@ class DeltaRobot(Robot):
             return None
         table = joint_timing.limit_table(limits)
         peaks = np.empty_like(table)
-        axes = np.array([frame.b * frame.u_axis, (0.0, 0.0, 1.0)])
+        axes = sample_axes(frame)
         if kernels.grid_timing(profile.curve.breaks, profile.curve.coeffs, t, move.T, axes,
                                frame.origin, move.yaw_start, move.yaw_change,
                                self.kernel_parameters, self.geometry.tool_offset,

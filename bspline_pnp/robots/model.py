@@ -416,6 +416,15 @@ class Robot(abc.ABC):
         motion = self.joint_motion(trajectory)
         return (motion, *self.motion_torques(trajectory, motion))
 
+    def grid_timing(self, move, t: np.ndarray, limits: JointLimits):
+        """Return the joint-limit CycleTime of a yaw-only move on the grid t, or None.
+
+        A robot with a compiled form of ``plan_for_robot``'s grid timing (evaluate,
+        ``motion_and_torques``, ``joint_cycle_time``) gives its result here, bit for bit;
+        None (the default) where that general path must run.
+        """
+        return None
+
     def joint_samples(self, trajectory: CartesianTrajectory, check: bool = True,
                       limits: Optional[JointLimits] = None) -> JointSamples:
         """Joint samples with feed-forward torque; every sample checked against the limits.

@@ -189,9 +189,7 @@ def plan_for_robot(robot: Robot, start: Sequence[float], goal: Sequence[float], 
         return RobotPlan(robot.name, policy, final, joints_of(final, checked))
 
     t = np.linspace(0.0, reference.T, TIMING_GRID)
-    fused = getattr(robot, 'grid_timing', None)  # the same in one compiled call (the Delta)
-    joint = (fused(reference, t, limits_of_joints)
-             if fused is not None and rotation_start is None else None)
+    joint = robot.grid_timing(reference, t, limits_of_joints) if rotation_start is None else None
     if joint is None:
         motion, torque, gravity = robot.motion_and_torques(
             cartesian_trajectory(reference.evaluate(t), *orientation, seed))

@@ -62,7 +62,6 @@ import pinocchio as pin
 
 
 TASKS = {'position': 3, 'position_yaw': 4, 'pose': 6}
-#: ``check_branch``'s tolerance, relative allowance and largest step, for path_motion.
 #: Seeds spread over the joint limits that the branch search solves from.
 BRANCH_SEEDS = 32
 

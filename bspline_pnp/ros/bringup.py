@@ -36,13 +36,14 @@ import sys
 import time
 from typing import Optional, Sequence
 
+from bspline_pnp.ros.entry import STOP_SIGNALS
+
 #: Executable names of the motion nodes bring-up starts (through ``bspline_pnp.ros.entry``,
-#: which notes a stop signal that arrives while a node is still importing).
+#: which ends a node stopped while it still imports).
 NODES = ('planner_node', 'simulator_node')
 ENTRY = 'bspline_pnp.ros.entry'
 RECORDER = 'recorder_node'
 STOP_TIMEOUT = 5.0
-STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
 #: Exit statuses that mean "stopped cleanly by our signal".
 CLEAN = (0, -signal.SIGINT, -signal.SIGTERM)
 

@@ -39,6 +39,7 @@ import sys
 NODES = {'planner_node': 'bspline_pnp.ros.planner_node',
          'simulator_node': 'bspline_pnp.ros.simulator_node',
          'recorder_node': 'bspline_pnp.ros.recorder_node'}
+#: What stops a node (and what ``bringup`` blocks while it starts one).
 STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
 
 
