@@ -16,7 +16,7 @@
 
 import dataclasses
 
-from bspline_pnp.common.records import maker
+from bspline_pnp.common.records import maker, replaced
 from bspline_pnp.motion import planner
 from bspline_pnp.motion.timing import CartesianLimits, PAPER_LIMITS
 import pytest
@@ -44,3 +44,15 @@ def test_a_maker_takes_every_field_and_refuses_a_post_init():
         make(1.0, 'velocity')
     with pytest.raises(TypeError, match='__post_init__'):
         maker(CartesianLimits)
+
+
+def test_a_replaced_record_equals_what_dataclasses_replace_makes():
+    result = planner.plan((0.0, 0.0, 0.0), (0.3, 0.0, 0.0), 0.05, PAPER_LIMITS)
+    timing = dataclasses.replace(result.timing, binding_limit='arm_1.velocity')
+    fast, slow = replaced(result, timing=timing), dataclasses.replace(result, timing=timing)
+    assert type(fast) is type(slow) and fast == slow and fast.timing is timing
+    assert result.timing is not timing  # the original is untouched
+    with pytest.raises(TypeError, match="no field 'tiling'"):
+        replaced(result, tiling=timing)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        fast.timing = None

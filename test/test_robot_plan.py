@@ -232,3 +232,45 @@ def test_the_deltas_compiled_grid_timing_is_the_general_path_bit_for_bit(delta):
             general.T, general.binding_limit, general.bounds)
         compared += 1
     assert compared >= 40
+
+
+def test_the_deltas_compiled_plan_samples_are_the_general_path_bit_for_bit(delta):
+    # DeltaRobot.plan_joint_samples does in one call what plan_for_robot's joints_of does
+    # with motion_and_torques and samples_of: the same arrays to the bit, and None wherever
+    # the general path raises (a limit exceeded, out of reach) or must check on a grid.
+    from bspline_pnp.motion.planner import plan
+    from bspline_pnp.robots.plan import CHECKED_STEP
+    rng = np.random.default_rng(26)
+    limits = delta.limits.with_torque_headroom(TORQUE_HEADROOM)
+    home, _ = delta.forward_kinematics(delta.home[None])
+    outcomes = {'same': 0, 'refused': 0}
+    for index in range(60):
+        start = home[0] + rng.uniform([-0.3, -0.3, -0.1], [0.3, 0.3, 0.05])
+        goal = home[0] + rng.uniform([-0.3, -0.3, -0.1], [0.3, 0.3, 0.05])
+        yaws = rng.uniform(-1.0, 1.0, 2)
+        move = plan((*start, yaws[0]), (*goal, yaws[1]), 0.02, PAPER_LIMITS)
+        check = index % 4 != 0
+        fused = delta.plan_joint_samples(move.samples, check, limits, CHECKED_STEP)
+        try:
+            general = delta.samples_of(*delta.motion_and_torques(
+                cartesian_trajectory(move.samples))[:2], check, limits)
+        except BsplinePnpError:
+            assert fused is None
+            outcomes['refused'] += 1
+            continue
+        assert fused.names == general.names
+        for name in ('t', 'position', 'velocity', 'acceleration', 'jerk', 'effort'):
+            assert np.array_equal(getattr(fused, name), getattr(general, name)), name
+            assert not getattr(fused, name).flags.writeable
+        outcomes['same'] += 1
+    assert outcomes['same'] >= 12 and outcomes['refused'] >= 12, outcomes
+    coarse = plan((*home[0], 0.0), (home[0, 0] + 0.2, home[0, 1], home[0, 2], 0.5), 0.02,
+                  PAPER_LIMITS, period=4e-3)
+    assert delta.plan_joint_samples(coarse.samples, True, limits, CHECKED_STEP) is None
+
+
+def test_the_kept_timing_grid_is_linspace_bit_for_bit():
+    from bspline_pnp.robots.plan import _timing_grid, TIMING_GRID
+    for duration in np.random.default_rng(27).uniform(1e-3, 10.0, 500):
+        grid = _timing_grid(duration)
+        assert grid.tobytes() == np.linspace(0.0, duration, TIMING_GRID).tobytes()

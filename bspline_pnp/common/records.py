@@ -49,3 +49,31 @@ def maker(cls: type) -> Callable:
     function = namespace[f'make_{cls.__name__}']
     function.__doc__ = f'Return {cls.__name__}({arguments}) (see ``records.maker``).'
     return function
+
+
+_FIELDS: dict = {}
+
+
+def replaced(instance, **changes):
+    """Return ``dataclasses.replace(instance, **changes)`` without running the constructor.
+
+    For the classes a ``maker`` takes (no ``__post_init__``, every field in ``__init__``):
+    the fields are copied from the instance's dictionary and the changed ones set, which
+    is what the constructor would store (a cached property is not carried over). Raises
+    TypeError for a name that is not a field.
+    """
+    cls = type(instance)
+    names = _FIELDS.get(cls)
+    if names is None:
+        maker(cls)  # the same conditions
+        names = _FIELDS[cls] = frozenset(f.name for f in dataclasses.fields(cls))
+    unknown = [name for name in changes if name not in names]
+    if unknown:
+        raise TypeError(f'{cls.__name__} has no field {unknown[0]!r}')
+    copy = object.__new__(cls)
+    fields = copy.__dict__
+    current = instance.__dict__
+    for name in names:
+        fields[name] = current[name]
+    fields.update(changes)
+    return copy

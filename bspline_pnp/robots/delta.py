@@ -56,9 +56,10 @@ import math
 from typing import Optional
 
 from bspline_pnp.common.errors import InvalidRequestError, SingularityError, UnreachableError
+from bspline_pnp.motion.ppoly import readonly
 from bspline_pnp.robots import sample_kernels
 from bspline_pnp.robots.model import BRANCH_CHECK, cartesian_trajectory, CartesianTrajectory, \
-    check_branch, JointLimits, JointMotion, Robot, rotation_z
+    check_branch, compiled_bounds, JointLimits, JointMotion, JointSamples, Robot, rotation_z
 import numpy as np
 import pinocchio as pin
 
@@ -312,6 +313,8 @@ class DeltaRobot(Robot):
                     k=(0.3, 0.1))
         self.motion_and_torques(cartesian_trajectory(move.samples))
         self.grid_timing(move, np.linspace(0.0, move.T, 3), self.limits)
+        for check in (True, False):
+            self.plan_joint_samples(move.samples, check, self.limits, 1e-3)
         self.inverse_kinematics(home, rotation_z(np.zeros(1)))
 
     def _compiled_arm_angles(self, position: np.ndarray) -> Optional[np.ndarray]:
@@ -468,6 +471,29 @@ class DeltaRobot(Robot):
                                BRANCH_CHECK, table, peaks):
             return None
         return joint_timing.cycle_time_of_peaks(peaks, move.T, limits)
+
+    def plan_joint_samples(self, samples, check: bool, limits: JointLimits,
+                           check_period: float) -> Optional[JointSamples]:
+        """Return the checked JointSamples of a plan's own samples, from one compiled call.
+
+        What ``plan_for_robot`` gets from ``motion_and_torques`` of the samples and
+        ``samples_of``, bit for bit; None where that general path must run (no tool axis,
+        samples more than ``check_period`` apart, or a sample or limit it must name).
+        """
+        from bspline_pnp.robots import delta_kernels as kernels  # numba: only where needed
+        if not self.yaw_axis:
+            return None
+        frozen = sample_kernels.frozen
+        out = tuple(np.empty((len(samples.t), 4)) for _ in range(6))
+        if kernels.plan_joints(
+                frozen(samples.t), frozen(samples.position), frozen(samples.velocity),
+                frozen(samples.acceleration), frozen(samples.jerk), frozen(samples.yaw),
+                frozen(samples.yaw_rate), frozen(samples.yaw_acceleration),
+                frozen(samples.yaw_jerk), self.kernel_parameters, self.geometry.tool_offset,
+                self.singularity_threshold, self.inertia.tool_inertia, BRANCH_CHECK,
+                check_period, *compiled_bounds(limits, check), *out):
+            return None
+        return JointSamples(self.joint_names, samples.t, *(readonly(a) for a in out[:5]))
 
     # Dynamics ---------------------------------------------------------------------------
 

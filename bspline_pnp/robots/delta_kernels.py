@@ -194,63 +194,83 @@ def joint_motion(p, tool_offset, threshold, position, velocity, acceleration, je
     """
     length, gap, forearm = p[0], p[1], p[2]
     inertia, moment, mass, g = p[3], p[4], p[5], p[7]
+    serial_scale = 1.0 / (forearm * length)
+    volume = forearm ** 3
+    reach = forearm ** 2 - length ** 2
     s = np.empty((3, 3))
     d1 = np.empty((3, 3))
     d2 = np.empty((3, 3))
-    inverse = np.empty((3, 3))
-    s1 = np.empty(3)
-    s2 = np.empty(3)
     cosine = np.empty(3)
     for k in range(position.shape[0]):
         x, y, z = position[k, 0], position[k, 1], position[k, 2] + tool_offset
+        serial = 1e300
         for i in range(3):
             cp, sp = p[8 + i], p[11 + i]
             radial = x * cp + y * sp - gap
             tangent = -x * sp + y * cp
             big_a, big_b = -2.0 * length * radial, 2.0 * length * z
-            big_c = forearm ** 2 - length ** 2 - radial ** 2 - tangent ** 2 - z ** 2
-            rho = math.hypot(big_a, big_b)
+            big_c = reach - radial ** 2 - tangent ** 2 - z ** 2
+            rho = math.sqrt(big_a * big_a + big_b * big_b)
             if not (rho > 0.0 and abs(big_c) <= rho):
                 return k
-            c = big_c / rho
+            inv_rho = 1.0 / rho  # one division per factor: they are most of a sample's cost
+            c = big_c * inv_rho
             q[k, i] = math.atan2(big_b, big_a) + math.acos(c)
             # cos and sin of that sum from the parts (the sine of acos c is sqrt(1 - c^2))
             sn = math.sqrt((1.0 - c) * (1.0 + c))
-            ct, st = (big_a * c - big_b * sn) / rho, (big_b * c + big_a * sn) / rho
+            ct, st = (big_a * c - big_b * sn) * inv_rho, (big_b * c + big_a * sn) * inv_rho
             cosine[i] = ct
             ex, ey, ez = length * ct * cp, length * ct * sp, -length * st
-            s[i, 0], s[i, 1], s[i, 2] = x - gap * cp - ex, y - gap * sp - ey, z - ez
-            d1[i, 0], d1[i, 1], d1[i, 2] = -length * st * cp, -length * st * sp, -length * ct
+            # forearm s_i, elbow derivatives E'_i (a) and E''_i = -E_i (b), in scalars so that
+            # the chains below stay in registers
+            s0, s1, s2 = x - gap * cp - ex, y - gap * sp - ey, z - ez
+            a0, a1, a2 = -length * st * cp, -length * st * sp, -length * ct
+            s[i, 0], s[i, 1], s[i, 2] = s0, s1, s2
+            d1[i, 0], d1[i, 1], d1[i, 2] = a0, a1, a2
             d2[i, 0], d2[i, 1], d2[i, 2] = -ex, -ey, -ez
-        serial = 1e300
-        for i in range(3):
-            serial = min(serial, abs(s[i, 0] * d1[i, 0] + s[i, 1] * d1[i, 1]
-                                     + s[i, 2] * d1[i, 2]) / (forearm * length))
-        det = _inverse3(s, inverse)
-        if min(serial, abs(det) / forearm ** 3) < threshold:
+            serial = min(serial, abs(s0 * a0 + s1 * a1 + s2 * a2) * serial_scale)
+        m00, m01, m02 = s[0, 0], s[0, 1], s[0, 2]
+        m10, m11, m12 = s[1, 0], s[1, 1], s[1, 2]
+        m20, m21, m22 = s[2, 0], s[2, 1], s[2, 2]
+        c0, c1, c2 = m11 * m22 - m12 * m21, m12 * m20 - m10 * m22, m10 * m21 - m11 * m20
+        det = m00 * c0 + m01 * c1 + m02 * c2
+        if min(serial, abs(det) / volume) < threshold:
             return k
-        v, a, j = velocity[k], acceleration[k], jerk[k]
+        vx, vy, vz = velocity[k, 0], velocity[k, 1], velocity[k, 2]
+        ax, ay, az = acceleration[k, 0], acceleration[k, 1], acceleration[k, 2]
+        jx, jy, jz = jerk[k, 0], jerk[k, 1], jerk[k, 2]
+        # J^T f = D S^-T f, and (S^-T f)_i is column i of S^-1 = adj(S) / det dotted with f:
+        # (i0, i1, i2) below is that column of the adjugate.
+        scale = mass / det
+        fz = az + g
         for i in range(3):
-            diagonal = s[i, 0] * d1[i, 0] + s[i, 1] * d1[i, 1] + s[i, 2] * d1[i, 2]
-            rate = (s[i, 0] * v[0] + s[i, 1] * v[1] + s[i, 2] * v[2]) / diagonal
-            sd2, sa, s11 = 0.0, 0.0, 0.0
-            for c in range(3):
-                s1[c] = v[c] - d1[i, c] * rate
-                sd2 += s[i, c] * d2[i, c]
-                sa += s[i, c] * a[c]
-                s11 += s1[c] * s1[c]
-            second = (sa - sd2 * rate ** 2 + s11) / diagonal
-            third, s12 = 0.0, 0.0
-            for c in range(3):
-                s2[c] = a[c] - d2[i, c] * rate ** 2 - d1[i, c] * second
-                s12 += s1[c] * s2[c]
-                third += s[i, c] * (j[c] + d1[i, c] * rate ** 3 - 3.0 * d2[i, c] * rate * second)
-            third = (third + 3.0 * s12) / diagonal
+            if i == 0:
+                i0, i1, i2 = c0, c1, c2
+            elif i == 1:
+                i0, i1, i2 = m02 * m21 - m01 * m22, m00 * m22 - m02 * m20, m01 * m20 - m00 * m21
+            else:
+                i0, i1, i2 = m01 * m12 - m02 * m11, m02 * m10 - m00 * m12, m00 * m11 - m01 * m10
+            s0, s1, s2 = s[i, 0], s[i, 1], s[i, 2]
+            a0, a1, a2 = d1[i, 0], d1[i, 1], d1[i, 2]
+            b0, b1, b2 = d2[i, 0], d2[i, 1], d2[i, 2]
+            diagonal = s0 * a0 + s1 * a1 + s2 * a2
+            inv_d = 1.0 / diagonal
+            rate = (s0 * vx + s1 * vy + s2 * vz) * inv_d
+            u0, u1, u2 = vx - a0 * rate, vy - a1 * rate, vz - a2 * rate
+            rate2 = rate * rate
+            second = (s0 * ax + s1 * ay + s2 * az - (s0 * b0 + s1 * b1 + s2 * b2) * rate2
+                      + u0 * u0 + u1 * u1 + u2 * u2) * inv_d
+            w0 = ax - b0 * rate2 - a0 * second
+            w1 = ay - b1 * rate2 - a1 * second
+            w2 = az - b2 * rate2 - a2 * second
+            rate3 = rate2 * rate
+            mixed = 3.0 * rate * second
+            third = (s0 * (jx + a0 * rate3 - b0 * mixed) + s1 * (jy + a1 * rate3 - b1 * mixed)
+                     + s2 * (jz + a2 * rate3 - b2 * mixed)
+                     + 3.0 * (u0 * w0 + u1 * w1 + u2 * w2)) * inv_d
             qd[k, i], qdd[k, i], qddd[k, i] = rate, second, third
-            # J^T f = D S^-T f; (S^-T f)_i is column i of S^-1 dotted with f.
-            moving = mass * (inverse[0, i] * a[0] + inverse[1, i] * a[1]
-                             + inverse[2, i] * (a[2] + g))
-            lifted = mass * inverse[2, i] * g
+            moving = scale * (i0 * ax + i1 * ay + i2 * fz)
+            lifted = scale * i2 * g
             holding = -moment * cosine[i]
             tau[k, i] = inertia * second + holding + diagonal * moving
             gravity[k, i] = holding + diagonal * lifted
@@ -323,6 +343,41 @@ def grid_timing(breaks, coeffs, t, duration, axes, origin, yaw_start, yaw_change
         return 1
     dynamic = tau - gravity
     if joint_timing.scaling_peaks(qd, qdd, qddd, dynamic, gravity, limits, peaks) >= 0:
+        return 1
+    return 0
+
+
+@numba.njit(cache=True, error_model='numpy')
+def plan_joints(t, position, velocity, acceleration, jerk, yaw, yaw_rate, yaw_acceleration,
+                yaw_jerk, p, tool_offset, threshold, tool_inertia, branch, check_period, low,
+                high, bounds, q, qd, qdd, qddd, tau, gravity):
+    """Make the joint samples of a plan's own samples and check them, in one call.
+
+    ``path_motion`` of the samples (t to ``yaw_jerk``, as a plan holds them; p to branch,
+    with a tool axis) into q to gravity (N, 4), then the test of ``model.check_limits``:
+    positions within [low, high], and where ``bounds`` (4, n) has rows (the velocity,
+    acceleration, jerk and torque bounds with their slack) those kept.
+
+    Returns:
+        0 when every sample is fine, else 1 (samples further apart than ``check_period``,
+        a sample unreachable or singular, a branch flip or a limit exceeded): the
+        caller's general path then checks on a grid, or raises the typed error.
+    """
+    count = t.shape[0]
+    for k in range(count - 1):
+        if t[k + 1] - t[k] > check_period:
+            return 1
+    rows = np.empty((count, 4))
+    for k in range(count):
+        rows[k, 0], rows[k, 1], rows[k, 2], rows[k, 3] = yaw[k], yaw_rate[k], \
+            yaw_acceleration[k], yaw_jerk[k]
+    bad, flip = path_motion(p, tool_offset, threshold, position, velocity, acceleration, jerk,
+                            rows, tool_inertia, branch, t, q, qd, qdd, qddd, tau, gravity)
+    if bad >= 0 or flip >= 0 or sample_kernels.outside(q, low, high):
+        return 1
+    if bounds.shape[0] == 4 and (
+            sample_kernels.beyond(qd, bounds[0]) or sample_kernels.beyond(qdd, bounds[1])
+            or sample_kernels.beyond(qddd, bounds[2]) or sample_kernels.beyond(tau, bounds[3])):
         return 1
     return 0
 

@@ -425,6 +425,17 @@ class Robot(abc.ABC):
         """
         return None
 
+    def plan_joint_samples(self, samples, check: bool, limits: JointLimits,
+                           check_period: float) -> Optional[JointSamples]:
+        """Return the checked JointSamples of a yaw-only plan's own samples, or None.
+
+        A robot with a compiled form of ``joint_samples`` of a plan's samples gives its
+        result here, bit for bit, where those samples are at most ``check_period`` apart;
+        None (the default) where the general path must run (it checks on a grid, or
+        raises the error that names a sample).
+        """
+        return None
+
     def joint_samples(self, trajectory: CartesianTrajectory, check: bool = True,
                       limits: Optional[JointLimits] = None) -> JointSamples:
         """Joint samples with feed-forward torque; every sample checked against the limits.
@@ -517,6 +528,20 @@ def check_limits(samples: JointSamples, limits: JointLimits,
             k, j = np.unravel_index(int(np.argmax(np.where(bad, excess, -np.inf))), bad.shape)
             raise JointLimitError(samples.names[j], quantity, float(values[k, j]), text[j],
                                   float(samples.t[k]), int(np.sum(bad[:, j])))
+
+
+def compiled_bounds(limits: JointLimits, check: bool,
+                    slack: float = 1e-9) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``check_limits``' bounds for one compiled test: (low, high, the rest (4, n) or (0, n)).
+
+    The rows of the rest are velocity, acceleration, jerk and torque, as ``check_limits``
+    checks them when ``check`` (else positions only). Made once per limits.
+    """
+    def make(limits):
+        rest = [limits.checked_bounds(q, slack)[0] for q in QUANTITIES[1:]] if check else []
+        table = np.array(rest, dtype=float).reshape(len(rest), len(limits.joints))
+        return (*limits.checked_bounds('position', slack), sample_kernels.frozen(table))
+    return limits.derived(('compiled bounds', check, slack), make)
 
 
 def _any_beyond(samples: JointSamples, limits: JointLimits, quantities: Sequence[str],

@@ -27,12 +27,14 @@ JointLimitError and nothing is returned.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 import math
 from typing import Optional, Sequence
 
 from bspline_pnp.common.errors import InvalidRequestError, require_finite
+from bspline_pnp.common.records import replaced
 from bspline_pnp.motion.planner import Plan, plan, retime
+from bspline_pnp.motion.ppoly import readonly
 from bspline_pnp.motion.shaping import shapers_for
 from bspline_pnp.motion.timing import CartesianLimits, CycleTime, NEED_SLOPE, \
     shortest_feasible
@@ -52,6 +54,8 @@ TORQUE_HEADROOM = 0.1
 #: Joint limits and branch continuity are checked on samples at most this far apart [s],
 #: whatever the output period.
 CHECK_PERIOD = 1e-3
+#: Samples this close are checked themselves (else a grid of CHECK_PERIOD is), rounding kept.
+CHECKED_STEP = CHECK_PERIOD * 1.000001
 #: Fixed-point steps and relative tolerance of a shaped move's joint-limit T.
 SHAPED_JOINT_STEPS = 8
 #: The growth of a shaped move's joint-limit need with T against its Cartesian need's
@@ -156,12 +160,17 @@ def plan_for_robot(robot: Robot, start: Sequence[float], goal: Sequence[float], 
         (motion, torque, gravity, whether they are the plan's samples).
         """
         samples = move.samples
-        own = len(samples.t) < 2 or float(np.max(np.diff(samples.t))) <= CHECK_PERIOD * 1.000001
+        own = len(samples.t) < 2 or float(np.max(np.diff(samples.t))) <= CHECKED_STEP
         grid = samples if own else move.evaluate(np.linspace(0.0, move.T, int(np.ceil(
             move.T / CHECK_PERIOD)) + 1))
         return (*robot.motion_and_torques(cartesian_trajectory(grid, *orientation, seed)), own)
 
     def joints_of(move: Plan, checked=None) -> JointSamples:
+        if checked is None and rotation_start is None:
+            fused = robot.plan_joint_samples(move.samples, enforce_limits, limits_of_joints,
+                                             CHECKED_STEP)
+            if fused is not None:
+                return fused
         motion, torque, _, own = checked_motion(move) if checked is None else checked
         checked_samples = robot.samples_of(motion, torque, enforce_limits, limits_of_joints)
         if own:
@@ -185,10 +194,10 @@ def plan_for_robot(robot: Robot, start: Sequence[float], goal: Sequence[float], 
         bounds.update(joint.bounds)
         binding = (reference.binding_limit if final is reference and policy == 'both'
                    else joint.binding_limit)
-        final = replace(final, timing=CycleTime(final.T, binding, bounds))
+        final = replaced(final, timing=CycleTime(final.T, binding, bounds))
         return RobotPlan(robot.name, policy, final, joints_of(final, checked))
 
-    t = np.linspace(0.0, reference.T, TIMING_GRID)
+    t = _timing_grid(reference.T)
     joint = robot.grid_timing(reference, t, limits_of_joints) if rotation_start is None else None
     if joint is None:
         motion, torque, gravity = robot.motion_and_torques(
@@ -205,8 +214,18 @@ def plan_for_robot(robot: Robot, start: Sequence[float], goal: Sequence[float], 
             final = retime(reference, joint.T, cartesian_limits, options.get('period', 1e-3))
         else:
             final = plan(start, goal, height, cartesian_limits, T=joint.T, **options)
-    final = replace(final, timing=timing)
+    final = replaced(final, timing=timing)
     return RobotPlan(robot.name, policy, final, joints_of(final))
+
+
+_GRID_STEPS = readonly(np.arange(TIMING_GRID, dtype=float))
+
+
+def _timing_grid(duration: float) -> np.ndarray:
+    """Return ``np.linspace(0, duration, TIMING_GRID)``, bit for bit, from a kept arange."""
+    t = _GRID_STEPS * (duration / (TIMING_GRID - 1))
+    t[-1] = duration
+    return t
 
 
 def _shaped_joint_timing(reference: Plan, plan_at, checked_motion, limits, cartesian: bool,

@@ -138,6 +138,7 @@ class PlannerNode(Node):
         # Best effort takes a reliable publisher too (joint_state_broadcaster, the simulator).
         self.create_subscription(JointState, 'joint_states', self._on_state, QoSProfile(
             depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+        self._state_topic = self.resolve_topic_name('joint_states')
         self.create_timer(settings.status_period, self._report_status)
         self.create_timer(FOLLOW_CHECK, self._expire_move)
         # Compiled kernels loaded (or, in a fresh install, compiled) before the first request.
@@ -319,9 +320,8 @@ class PlannerNode(Node):
 
     def _state_publishers(self) -> list:
         """Name the nodes that publish joint_states."""
-        topic = self.resolve_topic_name('joint_states')
         return [f'{i.node_namespace.rstrip("/")}/{i.node_name}'
-                for i in self.get_publishers_info_by_topic(topic)]
+                for i in self.get_publishers_info_by_topic(self._state_topic)]
 
     def _checked_state(self, now_ns: int, moving: bool = False):
         """Return the robot's positions to plan from, None if none is known (``StateWatch``).
@@ -332,7 +332,7 @@ class PlannerNode(Node):
             InvalidRequestError: More than one node publishes joint_states, or the state is
                 stale, invalid, or of a robot in motion.
         """
-        if self.count_publishers(self.resolve_topic_name('joint_states')) > 1:
+        if self.count_publishers(self._state_topic) > 1:
             publishers = self._state_publishers()
             if len(publishers) > 1:
                 raise InvalidRequestError(
@@ -349,7 +349,7 @@ class PlannerNode(Node):
         settings = self._settings
         watch = self._watch
         level = DiagnosticStatus.OK
-        publishers = self.count_publishers(self.resolve_topic_name('joint_states'))
+        publishers = self.count_publishers(self._state_topic)
         if watch.position is None:
             level, state = DiagnosticStatus.WARN, 'no joint state received'
         else:
@@ -393,8 +393,6 @@ class PlannerNode(Node):
     def _on_request(self, request, response):
         settings = self._settings
         now_ns = self.get_clock().now().nanoseconds
-        start_text = conversions.pose_text(request.start)
-        goal_text = conversions.pose_text(request.goal)
         robot = settings.robot.name
         schedule = self._schedule
         # A robot executes our moves (else this is a planning service only), and one of
@@ -413,11 +411,11 @@ class PlannerNode(Node):
             # the trajectory's stamp (made after the answer); a queued move's is set then
             stamp_ns = None if queued else start_ns if settings.stamp_policy == 'now' else 0
         except BsplinePnpError as error:
-            self._fail(error, robot, now_ns, start_text, goal_text)
+            self._fail(error, robot, now_ns, request)
             return response
         except Exception as error:  # noqa: B902 - a callback must never raise
             self.get_logger().error('internal error while planning:\n' + traceback.format_exc())
-            self._fail(error, robot, now_ns, start_text, goal_text)
+            self._fail(error, robot, now_ns, request)
             return response
         for warning in outcome.warnings:
             if warning.startswith(NO_STATE):  # a standing condition: logged once, not per plan
@@ -434,11 +432,11 @@ class PlannerNode(Node):
         else:  # anchored where it starts (on receipt: set again when it is published)
             schedule.restart(start_ns if settings.stamp_policy == 'now' else now_ns, segment)
         start_ns = schedule.begin_ns(segment)
-        # The response goes out first; the messages are made and published as soon as
-        # this callback returns (a queued move's: the rest of what executes, from then on).
+        # The response goes out first; the messages (and the poses' texts of the report) are
+        # made and published as soon as this callback returns (a queued move's: the rest of
+        # what executes, from then on).
         self._outbox.append((outcome, points, stamp_ns, settings.effort == 'feed_forward',
-                             segment, settings.base_frame, robot, now_ns, start_text,
-                             goal_text))
+                             segment, settings.base_frame, robot, now_ns, request))
         self._flush.trigger()
         self._counts['planned'] += 1
         # One Path filled per response: sent before the next request's callback runs
@@ -449,10 +447,12 @@ class PlannerNode(Node):
     def _publish_pending(self) -> None:
         schedule = self._schedule
         while self._outbox:
-            outcome, points, stamp_ns, feed_forward, segment, frame, robot, now_ns, start, \
-                goal = self._outbox.popleft()
+            outcome, points, stamp_ns, feed_forward, segment, frame, robot, now_ns, \
+                request = self._outbox.popleft()
             settings = self._settings
             try:
+                start, goal = conversions.pose_text(request.start), conversions.pose_text(
+                    request.goal)
                 queued = stamp_ns is None
                 count = len(segment.t)
                 if not queued:
@@ -507,12 +507,13 @@ class PlannerNode(Node):
                                           f'{publisher.topic_name} not acknowledged by every '
                                           f'subscriber within {LAST_PLAN_ACK:g} s')
 
-    def _fail(self, error, robot, now_ns, start_text, goal_text) -> None:
+    def _fail(self, error, robot, now_ns, request) -> None:
         self._counts['failed'] += 1
         self.get_logger().error(f'plan_pick_place failed: {error}')
         try:
             self._diagnostics.publish(conversions.failure_report(
-                error, robot, now_ns, start_text, goal_text, self.get_fully_qualified_name()))
+                error, robot, now_ns, conversions.pose_text(request.start),
+                conversions.pose_text(request.goal), self.get_fully_qualified_name()))
         except Exception:  # noqa: B902 - reporting must not take the node down
             self.get_logger().error('could not publish the failure report:\n'
                                     + traceback.format_exc())
