@@ -47,22 +47,49 @@ import numpy as np
 MARGIN = 1e-4
 
 
+@numba.njit(cache=True, error_model='numpy', inline='always')
+def _measure(values, gravity, k, j, limit, kind):
+    """What orders the samples of one joint: |x| / limit, or for torque (kind 3) the larger
+    of the stretches squared that the torque less gravity needs either way (at least 0)."""
+    if kind < 3:
+        return abs(values[k, j]) / limit
+    return max(values[k, j] / (limit - gravity[k, j]), -values[k, j] / (limit + gravity[k, j]),
+               0.0)
+
+
+@numba.njit(cache=True, error_model='numpy', inline='always')
+def _stretch(measure, kind):
+    """The stretch of a measure: itself (velocity), its cube root (jerk), else square root."""
+    if kind == 0:
+        return measure
+    if kind == 2:
+        return np.cbrt(measure)
+    return math.sqrt(measure)
+
+
 @numba.njit(cache=True, error_model='numpy')
-def _refined(factor, out, row):
-    """Column maxima of factor (N, n), each refined by a parabola, into out[row]."""
-    count, n = factor.shape
+def _refined(values, gravity, limits, kind, out):
+    """Column maxima of the stretches of one quantity, each refined by a parabola, into out.
+
+    The stretch grows with the measure, so the largest is found on the measures and only
+    it and its neighbours are stretched.
+    """
+    count, n = values.shape
     for j in range(n):
-        k = 0
+        limit = limits[kind, j]
+        k, best = 0, _measure(values, gravity, 0, j, limit, kind)
         for i in range(1, count):
-            if factor[i, j] > factor[k, j]:
-                k = i
-        peak = factor[k, j]
+            measure = _measure(values, gravity, i, j, limit, kind)
+            if measure > best:
+                k, best = i, measure
+        peak = _stretch(best, kind)
         if 0 < k < count - 1:
-            left, right = factor[k - 1, j], factor[k + 1, j]
+            left = _stretch(_measure(values, gravity, k - 1, j, limit, kind), kind)
+            right = _stretch(_measure(values, gravity, k + 1, j, limit, kind), kind)
             curvature = left - 2.0 * peak + right
             if curvature < 0.0:
                 peak -= (right - left) ** 2 / (8.0 * curvature)
-        out[row, j] = peak
+        out[kind, j] = peak
 
 
 @numba.njit(cache=True, error_model='numpy')
@@ -74,29 +101,14 @@ def scaling_peaks(velocity, acceleration, jerk, dynamic, gravity, limits, out):
     where gravity alone reaches a torque limit, or -1.
     """
     count, n = velocity.shape
-    factor = np.empty((count, n))
     for k in range(count):
         for j in range(n):
             if (limits[3, j] - gravity[k, j] <= 0.0) or (limits[3, j] + gravity[k, j] <= 0.0):
                 return k * n + j
-    for k in range(count):
-        for j in range(n):
-            factor[k, j] = abs(velocity[k, j]) / limits[0, j]
-    _refined(factor, out, 0)
-    for k in range(count):
-        for j in range(n):
-            factor[k, j] = math.sqrt(abs(acceleration[k, j]) / limits[1, j])
-    _refined(factor, out, 1)
-    for k in range(count):
-        for j in range(n):
-            factor[k, j] = np.cbrt(abs(jerk[k, j]) / limits[2, j])
-    _refined(factor, out, 2)
-    for k in range(count):
-        for j in range(n):
-            up = dynamic[k, j] / (limits[3, j] - gravity[k, j])
-            down = -dynamic[k, j] / (limits[3, j] + gravity[k, j])
-            factor[k, j] = math.sqrt(max(up, down, 0.0))
-    _refined(factor, out, 3)
+    _refined(velocity, gravity, limits, 0, out)
+    _refined(acceleration, gravity, limits, 1, out)
+    _refined(jerk, gravity, limits, 2, out)
+    _refined(dynamic, gravity, limits, 3, out)
     return -1
 
 
