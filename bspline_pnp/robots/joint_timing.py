@@ -49,8 +49,11 @@ MARGIN = 1e-4
 
 @numba.njit(cache=True, error_model='numpy', inline='always')
 def _measure(values, gravity, k, j, limit, kind):
-    """What orders the samples of one joint: |x| / limit, or for torque (kind 3) the larger
-    of the stretches squared that the torque less gravity needs either way (at least 0)."""
+    """Return what orders the samples of one joint by their stretch.
+
+    That is |x| / limit, or for torque (kind 3) the larger of the squared stretches the
+    torque less gravity needs either way (at least 0).
+    """
     if kind < 3:
         return abs(values[k, j]) / limit
     return max(values[k, j] / (limit - gravity[k, j]), -values[k, j] / (limit + gravity[k, j]),
@@ -59,7 +62,7 @@ def _measure(values, gravity, k, j, limit, kind):
 
 @numba.njit(cache=True, error_model='numpy', inline='always')
 def _stretch(measure, kind):
-    """The stretch of a measure: itself (velocity), its cube root (jerk), else square root."""
+    """Return the stretch of a measure: itself (velocity), its cube root (jerk), else its root."""
     if kind == 0:
         return measure
     if kind == 2:
