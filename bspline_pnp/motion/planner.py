@@ -556,7 +556,8 @@ def _via_points(profile: MotionProfile, frame: LocalFrame) -> np.ndarray:
 
 def sample_axes(frame: LocalFrame) -> np.ndarray:
     """Return the base-frame images of the unit s_u and v (2, 3) that ``sample_move`` takes."""
-    return np.array([frame.b * frame.u_axis, (0.0, 0.0, 1.0)])
+    b, gamma = frame.b, frame.gamma  # b times ``frame.u_axis``, without its array
+    return np.array(((b * math.cos(gamma), b * math.sin(gamma), 0.0), (0.0, 0.0, 1.0)))
 
 
 def _sample(profile: MotionProfile, frame: LocalFrame, duration: float, t: np.ndarray,
@@ -579,7 +580,7 @@ def _sample(profile: MotionProfile, frame: LocalFrame, duration: float, t: np.nd
         phase = np.ascontiguousarray(local[:, :, 0])
     for array in (t, cartesian, yaw, phase):
         array.setflags(write=False)  # the views below inherit it
-    return Samples(t, *cartesian, *yaw, phase)
+    return _make_samples(t, *cartesian, *yaw, phase)
 
 
 def _rest_samples(t: np.ndarray, origin: np.ndarray, yaw: float) -> Samples:

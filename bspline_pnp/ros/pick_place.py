@@ -253,11 +253,7 @@ def plan_request(settings: PlannerSettings, start: Optional[PoseRequest], goal: 
 def _planned(settings: PlannerSettings, p0: np.ndarray, r0: np.ndarray, p1: np.ndarray,
              r1: np.ndarray, state: Optional[np.ndarray]):
     """Plan from the checked ends with the settings: (the RobotPlan, the rotations)."""
-    options = {'eta': settings.eta, 'period': settings.period, 'table': settings.table,
-               'seed': state,
-               'out_of_domain': settings.out_of_domain,
-               'w_a': settings.w_a if settings.w_a > 0.0 else None,
-               'torque_headroom': settings.torque_headroom, 'shaping': settings.shaping}
+    options = dict(settings.plan_options, seed=state)
     if _pose_task(settings):
         # The orientation turns about one axis; its angle plays the part of the yaw change.
         angle = math.acos(max(-1.0, min(1.0, (np.trace(r1 @ r0.T) - 1.0) / 2.0)))

@@ -32,6 +32,7 @@ same two functions for runtime ``set_parameters``, so a change applies whole or 
 from __future__ import annotations
 
 from dataclasses import dataclass
+import functools
 import os
 from typing import Any, Optional, Sequence
 
@@ -172,6 +173,17 @@ class PlannerSettings:
     table: LookupTable
     limits: CartesianLimits
     base_frame: str
+
+    @functools.cached_property
+    def plan_options(self) -> dict:
+        """Return the options of ``plan_for_robot`` these settings give, but the seed (kept).
+
+        Made once; a caller copies it before adding to it.
+        """
+        return {'eta': self.eta, 'period': self.period, 'table': self.table,
+                'out_of_domain': self.out_of_domain,
+                'w_a': self.w_a if self.w_a > 0.0 else None,
+                'torque_headroom': self.torque_headroom, 'shaping': self.shaping}
 
     def __getattr__(self, name: str) -> Any:
         """Give parameter values as attributes (``settings.eta``)."""
