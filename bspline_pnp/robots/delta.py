@@ -338,7 +338,8 @@ class DeltaRobot(Robot):
         out = tuple(np.empty((len(motion[0]), 4 if self.yaw_axis else 3)) for _ in range(6))
         bad = kernels.joint_motion(self.kernel_parameters, self.geometry.tool_offset,
                                    self.singularity_threshold,
-                                   *(np.ascontiguousarray(a, dtype=float) for a in motion), *out)
+                                   *(np.ascontiguousarray(a, dtype=float) for a in motion), *out,
+                                   True)
         return out if bad < 0 else None
 
     def _forearms(self, platform: np.ndarray, theta: np.ndarray) -> np.ndarray:
@@ -452,7 +453,8 @@ class DeltaRobot(Robot):
         Returns what ``plan_for_robot`` computes from ``move.evaluate(t)``,
         ``motion_and_torques`` and ``joint_cycle_time`` (a CycleTime), bit for bit; None
         where that general path must run (no tool axis, another profile, or a sample it
-        must name in an error).
+        must name in an error). A branch flip is not looked for on the grid (see
+        ``delta_kernels.grid_timing``): the plan's own samples are checked for it.
         """
         from bspline_pnp.motion.indices import PolynomialMotion
         from bspline_pnp.motion.planner import sample_axes
@@ -467,8 +469,8 @@ class DeltaRobot(Robot):
         if kernels.grid_timing(profile.curve.breaks, profile.curve.coeffs, t, move.T, axes,
                                frame.origin, move.yaw_start, move.yaw_change,
                                self.kernel_parameters, self.geometry.tool_offset,
-                               self.singularity_threshold, self.inertia.tool_inertia,
-                               BRANCH_CHECK, table, peaks):
+                               self.singularity_threshold, self.inertia.tool_inertia, table,
+                               peaks):
             return None
         return joint_timing.cycle_time_of_peaks(peaks, move.T, limits)
 

@@ -172,7 +172,7 @@ def simulate(p, dt, q, qd, q_ref, qd_ref, feed_forward, kp, kd, tau_limit, posit
 
 @numba.njit(cache=True, error_model='numpy')
 def joint_motion(p, tool_offset, threshold, position, velocity, acceleration, jerk, q, qd, qdd,
-                 qddd, tau, gravity):
+                 qddd, tau, gravity, angles):
     """Closed-form IK, exact joint derivatives to jerk and feed-forward torque, per sample.
 
     The formulas of ``DeltaRobot.joint_motion`` and ``motion_torques`` in scalar form
@@ -187,6 +187,8 @@ def joint_motion(p, tool_offset, threshold, position, velocity, acceleration, je
             axis's column is the caller's); qd, qdd, qddd likewise.
         tau: Output feed-forward torques of the arms, likewise.
         gravity: Output holding torques of the arms, likewise.
+        angles: Whether q is written (the arm angles cost two inverse trigonometric
+            functions an arm; the joint-limit timing needs their derivatives only).
 
     Returns:
         -1 when every sample is fine, else the first sample that is unreachable or too
@@ -215,7 +217,8 @@ def joint_motion(p, tool_offset, threshold, position, velocity, acceleration, je
                 return k
             inv_rho = 1.0 / rho  # one division per factor: they are most of a sample's cost
             c = big_c * inv_rho
-            q[k, i] = math.atan2(big_b, big_a) + math.acos(c)
+            if angles:
+                q[k, i] = math.atan2(big_b, big_a) + math.acos(c)
             # cos and sin of that sum from the parts (the sine of acos c is sqrt(1 - c^2))
             sn = math.sqrt((1.0 - c) * (1.0 + c))
             ct, st = (big_a * c - big_b * sn) * inv_rho, (big_b * c + big_a * sn) * inv_rho
@@ -295,7 +298,7 @@ def path_motion(p, tool_offset, threshold, position, velocity, acceleration, jer
         or -1, found only when every sample is fine).
     """
     bad = joint_motion(p, tool_offset, threshold, position, velocity, acceleration, jerk, q,
-                       qd, qdd, qddd, tau, gravity)
+                       qd, qdd, qddd, tau, gravity, True)
     if bad >= 0:
         return bad, -1
     if q.shape[1] == 4:
@@ -310,18 +313,21 @@ def path_motion(p, tool_offset, threshold, position, velocity, acceleration, jer
 
 @numba.njit(cache=True, error_model='numpy')
 def grid_timing(breaks, coeffs, t, duration, axes, origin, yaw_start, yaw_change, p,
-                tool_offset, threshold, tool_inertia, branch, limits, peaks):
+                tool_offset, threshold, tool_inertia, limits, peaks):
     """Time a polynomial move by the joint limits on a grid, in one call.
 
     ``profile_kernels.sample_move`` at the times t (its arguments up to ``yaw_change``),
-    ``path_motion`` of the samples (p to branch, with a tool axis), then
+    the joint rates of ``path_motion`` (p to ``tool_inertia``, with a tool axis), then
     ``joint_timing.scaling_peaks`` of the motion into ``peaks`` (4, n) against ``limits``:
-    the arithmetic of ``evaluate``, ``motion_and_torques`` and ``joint_cycle_time``.
+    the arithmetic of ``evaluate``, ``motion_and_torques`` and ``joint_cycle_time``. The
+    arm angles are not made, nor searched for a branch flip: the timing needs their
+    derivatives only, and the plan's own samples are checked for flips (the closed form
+    has none while the platform is below the base: atan2 then never wraps).
 
     Returns:
-        0 when ``peaks`` is filled, else 1 (a sample unreachable or singular, a branch
-        flip, or gravity alone beyond a torque limit): the caller's general path then
-        raises the typed error that names it.
+        0 when ``peaks`` is filled, else 1 (a sample unreachable or singular, or gravity
+        alone beyond a torque limit): the caller's general path then raises the typed
+        error that names it.
     """
     count = t.shape[0]
     cartesian = np.empty((4, count, 3))
@@ -329,18 +335,16 @@ def grid_timing(breaks, coeffs, t, duration, axes, origin, yaw_start, yaw_change
     phase = np.empty((count, 4))
     profile_kernels.sample_move(breaks, coeffs, t, duration, axes, origin, yaw_start,
                                 yaw_change, cartesian, yaw, phase)
-    rows = np.empty((count, 4))
-    for k in range(count):
-        rows[k, 0], rows[k, 1], rows[k, 2], rows[k, 3] = yaw[0, k], yaw[1, k], yaw[2, k], \
-            yaw[3, k]
     q, qd, qdd, qddd, tau, gravity = (np.empty((count, 4)), np.empty((count, 4)),
                                       np.empty((count, 4)), np.empty((count, 4)),
                                       np.empty((count, 4)), np.empty((count, 4)))
-    bad, flip = path_motion(p, tool_offset, threshold, cartesian[0], cartesian[1],
-                            cartesian[2], cartesian[3], rows, tool_inertia, branch, t, q, qd,
-                            qdd, qddd, tau, gravity)
-    if bad >= 0 or flip >= 0:
+    if joint_motion(p, tool_offset, threshold, cartesian[0], cartesian[1], cartesian[2],
+                    cartesian[3], q, qd, qdd, qddd, tau, gravity, False) >= 0:
         return 1
+    for k in range(count):  # the tool axis, as path_motion makes it
+        qd[k, 3], qdd[k, 3], qddd[k, 3] = yaw[1, k], yaw[2, k], yaw[3, k]
+        tau[k, 3] = tool_inertia * yaw[2, k]
+        gravity[k, 3] = 0.0
     dynamic = tau - gravity
     if joint_timing.scaling_peaks(qd, qdd, qddd, dynamic, gravity, limits, peaks) >= 0:
         return 1
