@@ -202,3 +202,43 @@ def test_factor_outside_open_unit_interval_is_rejected(name, k1, k2):
 def test_via_with_nan_is_rejected():
     with pytest.raises(InvalidRequestError, match='via point'):
         BSplineProfile.create(0.3, 0.1, [0.0, np.nan, 1.0, 0.5, 0.0])
+
+
+def _range_by_roots(curve, channel):
+    # the reference: every real root of the derivative in each span, by numpy's polyroots
+    values = []
+    for j in range(len(curve.breaks) - 1):
+        width = curve.breaks[j + 1] - curve.breaks[j]
+        row = curve.coeffs[j, :, channel]
+        candidates = [0.0, width]
+        derivative = np.trim_zeros(row[1:] * np.arange(1, len(row)), 'b')
+        if derivative.size > 1:
+            candidates += [r.real for r in np.polynomial.polynomial.polyroots(derivative)
+                           if abs(r.imag) < 1e-7 and 0.0 < r.real < width]
+        values += list(np.polynomial.polynomial.polyval(np.array(candidates), row))
+    return min(values), max(values)
+
+
+def test_the_channel_range_is_the_extreme_of_every_span():
+    # Random quintic curves with many wiggles, a degenerate (lower-degree) span and the
+    # B-spline profiles of the table: the compiled range against the roots found by numpy
+    # and against dense sampling (which can only fall inside it).
+    rng = np.random.default_rng(30)
+    curves = [BSplineProfile.create(k1, k2, np.column_stack(
+                  [U_VIA, [0.0, 0.1 * eta, 0.3, 0.1 * eta, 0.0]])).curve
+              for k1, k2, eta in rng.uniform([0.05, 0.05, 0.2], [0.45, 0.45, 0.8], (20, 3))]
+    for _ in range(40):
+        breaks = np.concatenate([[0.0], np.sort(rng.uniform(0.0, 1.0, 5)), [1.0]])
+        coeffs = rng.normal(size=(6, 6, 2)) * rng.uniform(0.1, 10.0, (1, 6, 1))
+        coeffs[2, 4:, 1] = 0.0  # a cubic span on the second channel
+        curves.append(PiecewisePolynomial(breaks, coeffs))
+    for curve in curves:
+        dense = curve.sample(np.linspace(0.0, 1.0, 20001), 0)[:, 0, :]
+        for channel in (0, 1):
+            low, high = curve.channel_range(channel)
+            expected = _range_by_roots(curve, channel)
+            scale = max(abs(expected[0]), abs(expected[1]), 1e-12)
+            assert low == pytest.approx(expected[0], abs=1e-12 * scale)
+            assert high == pytest.approx(expected[1], abs=1e-12 * scale)
+            assert low <= dense[:, channel].min() + 1e-12 * scale
+            assert high >= dense[:, channel].max() - 1e-12 * scale

@@ -616,5 +616,6 @@ def warm_up() -> None:
         curve = result.profile.curve
         curve.sample(np.linspace(0.0, 1.0, 3), 3)
         curve.norm_stats((1, 2, 3))
+        curve.channel_range(0)
     via = np.array([[0.0, 0.0], [0.0, 0.01], [0.5, 0.02], [1.0, 0.01], [1.0, 0.0]])
     kernels.spline_coeffs(0.3, 0.1, via, np.empty(7), np.empty((6, 6, 2)))

@@ -109,43 +109,12 @@ class PiecewisePolynomial:
     def channel_range(self, channel: int) -> tuple[float, float]:
         """Smallest and largest value of one coordinate over the whole curve (exact).
 
-        From the span ends and the real roots of the coordinate's derivative in each span.
+        From the span ends and the real roots of the coordinate's derivative in each span
+        (``profile_kernels.channel_range``).
         """
-        widths = np.diff(self.breaks)
-        rows = self.coeffs[:, :, channel]
-        degree = rows.shape[1] - 1
-        derivative = rows[:, 1:] * np.arange(1, degree + 1)  # (m, degree), lowest first
-        lead = derivative[:, -1]
-        regular = np.abs(lead) > 1e-12 * np.maximum(np.max(np.abs(derivative), axis=1), 1e-300)
-        candidates = [np.zeros(len(rows)), widths]  # the span ends
-        polynomial = np.polynomial.polynomial
-        if degree >= 2 and np.any(regular):
-            # All regular spans at once: eigenvalues of the companion matrices.
-            n = degree - 1
-            companion = np.zeros((int(np.sum(regular)), n, n))
-            companion[:, 1:, :-1] = np.eye(n - 1) if n > 1 else 0.0
-            companion[:, :, -1] = -derivative[regular, :-1] / lead[regular, None]
-            roots = np.linalg.eigvals(companion)
-            ok = (np.abs(roots.imag) < 1e-9) & (roots.real > 0.0) & (
-                roots.real < widths[regular, None])
-            candidates.append(np.where(ok, roots.real, 0.0))
-            candidates = [np.column_stack(candidates[:2])]
-            values = [polynomial.polyval(candidates[0].T, rows.T, tensor=False).T,
-                      np.where(ok, polynomial.polyval(np.where(ok, roots.real, 0.0).T,
-                                                      rows[regular].T, tensor=False).T,
-                               np.nan)]
-        else:
-            values = [polynomial.polyval(np.column_stack(candidates).T, rows.T,
-                                         tensor=False).T]
-        for k in np.nonzero(~regular)[0] if degree >= 2 else ():  # degenerate spans
-            row = np.trim_zeros(derivative[k], 'b')
-            if row.size > 1:
-                found = [r.real for r in polynomial.polyroots(row)
-                         if abs(r.imag) < 1e-9 and 0.0 < r.real < widths[k]]
-                if found:
-                    values.append(polynomial.polyval(np.array(found), rows[k]))
-        flat = np.concatenate([np.ravel(v) for v in values])
-        return float(np.nanmin(flat)), float(np.nanmax(flat))
+        out = np.empty(2)
+        kernels.channel_range(self.breaks, self.coeffs, int(channel), out)
+        return float(out[0]), float(out[1])
 
     def sample(self, tau: np.ndarray, max_order: int) -> np.ndarray:
         """Evaluate derivatives 0..max_order at once.

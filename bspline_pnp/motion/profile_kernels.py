@@ -295,6 +295,78 @@ def _polish(q1, q2, count, y, lo, hi):
 
 
 @numba.njit(cache=True, error_model='numpy')
+def _sign_change(q, count, lo, hi, f_lo):
+    """Return the root where the polynomial q (count coefficients) changes sign in [lo, hi].
+
+    f_lo is q(lo), and q(hi) has the other sign; bisection to the last bit.
+    """
+    for _ in range(200):
+        middle = 0.5 * (lo + hi)
+        if not lo < middle < hi:
+            break
+        f = _horner(q, count, middle)
+        if f == 0.0:
+            return middle
+        if (f < 0.0) == (f_lo < 0.0):
+            lo, f_lo = middle, f
+        else:
+            hi = middle
+    return 0.5 * (lo + hi)
+
+
+@numba.njit(cache=True, error_model='numpy')
+def channel_range(breaks, coeffs, channel, out):
+    """Smallest and largest value of one coordinate over the curve, into out (2,) (exact).
+
+    From the span ends and the sign changes of the coordinate's derivative in each span:
+    the roots of each derivative split the span into pieces where the one below it is
+    monotonic, so that, from the highest order down, every sign change of each is
+    bracketed and found by bisection (a root shared with the order above is kept too).
+
+    Args:
+        breaks: Span ends, shape (m + 1,).
+        coeffs: Coefficients in x = tau - breaks[j], lowest power first, (m, n, d).
+        channel: The coordinate.
+        out: Output (low, high).
+    """
+    m, n, _ = coeffs.shape
+    low, high = math.inf, -math.inf
+    derivatives = np.zeros((n, n))  # row r: the r-th derivative, n - r coefficients
+    roots = np.empty(n + 1)
+    found = np.empty(n + 1)
+    for j in range(m):
+        width = breaks[j + 1] - breaks[j]
+        for i in range(n):
+            derivatives[0, i] = coeffs[j, i, channel]
+        for r in range(1, n):
+            for i in range(n - r):
+                derivatives[r, i] = derivatives[r - 1, i + 1] * (i + 1)
+        count = 0  # the sorted roots in (0, width) of the order above
+        for r in range(n - 2, 0, -1):
+            row = derivatives[r]
+            new = 0
+            before, f_before = 0.0, _horner(row, n - r, 0.0)
+            for s in range(count + 1):
+                x = roots[s] if s < count else width
+                f = _horner(row, n - r, x)
+                if (f_before < 0.0 < f) or (f < 0.0 < f_before):
+                    found[new] = _sign_change(row, n - r, before, x, f_before)
+                    new += 1
+                elif f == 0.0 and s < count:
+                    found[new] = x
+                    new += 1
+                before, f_before = x, f
+            for s in range(new):
+                roots[s] = found[s]
+            count = new
+        for s in range(count + 2):
+            x = roots[s] if s < count else (0.0 if s == count else width)
+            value = _horner(derivatives[0], n, x)
+            low, high = min(low, value), max(high, value)
+    out[0], out[1] = low, high
+
+
+@numba.njit(cache=True, error_model='numpy')
 def _stacked_table(coeffs, orders):
     """Tabulate derivatives 0..orders-1 side by side per power, zero-padded, (m, n, R * d).
 

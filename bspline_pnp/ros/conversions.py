@@ -295,8 +295,9 @@ def success_report(outcome: PlanOutcome, robot: str, stamp_ns: int, start: str,
               ('samples', str(len(result.joints.t))),
               ('points', str(len(result.joints.t) if points is None else points)),
               ('start_source', outcome.start_source), ('plan_id', str(plan_id))]
-    for name, peaks in result.joints.peaks().items():
-        values.append((f'peak_torque.{name}', f'{peaks["torque"]:.6g}'))
+    joints = result.joints
+    for name, peak in zip(joints.names, np.max(np.abs(joints.effort), axis=0).tolist()):
+        values.append((f'peak_torque.{name}', f'{peak:.6g}'))
     message = f'planned: T = {result.T:.4g} s set by {result.binding_limit}'
     if outcome.warnings:
         message += '; ' + '; '.join(outcome.warnings)
