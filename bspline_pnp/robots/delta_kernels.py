@@ -386,6 +386,70 @@ def plan_joints(t, position, velocity, acceleration, jerk, yaw, yaw_rate, yaw_ac
     return 0
 
 
+@numba.njit(cache=True, error_model='numpy')
+def planned_move(breaks, coeffs, b, gamma, origin, u_via, v_via, via_tau, limits, period,
+                 max_samples, yaw_start, yaw_change, margin, grid, p, tool_offset, threshold,
+                 tool_inertia, joint_limits, named, joint_margin, branch, check_period, low,
+                 high, check_bounds):
+    """Plan a Delta move under Cartesian and joint limits (the larger T), in one call.
+
+    ``profile_kernels.timed_move`` of the move (its arguments up to ``margin``, T not
+    given): the reference T0; ``grid_timing`` on ``grid`` times from 0 to T0 as
+    ``np.linspace`` makes them (p to ``joint_limits``); the joint-limit T as
+    ``joint_timing.cycle_time_of_peaks`` takes it from the peaks (the first largest T0
+    times a peak of the ``named`` (4, n) entries, stretched by ``joint_margin``); the move
+    sampled at the larger T (``timed_move`` with it given, which ``planner.retime`` does);
+    and ``plan_joints`` of those samples (``branch`` to ``check_bounds``). What
+    ``plan_for_robot`` does for the 'both' policy, with the same arithmetic.
+
+    Returns:
+        (status, T0, the index of its binding bound, T, the buffer of ``timed_move`` at T,
+        peaks (4, n), joints (6, N, 4): q, qd, qdd, qddd, torque, holding torque); status
+        0 when every step is fine, else 1 (the caller's general path names what failed).
+    """
+    peaks = np.empty((4, joint_limits.shape[1]))
+    stats, bounds = np.empty((3, 3)), np.empty(5)
+    nothing, no_joints = np.empty(0), np.empty((6, 0, 4))
+    status, reference, binding = profile_kernels.move_timing(
+        breaks, coeffs, b, limits, math.nan, yaw_change, margin, stats, bounds)
+    if status != profile_kernels.TIMED:
+        return 1, reference, binding, 0.0, nothing, peaks, no_joints
+    t = np.empty(grid)
+    step = reference / (grid - 1)
+    for k in range(grid):
+        t[k] = float(k) * step
+    t[grid - 1] = reference
+    axes = np.zeros((2, 3))
+    axes[0, 0], axes[0, 1], axes[1, 2] = b * math.cos(gamma), b * math.sin(gamma), 1.0
+    if grid_timing(breaks, coeffs, t, reference, axes, origin, yaw_start, yaw_change, p,
+                   tool_offset, threshold, tool_inertia, joint_limits, peaks):
+        return 1, reference, binding, 0.0, nothing, peaks, no_joints
+    best, need = -1, 0.0
+    for quantity in range(4):
+        for j in range(peaks.shape[1]):
+            if named[quantity, j]:
+                value = reference * peaks[quantity, j]
+                if best < 0 or value > need:
+                    best, need = j, value
+    joint = need * (1.0 + joint_margin)
+    duration = reference if joint <= reference else joint
+    status, count, buffer = profile_kernels.sampled_move(
+        breaks, coeffs, b, gamma, origin, u_via, v_via, via_tau, duration, period,
+        max_samples, yaw_start, yaw_change, stats, bounds)
+    if status != profile_kernels.TIMED:
+        return 1, reference, binding, duration, nothing, peaks, no_joints
+    size = int(count)
+    cartesian = buffer[size:13 * size].reshape((4, size, 3))
+    yaw = buffer[13 * size:17 * size].reshape((4, size))
+    joints = np.empty((6, size, 4))
+    if plan_joints(buffer[:size], cartesian[0], cartesian[1], cartesian[2], cartesian[3],
+                   yaw[0], yaw[1], yaw[2], yaw[3], p, tool_offset, threshold, tool_inertia,
+                   branch, check_period, low, high, check_bounds, joints[0], joints[1],
+                   joints[2], joints[3], joints[4], joints[5]):
+        return 1, reference, binding, duration, nothing, peaks, no_joints
+    return 0, reference, binding, duration, buffer, peaks, joints
+
+
 def warm_up() -> None:
     """Compile (or load from the cache) the simulator's kernels once, e.g. at installation.
 
