@@ -14,8 +14,6 @@
 
 """The robot plan facade: timing policies, joint-limit T, limit checks, configuration errors."""
 
-import dataclasses
-import math
 
 from bspline_pnp.common.errors import BsplinePnpError, ConfigurationError, InvalidRequestError, \
     JointLimitError, SingularityError, UnreachableError
@@ -276,75 +274,3 @@ def test_the_kept_timing_grid_is_linspace_bit_for_bit():
     for duration in np.random.default_rng(27).uniform(1e-3, 10.0, 500):
         grid = _timing_grid(duration)
         assert grid.tobytes() == np.linspace(0.0, duration, TIMING_GRID).tobytes()
-
-
-def _same(a, b, where='plan'):
-    # equal to the bit: arrays by their bytes, records field by field, nan equal to nan
-    if dataclasses.is_dataclass(a) and not isinstance(a, type):
-        assert type(a) is type(b), where
-        for f in dataclasses.fields(a):
-            _same(getattr(a, f.name), getattr(b, f.name), f'{where}.{f.name}')
-    elif isinstance(a, np.ndarray):
-        assert a.shape == b.shape and a.dtype == b.dtype and a.tobytes() == b.tobytes(), where
-        assert a.flags.writeable == b.flags.writeable, where
-    elif isinstance(a, dict):
-        assert list(a) == list(b), where
-        for key in a:
-            _same(a[key], b[key], f'{where}[{key}]')
-    elif isinstance(a, (tuple, list)):
-        assert len(a) == len(b), where
-        for i, (x, y) in enumerate(zip(a, b)):
-            _same(x, y, f'{where}[{i}]')
-    elif isinstance(a, float):
-        assert a == b or (math.isnan(a) and math.isnan(b)), (where, a, b)
-    else:
-        assert a == b, (where, a, b)
-
-
-def test_the_deltas_plan_in_one_call_is_the_general_path_bit_for_bit(delta, monkeypatch):
-    # plan_for_robot's 'both' policy for the Delta runs as one compiled call
-    # (DeltaRobot.planned_move); the general path (reference plan, grid timing, retime,
-    # joint samples) makes the same RobotPlan to the bit, whichever limit sets T, and
-    # the fused call declines wherever that path raises.
-    rng = np.random.default_rng(28)
-    home, _ = delta.forward_kinematics(delta.home[None])
-    fast_limits = CartesianLimits(v_max=8.0, a_max=150.0)
-    compared, refused, bindings = 0, 0, set()
-    for index in range(70):
-        start = home[0] + rng.uniform([-0.3, -0.3, -0.1], [0.3, 0.3, 0.05])
-        goal = home[0] + rng.uniform([-0.3, -0.3, -0.1], [0.3, 0.3, 0.05])
-        if index % 10 == 0:  # out of reach
-            goal[0] += 0.8
-        yaws = rng.uniform(-1.0, 1.0, 2)
-        limits = PAPER_LIMITS if index % 2 else fast_limits
-        args = ((*start, yaws[0]), (*goal, yaws[1]), 0.02, limits)
-        fused_calls = []
-        with monkeypatch.context() as patch:
-            patch.setattr(type(delta), 'planned_move', _spy(type(delta).planned_move,
-                                                            fused_calls))
-            try:
-                fused = plan_for_robot(delta, *args)
-            except BsplinePnpError:
-                fused = None
-        with monkeypatch.context() as patch:
-            patch.setattr(type(delta), 'planned_move', lambda *a: None)
-            try:
-                general = plan_for_robot(delta, *args)
-            except BsplinePnpError:
-                assert fused is None and fused_calls == [False]
-                refused += 1
-                continue
-        assert fused_calls == [True]
-        _same(fused, general)
-        bindings.add('joint' if '.' in general.binding_limit else 'cartesian')
-        compared += 1
-    assert compared >= 30 and refused >= 5, (compared, refused)
-    assert bindings == {'joint', 'cartesian'}  # the reference kept, and retimed
-
-
-def _spy(method, calls):
-    def spy(self, *args):
-        result = method(self, *args)
-        calls.append(result is not None)
-        return result
-    return spy

@@ -26,7 +26,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 import functools
 import math
-from typing import NamedTuple, Optional, Sequence
+from typing import Optional, Sequence
 
 from bspline_pnp.common.errors import DomainError, InvalidRequestError, require_finite, \
     require_open_unit, require_positive
@@ -293,11 +293,35 @@ def plan(start: Sequence[float], goal: Sequence[float], height: float,
         InvalidRequestError: Any value not finite or out of its range (the message
             names it and the range), including lambda outside the table (DomainError).
     """
-    ready = prepared(start, goal, height, limits, eta, period, method, table, k, T,
-                     out_of_domain, w_a)
-    if isinstance(ready, Plan):
-        return ready
-    frame, yaw_start, yaw_change, period, T, k1, k2, k_source, profile = ready  # noqa: N806
+    if method not in METHODS:
+        raise InvalidRequestError('method', method, ', '.join(METHODS))
+    if out_of_domain not in OUT_OF_DOMAIN:
+        raise InvalidRequestError('out_of_domain', out_of_domain, ', '.join(OUT_OF_DOMAIN))
+    if limits is None and T is None:
+        raise InvalidRequestError('limits', None, 'a CartesianLimits, or None with T given')
+    if limits is not None and not isinstance(limits, CartesianLimits):
+        raise InvalidRequestError('limits', type(limits).__name__, 'a CartesianLimits')
+    start_xyz, yaw_start = _pose('start', start)
+    goal_xyz, yaw_goal = _pose('goal', goal)
+    period = require_positive('period', period)
+    if k is not None:
+        k = (require_open_unit('k1', k[0]), require_open_unit('k2', k[1]))
+    if T is not None:
+        T = require_positive('T', T)
+    frame = checked_frame(start_xyz, goal_xyz, require_positive('height', height),
+                          require_open_unit('eta', eta))
+    yaw_change = shortest_yaw_change(yaw_start, yaw_goal)
+    table = default_table() if table is None else table
+    if (frame.b <= 2.0 * SAME_POSE_TOLERANCE and abs(frame.dz) <= SAME_POSE_TOLERANCE
+            and abs(yaw_change) <= SAME_POSE_TOLERANCE  # (b > 2 tol: a coordinate > tol)
+            and max(abs(g - s) for g, s in zip(goal_xyz.tolist(), start_xyz.tolist()))
+            <= SAME_POSE_TOLERANCE):
+        return _no_motion(frame, yaw_start)
+    if method == 'bspline':
+        k1, k2, k_source = _factors(frame, table, k, out_of_domain, w_a)
+    else:
+        k1, k2, k_source = math.nan, math.nan, 'none'
+    profile = _build_profile(method, frame, k1, k2)
     shaped = shapers is not None and max(s.delay for s in shapers) > 0.0
     if not shaped and limits is not None and type(profile) is BSplineProfile:
         timed = _timed(frame, k1, k2, k_source, profile, limits, T, period, yaw_start,
@@ -328,62 +352,6 @@ def plan(start: Sequence[float], goal: Sequence[float], height: float,
         timing = CycleTime(T, 'given', timing.bounds)
     return _assemble(method, frame, k1, k2, k_source, timing, profile, peaks_tau, rms_tau,
                      yaw_start, yaw_change, period, shaping)
-
-
-class Prepared(NamedTuple):
-    """A checked move before its timing (what ``plan`` times): see ``prepared``."""
-
-    frame: LocalFrame
-    yaw_start: float
-    yaw_change: float
-    period: float
-    T: Optional[float]  # noqa: N815 - plan's argument
-    k1: float
-    k2: float
-    k_source: str
-    profile: MotionProfile
-
-
-def prepared(start: Sequence[float], goal: Sequence[float], height: float,
-             limits: Optional[CartesianLimits], eta: float = 0.5, period: float = 1e-3,
-             method: str = 'bspline', table: Optional[LookupTable | NodeTable] = None,
-             k: Optional[tuple[float, float]] = None, T: Optional[float] = None,  # noqa: N803
-             out_of_domain: str = 'error', w_a: Optional[float] = None) -> Prepared | Plan:
-    """Check the arguments of ``plan`` and make the move's frame, k1, k2 and profile.
-
-    The first half of ``plan`` (the arguments are its own): the no-motion Plan for start
-    equal to goal, else what the timing takes (``Prepared``). Raises as ``plan`` does.
-    """
-    if method not in METHODS:
-        raise InvalidRequestError('method', method, ', '.join(METHODS))
-    if out_of_domain not in OUT_OF_DOMAIN:
-        raise InvalidRequestError('out_of_domain', out_of_domain, ', '.join(OUT_OF_DOMAIN))
-    if limits is None and T is None:
-        raise InvalidRequestError('limits', None, 'a CartesianLimits, or None with T given')
-    if limits is not None and not isinstance(limits, CartesianLimits):
-        raise InvalidRequestError('limits', type(limits).__name__, 'a CartesianLimits')
-    start_xyz, yaw_start = _pose('start', start)
-    goal_xyz, yaw_goal = _pose('goal', goal)
-    period = require_positive('period', period)
-    if k is not None:
-        k = (require_open_unit('k1', k[0]), require_open_unit('k2', k[1]))
-    if T is not None:
-        T = require_positive('T', T)  # noqa: N806
-    frame = checked_frame(start_xyz, goal_xyz, require_positive('height', height),
-                          require_open_unit('eta', eta))
-    yaw_change = shortest_yaw_change(yaw_start, yaw_goal)
-    table = default_table() if table is None else table
-    if (frame.b <= 2.0 * SAME_POSE_TOLERANCE and abs(frame.dz) <= SAME_POSE_TOLERANCE
-            and abs(yaw_change) <= SAME_POSE_TOLERANCE  # (b > 2 tol: a coordinate > tol)
-            and max(abs(g - s) for g, s in zip(goal_xyz.tolist(), start_xyz.tolist()))
-            <= SAME_POSE_TOLERANCE):
-        return _no_motion(frame, yaw_start)
-    if method == 'bspline':
-        k1, k2, k_source = _factors(frame, table, k, out_of_domain, w_a)
-    else:
-        k1, k2, k_source = math.nan, math.nan, 'none'
-    return Prepared(frame, yaw_start, yaw_change, period, T, k1, k2, k_source,
-                    _build_profile(method, frame, k1, k2))
 
 
 def _assemble(method: str, frame: LocalFrame, k1: float, k2: float, k_source: str,
@@ -424,18 +392,6 @@ def _timed(frame: LocalFrame, k1: float, k2: float, k_source: str, profile: BSpl
     if status == kernels.TOO_MANY_SAMPLES:
         raise InvalidRequestError('samples (T / period)', int(duration), f'[1, {MAX_SAMPLES}]',
                                   'increase the period')
-    return timed_plan(frame, k1, k2, k_source, profile, limits, duration, binding, buffer,
-                      yaw_start, yaw_change)
-
-
-def timed_plan(frame: LocalFrame, k1: float, k2: float, k_source: str, profile: BSplineProfile,
-               limits: CartesianLimits, duration: float, binding: int, buffer: np.ndarray,
-               yaw_start: float, yaw_change: float) -> Plan:
-    """Make the Plan of a move sampled by ``profile_kernels.timed_move`` (its outcome).
-
-    ``binding`` is the index of the bound that set ``duration`` or -1 for a given one;
-    the buffer is made read-only and the plan's arrays are views of it.
-    """
     buffer.setflags(write=False)  # the views below inherit it
     n = (buffer.size - kernels.TAIL) // kernels.PER_SAMPLE
     tail = kernels.PER_SAMPLE * n

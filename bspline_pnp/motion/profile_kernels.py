@@ -597,26 +597,6 @@ def timed_move(breaks, coeffs, b, gamma, origin, u_via, v_via, via_tau, limits, 
         given. One array, so that one object crosses into Python.
     """
     stats, bounds = np.empty((3, 3)), np.empty(5)
-    status, duration, binding = move_timing(breaks, coeffs, b, limits, given, yaw_change,
-                                            margin, stats, bounds)
-    if status != TIMED:
-        return _unsampled(status, duration, binding)
-    status, count, buffer = sampled_move(breaks, coeffs, b, gamma, origin, u_via, v_via,
-                                         via_tau, duration, period, max_samples, yaw_start,
-                                         yaw_change, stats, bounds)
-    if status != TIMED:
-        return _unsampled(status, count, binding)
-    return TIMED, duration, binding, buffer
-
-
-@numba.njit(cache=True, error_model='numpy')
-def move_timing(breaks, coeffs, b, limits, given, yaw_change, margin, stats, bounds):
-    """Time an unshaped two-axis move: the first part of ``timed_move`` (its arguments).
-
-    Fills ``stats`` (3, 3) with the peaks, where and RMS of orders 1, 2, 3 and ``bounds``
-    (5,) with each limit's bound on T, and returns (status, T, binding) as ``timed_move``
-    does, status TIMED when the move is to be sampled at T.
-    """
     orders = np.arange(1, 4)
     norm_stats(breaks, coeffs, np.array([b, 1.0]), orders, stats[0], stats[1], stats[2])
     yaw_peaks = np.zeros(2)
@@ -640,27 +620,15 @@ def move_timing(breaks, coeffs, b, limits, given, yaw_change, margin, stats, bou
         if bounds[i] > bounds[binding]:  # nan never wins; the first of equal ones does
             binding = i
     if not bounds[binding] > 0.0:
-        return NO_MOTION, 0.0, binding
+        return _unsampled(NO_MOTION, 0.0, binding)
     duration = bounds[binding] * (1.0 + margin)
     if not math.isnan(given):
         if given < duration / (1.0 + 1e-9):
-            return SHORT_T, duration, binding
+            return _unsampled(SHORT_T, duration, binding)
         duration, binding = given, -1
-    return TIMED, duration, binding
-
-
-@numba.njit(cache=True, error_model='numpy')
-def sampled_move(breaks, coeffs, b, gamma, origin, u_via, v_via, via_tau, duration, period,
-                 max_samples, yaw_start, yaw_change, stats, bounds):
-    """Sample a move timed at ``duration``: the second part of ``timed_move``.
-
-    Returns (status, the count asked for, buffer): TIMED with the buffer of
-    ``timed_move`` (``stats`` and ``bounds`` of ``move_timing`` in its tail), or
-    TOO_MANY_SAMPLES with an empty buffer.
-    """
     count = int(math.floor(duration / period + 1e-9)) + 1
     if count + 1 > max_samples:
-        return TOO_MANY_SAMPLES, float(count + 1), np.empty(0)
+        return _unsampled(TOO_MANY_SAMPLES, float(count + 1), binding)
     extra = 1 if duration - (count - 1) * period > 1e-9 * max(period, duration) else 0
     size = count + extra
     buffer = np.empty(PER_SAMPLE * size + TAIL)
@@ -691,7 +659,7 @@ def sampled_move(breaks, coeffs, b, gamma, origin, u_via, v_via, via_tau, durati
             buffer[tail + 20 + 3 * i + c] = stats[i, c]
     for i in range(5):
         buffer[tail + 29 + i] = bounds[i]
-    return TIMED, float(size), buffer
+    return TIMED, duration, binding, buffer
 
 
 @numba.njit(cache=True, error_model='numpy')

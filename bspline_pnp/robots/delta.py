@@ -306,9 +306,7 @@ class DeltaRobot(Robot):
 
     def warm_up(self) -> None:
         """Run the compiled conversion once on a short move at home, with the planner's types."""
-        # the planner does not depend on the robots
-        from bspline_pnp.motion.planner import plan, prepared
-        from bspline_pnp.motion.timing import PAPER_LIMITS
+        from bspline_pnp.motion.planner import plan  # the planner does not depend on the robots
         home, _ = self.forward_kinematics(self.home[None])
         start = tuple(float(v) for v in home[0])
         move = plan(start, (start[0] + 0.01, start[1], start[2]), 0.01, None, T=0.05,
@@ -317,9 +315,6 @@ class DeltaRobot(Robot):
         self.grid_timing(move, np.linspace(0.0, move.T, 3), self.limits)
         for check in (True, False):
             self.plan_joint_samples(move.samples, check, self.limits, 1e-3)
-        ready = prepared(start, (start[0] + 0.01, start[1], start[2]), 0.01, PAPER_LIMITS)
-        for check in (True, False):
-            self.planned_move(ready, PAPER_LIMITS, self.limits, check, 1e-3, 5)
         self.inverse_kinematics(home, rotation_z(np.zeros(1)))
 
     def _compiled_arm_angles(self, position: np.ndarray) -> Optional[np.ndarray]:
@@ -478,32 +473,6 @@ class DeltaRobot(Robot):
                                peaks):
             return None
         return joint_timing.cycle_time_of_peaks(peaks, move.T, limits)
-
-    def planned_move(self, ready, cartesian_limits, limits: JointLimits, check: bool,
-                     check_period: float, grid: int) -> Optional[tuple]:
-        """Plan a move for the 'both' policy in one compiled call (``Robot.planned_move``).
-
-        ``delta_kernels.planned_move`` of the prepared move; None without a tool axis or
-        where a step fails (the general path names it).
-        """
-        from bspline_pnp.motion import planner
-        from bspline_pnp.robots import delta_kernels as kernels  # numba: only where needed
-        from bspline_pnp.robots import joint_timing
-        if not self.yaw_axis:
-            return None
-        frame, profile = ready.frame, ready.profile
-        curve = profile.curve
-        status, reference, binding, duration, buffer, peaks, joints = kernels.planned_move(
-            curve.breaks, curve.coeffs, frame.b, frame.gamma, frame.origin, planner.U_VIA,
-            frame.v_via, profile.via_times, cartesian_limits.values, ready.period,
-            planner.MAX_SAMPLES, ready.yaw_start, ready.yaw_change, planner.MARGIN,
-            grid, self.kernel_parameters, self.geometry.tool_offset,
-            self.singularity_threshold, self.inertia.tool_inertia,
-            joint_timing.limit_table(limits), joint_timing.named_table(limits),
-            joint_timing.MARGIN, BRANCH_CHECK, check_period, *compiled_bounds(limits, check))
-        if status:
-            return None
-        return reference, binding, duration, buffer, peaks, joints
 
     def plan_joint_samples(self, samples, check: bool, limits: JointLimits,
                            check_period: float) -> Optional[JointSamples]:

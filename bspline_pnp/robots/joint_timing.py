@@ -157,16 +157,6 @@ def joint_cycle_time(motion: JointMotion, dynamic: np.ndarray, gravity: np.ndarr
     return cycle_time_of_peaks(peaks, reference, limits)
 
 
-def named_table(limits: JointLimits) -> np.ndarray:
-    """Return which entries of ``limit_table`` bound T (4, n): all but a jerk without limit."""
-    def make(limits):
-        names = limits.derived('joint timing', _make_table)[1]
-        table = np.array([name is not None for name in names]).reshape(len(QUANTITIES), -1)
-        table.setflags(write=False)
-        return table
-    return limits.derived('joint timing named', make)
-
-
 def limit_table(limits: JointLimits) -> np.ndarray:
     """Return the limits (4, n) ``scaling_peaks`` takes: velocity, acceleration, jerk, torque."""
     return limits.derived('joint timing', _make_table)[0]

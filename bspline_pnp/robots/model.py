@@ -425,19 +425,6 @@ class Robot(abc.ABC):
         """
         return None
 
-    def planned_move(self, ready, cartesian_limits, limits: JointLimits, check: bool,
-                     check_period: float, grid: int) -> Optional[tuple]:
-        """Return a compiled form of ``plan_for_robot``'s 'both' policy for a yaw-only move.
-
-        A robot with one gives, from a ``planner.Prepared`` B-spline move (its timing grid
-        of ``grid`` samples, its checks on samples ``check_period`` apart), the reference
-        T0, the index of its binding Cartesian bound, the T of the plan, the buffer of
-        ``profile_kernels.timed_move`` at it, the joint peaks of ``scaling_peaks`` and the
-        joint samples (6, N, n), bit for bit what the general path makes; None (the
-        default) where that path must run.
-        """
-        return None
-
     def plan_joint_samples(self, samples, check: bool, limits: JointLimits,
                            check_period: float) -> Optional[JointSamples]:
         """Return the checked JointSamples of a yaw-only plan's own samples, or None.

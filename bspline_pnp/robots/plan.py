@@ -33,13 +33,12 @@ from typing import Optional, Sequence
 
 from bspline_pnp.common.errors import InvalidRequestError, require_finite
 from bspline_pnp.common.records import replaced
-from bspline_pnp.motion.bspline_profile import BSplineProfile
-from bspline_pnp.motion.planner import Plan, plan, prepared, retime, timed_plan
+from bspline_pnp.motion.planner import Plan, plan, retime
 from bspline_pnp.motion.ppoly import readonly
 from bspline_pnp.motion.shaping import shapers_for
 from bspline_pnp.motion.timing import CartesianLimits, CycleTime, NEED_SLOPE, \
     shortest_feasible
-from bspline_pnp.robots.joint_timing import cycle_time_of_peaks, joint_cycle_time
+from bspline_pnp.robots.joint_timing import joint_cycle_time
 from bspline_pnp.robots.model import cartesian_trajectory, check_orientations, JointSamples, Robot
 import numpy as np
 
@@ -182,12 +181,6 @@ def plan_for_robot(robot: Robot, start: Sequence[float], goal: Sequence[float], 
     if T is not None:
         final = plan(start, goal, height, cartesian_limits, T=T, **options)
         return RobotPlan(robot.name, policy, final, joints_of(final))
-    if (policy == 'both' and shapers is None and cartesian_limits is not None
-            and rotation_start is None):
-        fused = _planned_in_one(robot, start, goal, height, cartesian_limits, limits_of_joints,
-                                enforce_limits, options)
-        if fused is not None:
-            return fused
     reference = plan(start, goal, height, cartesian_limits,
                      T=None if cartesian_limits is not None else 1.0, **options)
     if reference.profile is None or policy == 'paper':
@@ -223,35 +216,6 @@ def plan_for_robot(robot: Robot, start: Sequence[float], goal: Sequence[float], 
             final = plan(start, goal, height, cartesian_limits, T=joint.T, **options)
     final = replaced(final, timing=timing)
     return RobotPlan(robot.name, policy, final, joints_of(final))
-
-
-def _planned_in_one(robot: Robot, start, goal, height: float, cartesian: CartesianLimits,
-                    limits, check: bool, options: dict) -> Optional[RobotPlan]:
-    """Plan the 'both' policy by the robot's compiled form (``Robot.planned_move``), or None.
-
-    The same RobotPlan as the steps of ``plan_for_robot``, bit for bit (the tests compare
-    them); None where those steps must run (another profile, no compiled form, a step that
-    fails: the general path then raises the error that names it).
-    """
-    ready = prepared(start, goal, height, cartesian, **options)
-    if isinstance(ready, Plan) or type(ready.profile) is not BSplineProfile:
-        return None
-    fused = robot.planned_move(ready, cartesian, limits, check, CHECKED_STEP, TIMING_GRID)
-    if fused is None:
-        return None
-    reference, binding, duration, buffer, peaks, joints = fused
-    own = duration == reference  # the Cartesian limits set T: the reference is the plan
-    final = timed_plan(ready.frame, ready.k1, ready.k2, ready.k_source, ready.profile,
-                       cartesian, duration, binding if own else -1, buffer, ready.yaw_start,
-                       ready.yaw_change)
-    joint = cycle_time_of_peaks(peaks, reference, limits)
-    bounds = dict(final.timing.bounds)
-    bounds.update(joint.bounds)
-    timing = CycleTime(duration, final.timing.binding_limit if own else joint.binding_limit,
-                       bounds)
-    samples = JointSamples(robot.joint_names, final.samples.t,
-                           *(readonly(a) for a in joints[:5]))
-    return RobotPlan(robot.name, 'both', replaced(final, timing=timing), samples)
 
 
 _GRID_STEPS = readonly(np.arange(TIMING_GRID, dtype=float))
