@@ -89,12 +89,18 @@ def test_a_continuation_in_a_dwell_holds_the_goal_and_one_before_the_start_waits
     assert points.t[0] == pytest.approx(1.0)  # the consumer reaches it from its state
 
 
-def test_a_queued_move_that_goes_out_after_its_start_starts_later_not_cut():
+def _queued_pair():
+    # a move from t = 0 and one queued right after it
     schedule = Schedule()
     first = _segment(1, [0.0, 0.0], [1.0, -0.5])
     schedule.restart(0, first)
     second = _segment(2, [1.0, -0.5], [0.0, 0.0])
     schedule.append(second, 0.0)
+    return schedule, first, second
+
+
+def test_a_queued_move_that_goes_out_after_its_start_starts_later_not_cut():
+    schedule, first, second = _queued_pair()
     assert schedule.not_before(second, int(0.2 * NS)) == 0.0  # in time: unchanged
     assert schedule.begin_ns(second) == int(0.3 * NS)
     late = int(0.38 * NS)  # published 80 ms after the second move was to start
@@ -111,11 +117,7 @@ def test_a_queued_move_keeps_a_lead_for_its_delivery():
     # Fresh-clone CI: a queued move that went out after its start, started at once, was
     # begun part way by a consumer that took it in tens of milliseconds later (the robot
     # at rest left the path tolerance). With a lead it waits at the goal for that long.
-    schedule = Schedule()
-    first = _segment(1, [0.0, 0.0], [1.0, -0.5])
-    schedule.restart(0, first)
-    second = _segment(2, [1.0, -0.5], [0.0, 0.0])
-    schedule.append(second, 0.0)
+    schedule, first, second = _queued_pair()
     assert schedule.not_before(second, int(0.2 * NS), 0.03) == 0.0  # 100 ms ahead: in time
     assert schedule.not_before(second, int(0.28 * NS), 0.03) == pytest.approx(0.01)
     published = int(0.38 * NS)  # 70 ms after its (shifted) start

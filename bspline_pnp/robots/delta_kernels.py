@@ -280,6 +280,18 @@ def joint_motion(p, tool_offset, threshold, position, velocity, acceleration, je
     return -1
 
 
+@numba.njit(cache=True, error_model='numpy', inline='always')
+def _tool_axis(k, angle, rate, acceleration, jerk, tool_inertia, q, qd, qdd, qddd, tau,
+               gravity):
+    """Write sample k of the tool axis (column 3), which turns with the yaw.
+
+    Its torque is its inertia times the yaw acceleration; it holds no gravity.
+    """
+    q[k, 3], qd[k, 3], qdd[k, 3], qddd[k, 3] = angle, rate, acceleration, jerk
+    tau[k, 3] = tool_inertia * acceleration
+    gravity[k, 3] = 0.0
+
+
 @numba.njit(cache=True, error_model='numpy')
 def path_motion(p, tool_offset, threshold, position, velocity, acceleration, jerk, yaw,
                 tool_inertia, branch, t, q, qd, qdd, qddd, tau, gravity):
@@ -303,9 +315,8 @@ def path_motion(p, tool_offset, threshold, position, velocity, acceleration, jer
         return bad, -1
     if q.shape[1] == 4:
         for k in range(q.shape[0]):
-            q[k, 3], qd[k, 3], qdd[k, 3], qddd[k, 3] = yaw[k, 0], yaw[k, 1], yaw[k, 2], yaw[k, 3]
-            tau[k, 3] = tool_inertia * yaw[k, 2]
-            gravity[k, 3] = 0.0
+            _tool_axis(k, yaw[k, 0], yaw[k, 1], yaw[k, 2], yaw[k, 3], tool_inertia, q, qd, qdd,
+                       qddd, tau, gravity)
     flip = sample_kernels.first_flip(t, q, qd, qdd, branch[0], branch[1], branch[2],
                                      np.empty(2))
     return -1, flip
@@ -341,10 +352,9 @@ def grid_timing(breaks, coeffs, t, duration, axes, origin, yaw_start, yaw_change
     if joint_motion(p, tool_offset, threshold, cartesian[0], cartesian[1], cartesian[2],
                     cartesian[3], q, qd, qdd, qddd, tau, gravity, False) >= 0:
         return 1
-    for k in range(count):  # the tool axis, as path_motion makes it
-        qd[k, 3], qdd[k, 3], qddd[k, 3] = yaw[1, k], yaw[2, k], yaw[3, k]
-        tau[k, 3] = tool_inertia * yaw[2, k]
-        gravity[k, 3] = 0.0
+    for k in range(count):
+        _tool_axis(k, yaw[0, k], yaw[1, k], yaw[2, k], yaw[3, k], tool_inertia, q, qd, qdd, qddd,
+                   tau, gravity)
     dynamic = tau - gravity
     if joint_timing.scaling_peaks(qd, qdd, qddd, dynamic, gravity, limits, peaks) >= 0:
         return 1
