@@ -90,7 +90,7 @@ class Cell:
         """Send every goal at once; wait for each outcome; return the summaries."""
         requests = [(pose_message(None), pose_message(goal)) for goal in goals]
         moves = self.client.call_all(requests, timeout)
-        assert all(m['status'] == 'planned' for m in moves), moves
+        assert all(m['status'] == 'planned' and 'plan_id' in m for m in moves), moves
         for move in moves:
             found = self.client.wait_for_outcome(int(move['plan_id']), time.monotonic()
                                                  + timeout)

@@ -41,8 +41,6 @@ from sensor_msgs.msg import JointState
 
 EXIT_FAILED = 1
 EXIT_TIMEOUT = 3
-#: How long to wait for the planner's report after the response [s].
-REPORT_WAIT = 0.5
 #: How long to wait for a first JointState before taking it that no robot publishes one [s].
 STATE_WAIT = 1.0
 
@@ -173,14 +171,16 @@ class PlanClient:
                 continue
             keys = (conversions.pose_text(start), conversions.pose_text(goal),
                     self.node.get_namespace())
-            report = self._wait_report(keys, min(deadline, time.monotonic() + REPORT_WAIT),
-                                       taken)
+            # Up to the deadline: the planner publishes one report per answer, but under load
+            # a reliable sample can take the middleware a second or more (measured: 0.8 s
+            # for the report, 2.7 s for an answer on a starved 2-core machine).
+            report = self._wait_report(keys, deadline, taken)
             out.append(self._summary(future.result().plan, report,
-                                     time.perf_counter() - began))
+                                     time.perf_counter() - began, timeout))
         return out
 
     @staticmethod
-    def _summary(plan, report, round_trip: float) -> dict:
+    def _summary(plan, report, round_trip: float, timeout: float) -> dict:
         out = {'status': 'planned' if plan.poses else 'failed', 'round_trip': round_trip,
                'via_points': len(plan.poses)}
         if plan.poses:
@@ -189,7 +189,9 @@ class PlanClient:
             out['T'] = out['via_times'][-1]
             out['via_points_xyz'] = [[p.pose.position.x, p.pose.position.y, p.pose.position.z]
                                      for p in plan.poses]
-        if report is not None:
+        if report is None:
+            out['reason'] = f'no report of this plan on /diagnostics within {timeout:g} s'
+        else:
             out['report'] = report.message
             for kv in report.values:
                 if kv.key not in out and kv.key not in ('start', 'goal'):
@@ -253,7 +255,10 @@ def call(start: Optional[Sequence[float]], goals: Sequence[Sequence[float]],
             if planned and client.robot_publishes_state(timeout, known):
                 deadline = time.monotonic() + sum(m['T'] for m in planned) + timeout
                 for move in planned:
-                    found = client.wait_for_outcome(int(move.get('plan_id', 0)), deadline,
+                    if 'plan_id' not in move:  # no report: nothing names its outcome
+                        move['status'] = 'timeout'
+                        continue
+                    found = client.wait_for_outcome(int(move['plan_id']), deadline,
                                                     str(move.get('node', '')))
                     if found is None:
                         move['status'] = 'timeout'

@@ -83,7 +83,7 @@ def run_cycle(client: PlanClient, goals, back_to_back: bool, timeout: float = 20
         answered = client.call_all(batch, timeout)
         for move in answered:
             found = None
-            if move['status'] == 'planned':
+            if 'plan_id' in move:  # planned, and its report heard
                 found = client.wait_for_outcome(int(move['plan_id']),
                                                 time.monotonic() + timeout)
             move['outcome'] = found[0] if found else move['status']
