@@ -46,11 +46,16 @@ def test_a_plan_request_is_executed_and_reported(tmp_path):
     client = PlanClient()
     states, reports, trajectories = [], [], []
     client.node.create_subscription(JointState, 'joint_states', states.append, 10)
-    client.node.create_subscription(DiagnosticArray, '/diagnostics',
-                                    lambda m: reports.extend(m.status), 50)
+    heard = client.node.create_subscription(DiagnosticArray, '/diagnostics',
+                                            lambda m: reports.extend(m.status), 50)
     client.node.create_subscription(JointTrajectory, 'joint_trajectory', trajectories.append, 10)
     try:
         assert client.spin_until(lambda: len(states) > 3, time.monotonic() + 180)
+        # The move reports are volatile, and at real_time_factor 0 the first one comes a
+        # few ms after the plan: our reader must have matched the simulator's writer (and
+        # the planner's) before the request (fresh-clone CI: it had not, and heard none).
+        assert client.spin_until(lambda: heard.get_publisher_count() >= 2,
+                                 time.monotonic() + 30)
         robot = load_robot('delta')
         home, _ = robot.forward_kinematics(robot.home[None])
         eac_start, eac_goal = (-0.35, 0.0, -0.8), (0.35, 0.0, -0.8)
@@ -63,6 +68,11 @@ def test_a_plan_request_is_executed_and_reported(tmp_path):
                 lambda: len([s for s in _simulator_reports(reports)
                              if s.message.startswith('move done')]) >= count,
                 time.monotonic() + 30), [s.message for s in _simulator_reports(reports)]
+            # At real_time_factor 0 the move is done long before its T on the wall clock,
+            # by which the planner follows it (and finds the robot ahead of its path: the
+            # outcome is aborted). Until the planner has decided, the next request would be
+            # queued behind the move, and its trajectory would hold there first.
+            assert client.wait_for_outcome(int(result['plan_id']), time.monotonic() + 30)
         done = [s for s in _simulator_reports(reports) if s.message.startswith('move done')]
         assert not [s for s in _simulator_reports(reports)
                     if s.level == DiagnosticStatus.ERROR]
