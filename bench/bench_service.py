@@ -24,13 +24,20 @@ the plan itself (``pick_place.plan_request``) and its message conversion (the se
 trajectory and path the node publishes, the response's Path as the node fills it). The
 servers are started again for each of ROUNDS rounds. Prints the times of all rounds, the
 round trip against the floor in each round and their median against the target, and the
-conversion time against its target. Run it in a private network namespace (``make bench``
-does). Prints; asserts nothing.
+conversion time against its target. Then one more round with both servers stamping each
+request (CLOCK_MONOTONIC, which the processes share) as rclpy's executor takes it, has it
+deserialized, calls back and has sent the answer: where the round trip goes, phase by
+phase against the Trigger's, and what the round trip would be with a callback that took no
+time (rclpy's message conversion of GetPlan, on both ends, is the rest). Run it in a
+private network namespace (``make bench`` does). Prints; asserts nothing.
 """
 
+import json
+import os
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 
 from bspline_pnp.ros import conversions
@@ -69,15 +76,62 @@ except (KeyboardInterrupt, ExternalShutdownException):
     pass
 """
 
+#: Run before a server's own code in the phase round: rclpy's executor wrapped to stamp
+#: each request it serves (written to the file $STAMPS as JSON when the process exits).
+STAMPED = """
+import atexit, json, os, sys, time
+import rclpy.executors
+clock = lambda: time.clock_gettime_ns(time.CLOCK_MONOTONIC)
+stamps = []
+take_service = rclpy.executors.Executor._take_service
+
+def stamped_take(executor, service):
+    taken = clock()
+    call = take_service(executor, service)
+    if call is None:
+        return None
+    stamp = {'taken': taken, 'deserialized': clock()}
+    callback = service.callback
+
+    def stamped_callback(request, response):
+        stamp['callback'] = clock()
+        try:
+            return callback(request, response)
+        finally:
+            stamp['answered'] = clock()
+
+    async def run():
+        service.callback = stamped_callback
+        try:
+            await call()
+        finally:
+            service.callback = callback
+        stamp['sent'] = clock()
+        stamps.append(stamp)
+    return run
+
+rclpy.executors.Executor._take_service = stamped_take
+atexit.register(lambda: json.dump(stamps, open(os.environ['STAMPS'], 'w')))
+"""
+PLANNER = 'from bspline_pnp.ros import planner_node\nsys.exit(planner_node.main())\n'
+#: The phases of a round trip: (name, from, to) in the client's and the server's stamps.
+PHASES = (('request to the node', 'asked', 'taken'),
+          ('request deserialized', 'taken', 'deserialized'),
+          ('executor to the callback', 'deserialized', 'callback'),
+          ('callback', 'callback', 'answered'),
+          ('response serialized and sent', 'answered', 'sent'),
+          ('response to the client, deserialized', 'sent', 'received'))
+
 
 def _round_trip(node, client, request, gap):
     if gap > 0.0:
         time.sleep(gap)  # (spin_once would not wait: the client has always something ready)
-    began = time.perf_counter()
+    asked = time.clock_gettime_ns(time.CLOCK_MONOTONIC)
     future = client.call_async(request)
     while not future.done():
         rclpy.spin_once(node, timeout_sec=0.01)
-    return time.perf_counter() - began, future.result()
+    received = time.clock_gettime_ns(time.CLOCK_MONOTONIC)
+    return (received - asked) * 1e-9, future.result(), {'asked': asked, 'received': received}
 
 
 def _pause(gap: float) -> str:
@@ -89,13 +143,21 @@ def _stats(times):
     return statistics.median(times), times[int(0.99 * (len(times) - 1))]
 
 
-def _round(node, settings, start, goal, outcome, times) -> dict:
+def _round(node, settings, start, goal, outcome, times, stamps=None) -> dict:
     """Start both servers, time REPEATS interleaved requests per gap, stop them.
 
-    Returns the (GetPlan, Trigger) round trip p50 of each gap.
+    Returns the (GetPlan, Trigger) round trip p50 of each gap. With ``stamps`` (a folder),
+    the servers stamp each request: returns the phases of each instead (``_phases``).
     """
-    children = [subprocess.Popen([sys.executable, '-m', 'bspline_pnp.ros.planner_node']),
-                subprocess.Popen([sys.executable, '-c', TRIGGER_SERVER])]
+    codes = [['-m', 'bspline_pnp.ros.planner_node'], ['-c', TRIGGER_SERVER]]
+    envs = [None, None]
+    if stamps is not None:
+        codes = [['-c', STAMPED + PLANNER], ['-c', STAMPED + TRIGGER_SERVER]]
+        envs = [dict(os.environ, STAMPS=os.path.join(stamps, name))
+                for name in ('service', 'floor')]
+    children = [subprocess.Popen([sys.executable, *code], env=env)
+                for code, env in zip(codes, envs)]
+    asked = {'service': [], 'floor': []}
     plan_client = node.create_client(GetPlan, 'plan_pick_place')
     trigger_client = node.create_client(Trigger, 'trigger')
     out = {}
@@ -108,9 +170,13 @@ def _round(node, settings, start, goal, outcome, times) -> dict:
         for gap in GAPS:
             service, floor = [], []
             for _ in range(REPEATS):  # interleaved, so that all four see the same machine
-                service.append(_round_trip(node, plan_client, request, gap)[0])
-                floor.append(_round_trip(node, trigger_client, Trigger.Request(), gap)[0])
-                if gap > 0.0:
+                took, _, stamp = _round_trip(node, plan_client, request, gap)
+                service.append(took)
+                asked['service'].append(stamp)
+                took, _, stamp = _round_trip(node, trigger_client, Trigger.Request(), gap)
+                floor.append(took)
+                asked['floor'].append(stamp)
+                if stamps is not None or gap > 0.0:
                     continue  # the in-process lines between back-to-back requests
                 began = time.perf_counter()
                 plan_request(settings, start, goal)
@@ -120,8 +186,9 @@ def _round(node, settings, start, goal, outcome, times) -> dict:
                 conversions.dense_path(outcome, 'base_link', 0)
                 via = conversions.via_path(outcome, 'base_link', 0, via)
                 times['messages'].append(time.perf_counter() - began)
-            times[gap, 'service'] += service
-            times[gap, 'floor'] += floor
+            if stamps is None:
+                times[gap, 'service'] += service
+                times[gap, 'floor'] += floor
             out[gap] = statistics.median(service), statistics.median(floor)
     finally:
         node.destroy_client(plan_client)
@@ -129,6 +196,24 @@ def _round(node, settings, start, goal, outcome, times) -> dict:
         for child in children:
             child.send_signal(2)
             child.wait(timeout=10)
+    return out if stamps is None else _phases(stamps, asked)
+
+
+def _phases(folder, asked) -> dict:
+    """Return {(gap, server): {phase: p50 [s]}} from the client's and the servers' stamps."""
+    out = {}
+    for server, ours in asked.items():
+        with open(os.path.join(folder, server), encoding='utf-8') as stream:
+            theirs = json.load(stream)[-len(ours):]  # the planner's first is the check
+        assert len(theirs) == len(ours) == REPEATS * len(GAPS), (server, len(theirs))
+        for k, gap in enumerate(GAPS):
+            pairs = list(zip(ours, theirs))[k * REPEATS:(k + 1) * REPEATS]
+            stamp = [{**a, **b} for a, b in pairs]
+            out[gap, server] = {name: statistics.median((s[to] - s[since]) * 1e-9
+                                                        for s in stamp)
+                                for name, since, to in PHASES}
+            out[gap, server]['round trip'] = statistics.median(
+                (s['received'] - s['asked']) * 1e-9 for s in stamp)
     return out
 
 
@@ -144,6 +229,8 @@ def main():
         times[gap, 'service'], times[gap, 'floor'] = [], []
     try:
         rounds = [_round(node, settings, start, goal, outcome, times) for _ in range(ROUNDS)]
+        with tempfile.TemporaryDirectory() as folder:
+            phases = _round(node, settings, start, goal, outcome, times, folder)
     finally:
         node.destroy_node()
         rclpy.shutdown()
@@ -172,6 +259,24 @@ def main():
                       f'({verdict[ratios[gap] <= FLOOR_RATIO_TARGET]})' for gap in GAPS)
           + f'; message conversion {messages * 1e3:.3f} ms (at most '
           f'{CONVERSION_TARGET * 1e3:g} ms: {verdict[messages <= CONVERSION_TARGET]})')
+    _print_phases(phases)
+
+
+def _print_phases(phases) -> None:
+    print('one more round, both servers stamping each request: p50 [ms] of each phase')
+    print(f'{"":>40}' + ''.join(f' {"GetPlan":>8} {"Trigger":>8} {"more":>7}' for _ in GAPS))
+    print(f'{"":>40}' + ''.join(f' {_pause(gap):>25}' for gap in GAPS))
+    for name in [name for name, _, _ in PHASES] + ['round trip']:
+        print(f'{name:>40}' + ''.join(
+            f' {phases[gap, "service"][name] * 1e3:8.3f} {phases[gap, "floor"][name] * 1e3:8.3f}'
+            f' {(phases[gap, "service"][name] - phases[gap, "floor"][name]) * 1e3:7.3f}'
+            for gap in GAPS))
+    for gap in GAPS:
+        service, floor = phases[gap, 'service'], phases[gap, 'floor']
+        ratio = service['round trip'] / floor['round trip']
+        bare = (service['round trip'] - service['callback']) / floor['round trip']
+        print(f'{_pause(gap)}: round trip / floor {ratio:.2f}x in this round; with a callback '
+              f'that took no time {bare:.2f}x (the rest: rclpy and the GetPlan messages)')
 
 
 if __name__ == '__main__':
