@@ -19,10 +19,12 @@ A stand-in server in this process answers at once and publishes the report of ea
 after the request). The planner node itself is tested in test_planner_node.
 """
 
+import sys
 import threading
+import time
 
 from bspline_pnp.ros import conversions
-from bspline_pnp.ros.client import PlanClient, pose_message
+from bspline_pnp.ros.client import call, PlanClient, pose_message
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.srv import GetPlan
@@ -30,6 +32,7 @@ import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from ros_helpers import read_output, ROOT, start_process, stop_node
 
 pytestmark = pytest.mark.ros
 
@@ -102,3 +105,36 @@ def test_an_answer_whose_report_never_comes_says_so_by_the_deadline(ros):
     assert move['status'] == 'planned' and 'plan_id' not in move, move
     assert move['reason'] == 'no report of this plan on /diagnostics within 1.5 s', move
     assert move['round_trip'] < 3.0, move
+
+
+#: A robot's joint_states beside a server that never reports, as a process of its own
+#: (``call`` initializes and shuts down rclpy in this one).
+SILENT_CELL = f"""
+import signal, sys
+sys.path.insert(0, {str(ROOT / 'test')!r})
+import rclpy
+from sensor_msgs.msg import JointState
+from test_client import LateServer
+rclpy.init()
+server = LateServer(delay=None)
+states = server.node.create_publisher(JointState, 'joint_states', 10)
+server.node.create_timer(0.02, lambda: states.publish(JointState(
+    name=['arm_1', 'arm_2', 'arm_3', 'tool_rotation'], position=[0.5, 0.5, 0.5, 0.0])))
+print('serving', flush=True)
+signal.sigwait([signal.SIGINT])
+server.close()
+"""
+
+
+def test_a_robot_move_whose_report_never_comes_is_a_timeout_that_says_why():
+    cell = start_process([sys.executable, '-c', SILENT_CELL])
+    try:
+        deadline = time.monotonic() + 60.0
+        while 'serving' not in read_output(cell)[0]:  # up (a bound, not a pause)
+            assert cell.poll() is None and time.monotonic() < deadline, read_output(cell)
+            time.sleep(0.05)
+        result = call(None, [(0.1, 0.0, -0.8)], timeout=3.0)
+    finally:
+        stop_node(cell)
+    assert result['status'] == 'timeout', result
+    assert result['reason'] == 'no report of this plan on /diagnostics within 3 s', result
