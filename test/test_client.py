@@ -133,8 +133,8 @@ def test_a_robot_move_whose_report_never_comes_is_a_timeout_that_says_why():
         while 'serving' not in read_output(cell)[0]:  # up (a bound, not a pause)
             assert cell.poll() is None and time.monotonic() < deadline, read_output(cell)
             time.sleep(0.05)
-        result = call(None, [(0.1, 0.0, -0.8)], timeout=3.0)
+        result = call(None, [(0.1, 0.0, -0.8)], timeout=10.0)
     finally:
         stop_node(cell)
     assert result['status'] == 'timeout', result
-    assert result['reason'] == 'no report of this plan on /diagnostics within 3 s', result
+    assert result['reason'] == 'no report of this plan on /diagnostics within 10 s', result
