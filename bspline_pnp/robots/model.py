@@ -81,10 +81,10 @@ class JointLimits:
 
     @functools.cached_property
     def _derived(self) -> dict:
-        """Arrays of ``array`` and limits of ``with_torque_headroom``, made once each."""
+        """What ``derived`` made (arrays, bounds, limits with headroom), by key."""
         return {}
 
-    def derived(self, key: str, make):
+    def derived(self, key, make):
         """Return what ``make(self)`` gives, made on the first call for ``key`` only."""
         if key not in self._derived:
             self._derived[key] = make(self)
@@ -92,11 +92,8 @@ class JointLimits:
 
     def with_torque_headroom(self, headroom: float) -> 'JointLimits':
         """Return the same limits with each torque limit reduced by the fraction ``headroom``."""
-        key = ('headroom', headroom)
-        if key not in self._derived:
-            self._derived[key] = JointLimits(tuple(replace(j, torque=j.torque * (1.0 - headroom))
-                                                   for j in self.joints))
-        return self._derived[key]
+        return self.derived(('headroom', headroom), lambda limits: JointLimits(tuple(
+            replace(j, torque=j.torque * (1.0 - headroom)) for j in limits.joints)))
 
     def outside(self, q: Sequence[float], slack: float = 0.0) -> Optional[tuple]:
         """Return (joint, value) of the first position beyond its limits by more than slack."""
@@ -120,27 +117,24 @@ class JointLimits:
 
         Read-only, made once per quantity.
         """
-        if quantity not in self._derived:
+        def make(limits):
             if quantity == 'position':
-                values = np.array([j.position for j in self.joints], dtype=float)
-            else:
-                values = np.array([math.inf if v is None else v for v in (
-                    getattr(j, quantity) for j in self.joints)], dtype=float)
-            self._derived[quantity] = readonly(values)
-        return self._derived[quantity]
+                return readonly(np.array([j.position for j in limits.joints], dtype=float))
+            return readonly(np.array([math.inf if v is None else v for v in (
+                getattr(j, quantity) for j in limits.joints)], dtype=float))
+        return self.derived(quantity, make)
 
     def checked_bounds(self, quantity: str, slack: float) -> tuple[np.ndarray, ...]:
         """Bounds of ``check_limits``, made once: (low, high) for positions, else (bound,)."""
-        key = ('checked', quantity, slack)
-        if key not in self._derived:
-            bounds = self.array(quantity)
+        def make(limits):
+            bounds = limits.array(quantity)
             if quantity == 'position':
                 out = (bounds[:, 0] - slack * np.abs(bounds[:, 0]),
                        bounds[:, 1] + slack * np.abs(bounds[:, 1]))
             else:
                 out = (bounds * (1.0 + slack),)
-            self._derived[key] = tuple(sample_kernels.frozen(b) for b in out)
-        return self._derived[key]
+            return tuple(sample_kernels.frozen(b) for b in out)
+        return self.derived(('checked', quantity, slack), make)
 
 
 @dataclass(frozen=True)
