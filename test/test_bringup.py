@@ -100,6 +100,10 @@ GOALS = [('0.3', '0.1', '-0.8', '3.0'), ('-0.3', '-0.1', '-0.8', '-3.0'),
          ('0.2', '0.2', '-0.85', '-2.5')]
 
 
+# Realtime: each move must be executed within the path tolerance on the wall clock. Beside
+# a second worker (fresh-clone CI on 2 cores), the second move was once aborted mid-way
+# (arm_3 0.126 off its path at 0.156 s of 0.210 s): a starved simulator.
+@pytest.mark.realtime
 @pytest.mark.parametrize('stop_signal', [signal.SIGINT, signal.SIGTERM])
 def test_a_newcomer_calls_three_goals_and_the_simulator_executes_each(stop_signal):
     # The README's path: bring-up, then `bspline-pnp call --goal ...` three times, each
