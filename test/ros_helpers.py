@@ -22,6 +22,7 @@ import sys
 import tempfile
 import time
 
+from bspline_pnp.ros.conversions import is_report, STATUS_NAME
 import numpy as np
 import rclpy
 
@@ -85,6 +86,19 @@ def spin_until(node, done, timeout):
     while not done() and time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=0.02)
     return done()
+
+
+def planner_has_state(statuses, planner='/planner_node'):
+    """Whether the planner's latest status report among ``statuses`` has a robot state.
+
+    A request from the robot's state needs it. The planner serves once its bounded wait for
+    a first state (``state_wait``) is over, and Fast DDS can take longer than that to match
+    its reader with the simulator's writer (a missed first announcement waits for the next
+    one); a test node hearing the simulator is not the planner hearing it.
+    """
+    reports = [s for s in statuses if is_report(s, STATUS_NAME, planner)]
+    return bool(reports) and any(v.key == 'joint_state' and v.value.startswith('joint state ')
+                                 for v in reports[-1].values)
 
 
 def resident_memory(pid):

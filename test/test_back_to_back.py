@@ -30,13 +30,14 @@ import time
 from bspline_pnp.robots.config import load_robot
 from bspline_pnp.ros.client import PlanClient, pose_message
 from bspline_pnp.ros.pick_place import START_QUEUED
+from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Path
 import numpy as np
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from ros_helpers import spin_until, start_process, stop_node
+from ros_helpers import planner_has_state, spin_until, start_process, stop_node
 from scipy.optimize import minimize_scalar
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
@@ -76,8 +77,10 @@ class Cell:
         # What the cell publishes, taken by a node of its own on a thread of its own: a
         # reliable reader that keeps up, so that it never holds the simulator up.
         self.node = rclpy.create_node('back_to_back_recorder')
-        self.states, self.trajectories, self.paths = [], [], []
+        self.states, self.trajectories, self.paths, self.reports = [], [], [], []
         self.node.create_subscription(JointState, 'joint_states', self.states.append, RELIABLE)
+        self.node.create_subscription(DiagnosticArray, '/diagnostics',
+                                      lambda m: self.reports.extend(m.status), RELIABLE)
         self.node.create_subscription(JointTrajectory, 'joint_trajectory',
                                       self.trajectories.append, RELIABLE)
         self.node.create_subscription(Path, 'planned_path', self.paths.append, RELIABLE)
@@ -113,6 +116,8 @@ def cell(tmp_path_factory):
     try:
         assert spin_until(made.client.node, lambda: len(made.states) > 10, 120.0)
         assert made.client.client.wait_for_service(timeout_sec=60.0)
+        # the moves are planned from the robot's state: the planner must have it too
+        assert spin_until(made.client.node, lambda: planner_has_state(made.reports), 60.0)
         yield made
     finally:
         code, _, err = made.close()
@@ -213,7 +218,11 @@ def test_a_ten_move_cycle_runs_back_to_back_with_the_dwell_between_moves(cell):
                                           (xyz[-1], measured[1] - planned[1]))])
     # Between a move's arrival and the next one's departure, as planned (dwell apart).
     gaps = [DWELL + shifts[k + 1][0] - shifts[k][1] for k in range(len(CYCLE) - 1)]
-    assert np.max(np.abs(np.array(gaps) - DWELL)) <= 0.002, (gaps, shifts)
+    # in full (pytest shortens a tuple's repr): the shifts say which move was off
+    assert np.max(np.abs(np.array(gaps) - DWELL)) <= 0.002, (
+        f'gaps [ms] {np.round(np.array(gaps) * 1e3, 2).tolist()}; departure and arrival '
+        f'later than planned [ms] {np.round(np.array(shifts) * 1e3, 2).tolist()}; '
+        f'executions {[m.get("execution") for m in moves]}')
     cycle = (_stamp(paths[-1].poses[-1]) + shifts[-1][1]
              - _stamp(paths[0].poses[0]) - shifts[0][0])
     print(f'{len(CYCLE)} moves back to back in {cycle:.4f} s: '

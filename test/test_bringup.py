@@ -21,11 +21,12 @@ import subprocess
 import sys
 import time
 
-from bspline_pnp.ros.conversions import is_report, SIMULATOR_DIAGNOSTIC
+from bspline_pnp.ros.conversions import is_report, SIMULATOR_DIAGNOSTIC, STATUS_NAME
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import pytest
 import rclpy
-from ros_helpers import check_trajectory_contract, ROOT, spin_until, start_process, stop_node
+from ros_helpers import check_trajectory_contract, planner_has_state, ROOT, spin_until, \
+    start_process, stop_node
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
@@ -59,14 +60,16 @@ class Listener:
     def __init__(self, trajectory_topic):
         rclpy.init()
         self.node = rclpy.create_node('bringup_test')
-        self.reports, self.trajectories = [], []
+        self.reports, self.trajectories, self.status_reports = [], [], []
         self.statuses = set()  # (name, hardware_id) of every report heard on /diagnostics
-        self.node.create_subscription(
-            DiagnosticArray, '/diagnostics', lambda m: (
-                self.reports.extend(s for s in m.status if is_report(s, SIMULATOR_DIAGNOSTIC)),
-                self.statuses.update((s.name, s.hardware_id) for s in m.status)), 100)
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_reports, 100)
         self.subscription = self.node.create_subscription(
             JointTrajectory, trajectory_topic, self.trajectories.append, 100)
+
+    def _on_reports(self, message):
+        self.reports.extend(s for s in message.status if is_report(s, SIMULATOR_DIAGNOSTIC))
+        self.status_reports.extend(s for s in message.status if is_report(s, STATUS_NAME))
+        self.statuses.update((s.name, s.hardware_id) for s in message.status)
 
     def wait_for_planners(self, count=1, states='/joint_states'):
         """Wait until planners' trajectory publishers have matched ours and a robot state came.
@@ -83,6 +86,10 @@ class Listener:
         # The move reports are volatile: hear the simulator on /diagnostics before any move.
         simulator = states.rsplit('/', 1)[0] + '/simulator_node: status'
         assert spin_until(self.node, lambda: simulator in self.names(), 60.0), self.statuses
+        # The calls plan from the robot's state: the planner must have heard it too.
+        planner = states.rsplit('/', 1)[0] + '/planner_node'
+        assert spin_until(self.node, lambda: planner_has_state(self.status_reports, planner),
+                          60.0), self.statuses
 
     def names(self):
         return {name for name, _ in self.statuses}

@@ -53,8 +53,8 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
-from ros_helpers import bag_messages, read_output, ROOT, spin_until, start_node, start_process, \
-    stop_node
+from ros_helpers import bag_messages, planner_has_state, read_output, ROOT, spin_until, \
+    start_node, start_process, stop_node
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -1037,13 +1037,6 @@ def _catches(pid, signum):
     return bool(mask >> (signum - 1) & 1)
 
 
-def _has_joint_state(probe):
-    """Whether the planner's latest status report says it has a joint state of the robot."""
-    statuses = probe.named(': status')
-    return bool(statuses) and any(v.key == 'joint_state' and v.value.startswith('joint state ')
-                                  for v in statuses[-1].values)
-
-
 def _bringup(*args):
     return start_process([sys.executable, '-m', 'bspline_pnp.tools.cli', 'bringup', *args])
 
@@ -1109,7 +1102,7 @@ def test_a_recorder_that_fails_does_not_stop_the_cell(ros, tmp_path):
         # first state is over, which on a busy machine can be before the simulator
         # publishes; and the probe hearing the simulator is not the planner hearing it. So
         # the request waits until the planner's own status report has a joint state.
-        assert spin_until(probe.node, lambda: _has_joint_state(probe), 30.0)
+        assert spin_until(probe.node, lambda: planner_has_state(probe.reports), 30.0)
         plan = probe.call(_pose([*EAC_START, 0, 0, 0, 0]), _pose([*EAC_GOAL, 0, 0, 0, 1]))
         assert len(plan.poses) == 5, [r.message for r in probe.named('plan_pick_place')]
         # The recorder fails as it starts, which on a busy machine can come after the
