@@ -27,7 +27,6 @@ import pytest
 import rclpy
 from ros_helpers import check_trajectory_contract, planner_has_state, ROOT, spin_until, \
     start_process, stop_node
-from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 pytestmark = pytest.mark.ros
@@ -75,21 +74,16 @@ class Listener:
         """Wait until planners' trajectory publishers have matched ours and a robot state came.
 
         Volatile topics: a plan sent before the match would not reach us, and a planner
-        without a joint state plans blind.
+        without a joint state plans blind (so its own status must say it has one).
         """
         assert spin_until(self.node, lambda: self.subscription.get_publisher_count() >= count,
                           60.0)
-        received = []
-        subscription = self.node.create_subscription(JointState, states, received.append, 10)
-        assert spin_until(self.node, lambda: received, 60.0)
-        self.node.destroy_subscription(subscription)
+        cell = states.rsplit('/', 1)[0]
         # The move reports are volatile: hear the simulator on /diagnostics before any move.
-        simulator = states.rsplit('/', 1)[0] + '/simulator_node: status'
+        simulator = cell + '/simulator_node: status'
         assert spin_until(self.node, lambda: simulator in self.names(), 60.0), self.statuses
-        # The calls plan from the robot's state: the planner must have heard it too.
-        planner = states.rsplit('/', 1)[0] + '/planner_node'
-        assert spin_until(self.node, lambda: planner_has_state(self.status_reports, planner),
-                          60.0), self.statuses
+        assert spin_until(self.node, lambda: planner_has_state(
+            self.status_reports, cell + '/planner_node'), 60.0), self.statuses
 
     def names(self):
         return {name for name, _ in self.statuses}

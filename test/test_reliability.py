@@ -1098,10 +1098,7 @@ def test_a_recorder_that_fails_does_not_stop_the_cell(ros, tmp_path):
     probe = Probe('reliability_no_bag')
     try:
         probe.ready()
-        # Planned from the robot's state. The planner serves once its bounded wait for a
-        # first state is over, which on a busy machine can be before the simulator
-        # publishes; and the probe hearing the simulator is not the planner hearing it. So
-        # the request waits until the planner's own status report has a joint state.
+        # Planned from the robot's state: the planner's own status must have it.
         assert spin_until(probe.node, lambda: planner_has_state(probe.reports), 30.0)
         plan = probe.call(_pose([*EAC_START, 0, 0, 0, 0]), _pose([*EAC_GOAL, 0, 0, 0, 1]))
         assert len(plan.poses) == 5, [r.message for r in probe.named('plan_pick_place')]
